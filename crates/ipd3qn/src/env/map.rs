@@ -1,0 +1,363 @@
+use std::path::Path;
+
+use crate::error::{Error, ParseError, Result};
+
+/// A cell `(row, column)`, row 0 at the top.
+pub type Cell = (usize, usize);
+
+/// The widest and tallest chart accepted; larger inputs are almost surely not a chart (and a
+/// 100 MB line must not become a 100 MB network input).
+pub const MAX_SIDE: usize = 4096;
+
+/// A sea chart on a grid: free water or obstacles (reefs), with a start and a goal.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GridMap {
+    height: usize,
+    width: usize,
+    blocked: Vec<bool>,
+    /// Where the start and goal are, when the chart itself gives them (text charts).
+    pub start: Option<Cell>,
+    pub goal: Option<Cell>,
+    /// Where the chart came from, for messages.
+    pub source: String,
+    /// `(line, column)` of `S` and `G` in the source file, for messages.
+    pub start_at: Option<(usize, usize)>,
+    pub goal_at: Option<(usize, usize)>,
+}
+
+impl GridMap {
+    /// A chart from rows of `.`, `#`, `S`, `G` (for tests and generated charts).
+    pub fn from_rows(rows: &[&str]) -> Result<Self> {
+        Self::parse(&rows.join("\n"), "<rows>")
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn in_bounds(&self, row: isize, col: isize) -> bool {
+        row >= 0 && col >= 0 && (row as usize) < self.height && (col as usize) < self.width
+    }
+
+    pub fn is_blocked(&self, (row, col): Cell) -> bool {
+        self.blocked[row * self.width + col]
+    }
+
+    pub fn obstacle_count(&self) -> usize {
+        self.blocked.iter().filter(|b| **b).count()
+    }
+
+    /// Reads a chart file: a Moving AI `.map` (first line `type ...`) or the text format.
+    pub fn load(path: &Path) -> Result<Self> {
+        let name = path.display().to_string();
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, "cannot read the map", e))?;
+        if meta.len() > (MAX_SIDE * (MAX_SIDE + 2) + 4096) as u64 {
+            return Err(ParseError::file(
+                &name,
+                format!("the file is {} bytes, too large for a chart of at most {MAX_SIDE}x{MAX_SIDE} cells", meta.len()),
+                "give a chart file: one row of cells per line",
+            )
+            .into());
+        }
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read the map", e))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = upto.iter().filter(|b| **b == b'\n').count() + 1;
+            let column = upto.iter().rev().take_while(|b| **b != b'\n').count() + 1;
+            Error::from(ParseError::at(&name, line, column, "the file is not UTF-8 text", "save the chart as plain text"))
+        })?;
+        Self::parse(&text, &name)
+    }
+
+    /// Parses a chart; `source` names it in error messages.
+    pub fn parse(text: &str, source: &str) -> Result<Self> {
+        let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+        if first.trim_start().starts_with("type ") {
+            parse_moving_ai(text, source)
+        } else {
+            parse_text(text, source)
+        }
+    }
+
+    /// The cell's start or goal given explicitly (Moving AI maps, `--start`/`--goal`): checks
+    /// that it is on the chart and free.
+    pub fn check_free(&self, cell: Cell, what: &str) -> Result<()> {
+        if cell.0 >= self.height || cell.1 >= self.width {
+            return Err(Error::invalid(
+                format!(
+                    "{}: the {what} (row {}, column {}) is off the {}x{} chart",
+                    self.source, cell.0, cell.1, self.height, self.width
+                ),
+                format!("give a row below {} and a column below {}", self.height, self.width),
+            ));
+        }
+        if self.is_blocked(cell) {
+            return Err(Error::invalid(
+                format!("{}: the {what} (row {}, column {}) is on an obstacle", self.source, cell.0, cell.1),
+                "choose a free-water cell",
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn parse_text(text: &str, source: &str) -> Result<GridMap> {
+    const HELP: &str = "a chart uses '.' free water, '#' obstacle (reef), 'S' start, 'G' goal";
+    let mut blocked = Vec::new();
+    let mut width: Option<(usize, usize)> = None; // (width, line of the first row)
+    let mut height = 0;
+    let mut start: Option<(Cell, (usize, usize))> = None;
+    let mut goal: Option<(Cell, (usize, usize))> = None;
+    for (index, raw) in text.split('\n').enumerate() {
+        let line_no = index + 1;
+        let line = raw.strip_suffix('\r').unwrap_or(raw);
+        if line.trim().is_empty() || line.starts_with(';') {
+            continue;
+        }
+        let mut len = 0;
+        for (col, ch) in line.chars().enumerate() {
+            if col >= MAX_SIDE {
+                return Err(ParseError::at(
+                    source,
+                    line_no,
+                    col + 1,
+                    format!("the row is wider than {MAX_SIDE} cells"),
+                    "a chart has at most 4096 columns; check that this is a chart file",
+                )
+                .into());
+            }
+            let cell = (height, col);
+            let is_blocked = match ch {
+                '.' => false,
+                '#' => true,
+                'S' | 'G' => {
+                    let slot = if ch == 'S' { &mut start } else { &mut goal };
+                    if let Some((_, (l, c))) = slot {
+                        let what = if ch == 'S' { "start" } else { "goal" };
+                        return Err(ParseError::at(
+                            source,
+                            line_no,
+                            col + 1,
+                            format!("a second {what} '{ch}' (the first is at {l}:{c})"),
+                            format!("a chart has exactly one {what}; make one of them '.'"),
+                        )
+                        .into());
+                    }
+                    *slot = Some((cell, (line_no, col + 1)));
+                    false
+                }
+                other => {
+                    return Err(ParseError::at(
+                        source,
+                        line_no,
+                        col + 1,
+                        format!("unknown character {other:?}"),
+                        HELP,
+                    )
+                    .into());
+                }
+            };
+            blocked.push(is_blocked);
+            len += 1;
+        }
+        match width {
+            None => width = Some((len, line_no)),
+            Some((w, first)) if w != len => {
+                return Err(ParseError::at(
+                    source,
+                    line_no,
+                    len.min(w) + 1,
+                    format!("this row has {len} cells but the first row (line {first}) has {w}"),
+                    "all rows of a chart must have the same length",
+                )
+                .into());
+            }
+            Some(_) => {}
+        }
+        height += 1;
+        if height > MAX_SIDE {
+            return Err(ParseError::at(
+                source,
+                line_no,
+                1,
+                format!("the chart is taller than {MAX_SIDE} rows"),
+                "a chart has at most 4096 rows",
+            )
+            .into());
+        }
+    }
+    let Some((width, _)) = width else {
+        return Err(ParseError::file(source, "the chart has no rows", HELP).into());
+    };
+    let Some((start, start_at)) = start else {
+        return Err(ParseError::file(source, "the chart has no start 'S'", "mark the start cell with 'S'").into());
+    };
+    let Some((goal, goal_at)) = goal else {
+        return Err(ParseError::file(source, "the chart has no goal 'G'", "mark the goal cell with 'G'").into());
+    };
+    Ok(GridMap {
+        height,
+        width,
+        blocked,
+        start: Some(start),
+        goal: Some(goal),
+        source: source.to_string(),
+        start_at: Some(start_at),
+        goal_at: Some(goal_at),
+    })
+}
+
+/// The Moving AI benchmark format: `type octile`, `height H`, `width W`, `map`, then H rows
+/// of W characters. Passable: `.`, `G`, `S` (terrain there, not start and goal); blocked:
+/// everything else (`@`, `O`, `T`, `W`).
+fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
+    let mut lines = text.split('\n').enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
+    let mut header = |key: &str| -> Result<(usize, String)> {
+        for (no, line) in lines.by_ref() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let mut parts = line.split_whitespace();
+            if parts.next() != Some(key) {
+                return Err(ParseError::at(
+                    source,
+                    no,
+                    1,
+                    format!("expected the header line '{key} ...', found {:?}", truncate(line)),
+                    "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'",
+                )
+                .into());
+            }
+            return Ok((no, parts.collect::<Vec<_>>().join(" ")));
+        }
+        Err(ParseError::file(source, format!("the header line '{key}' is missing"), "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'").into())
+    };
+    header("type")?;
+    let mut number = |key: &str| -> Result<usize> {
+        let (no, value) = header(key)?;
+        match value.parse::<usize>() {
+            Ok(n) if (1..=MAX_SIDE).contains(&n) => Ok(n),
+            _ => Err(ParseError::at(source, no, key.len() + 2, format!("{key} {value:?} is not a whole number from 1 to {MAX_SIDE}"), format!("write '{key} N'")).into()),
+        }
+    };
+    let height = number("height")?;
+    let width = number("width")?;
+    header("map")?;
+    let mut blocked = Vec::with_capacity(height * width);
+    let mut rows = 0;
+    let mut last_line = 0;
+    for (no, line) in lines {
+        last_line = no;
+        if rows == height {
+            if line.trim().is_empty() {
+                continue;
+            }
+            return Err(ParseError::at(source, no, 1, format!("more than the {height} rows the header declares"), "fix 'height' or remove the extra rows").into());
+        }
+        let cells: Vec<char> = line.chars().take(width + 1).collect();
+        if cells.len() != width {
+            return Err(ParseError::at(
+                source,
+                no,
+                cells.len().min(width) + 1,
+                format!("row {} has {} cells but the header says width {width}", rows, if cells.len() > width { format!("more than {width}") } else { cells.len().to_string() }),
+                "every row must have exactly 'width' characters",
+            )
+            .into());
+        }
+        blocked.extend(cells.iter().map(|c| !matches!(c, '.' | 'G' | 'S')));
+        rows += 1;
+    }
+    if rows < height {
+        return Err(ParseError::at(source, last_line.max(1), 1, format!("the map has {rows} rows but the header says height {height}"), "add the missing rows or fix 'height'").into());
+    }
+    Ok(GridMap {
+        height,
+        width,
+        blocked,
+        start: None,
+        goal: None,
+        source: source.to_string(),
+        start_at: None,
+        goal_at: None,
+    })
+}
+
+fn truncate(line: &str) -> String {
+    line.chars().take(40).collect()
+}
+
+/// One problem of a Moving AI `.scen` file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub bucket: u32,
+    pub map: String,
+    pub width: usize,
+    pub height: usize,
+    /// `(row, column)`, converted from the file's `(x, y)`.
+    pub start: Cell,
+    pub goal: Cell,
+    /// Optimal length for 8-way moves (cost 1 straight, sqrt(2) diagonal, no corner cutting).
+    pub optimal_length: f64,
+    /// 1-based line in the file.
+    pub line: usize,
+}
+
+/// Parses a Moving AI `.scen` file: `version 1`, then 9 tab-separated fields a line.
+pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
+    const FIELDS: &str = "bucket, map, width, height, start x, start y, goal x, goal y, optimal length";
+    let mut out = Vec::new();
+    let mut seen_version = false;
+    for (index, raw) in text.split('\n').enumerate() {
+        let no = index + 1;
+        let line = raw.strip_suffix('\r').unwrap_or(raw);
+        if line.trim().is_empty() {
+            continue;
+        }
+        if !seen_version {
+            seen_version = true;
+            if line.trim_start().starts_with("version") {
+                continue;
+            }
+        }
+        let fields: Vec<&str> = line.split('\t').collect();
+        if fields.len() != 9 {
+            return Err(ParseError::at(source, no, 1, format!("{} tab-separated fields, expected 9", fields.len()), format!("each line has: {FIELDS}")).into());
+        }
+        let column_of = |k: usize| fields[..k].iter().map(|f| f.chars().count() + 1).sum::<usize>() + 1;
+        let int = |k: usize, name: &str| -> Result<usize> {
+            fields[k].trim().parse::<usize>().map_err(|_| {
+                ParseError::at(source, no, column_of(k), format!("{name} {:?} is not a whole number", truncate(fields[k])), format!("each line has: {FIELDS}")).into()
+            })
+        };
+        let bucket = int(0, "bucket")? as u32;
+        let width = int(2, "width")?;
+        let height = int(3, "height")?;
+        let sx = int(4, "start x")?;
+        let sy = int(5, "start y")?;
+        let gx = int(6, "goal x")?;
+        let gy = int(7, "goal y")?;
+        let optimal_length = match fields[8].trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && v >= 0.0 => v,
+            _ => return Err(ParseError::at(source, no, column_of(8), format!("optimal length {:?} is not a non-negative number", truncate(fields[8])), format!("each line has: {FIELDS}")).into()),
+        };
+        out.push(Scenario {
+            bucket,
+            map: fields[1].to_string(),
+            width,
+            height,
+            start: (sy, sx),
+            goal: (gy, gx),
+            optimal_length,
+            line: no,
+        });
+    }
+    if out.is_empty() {
+        return Err(ParseError::file(source, "the scenario file has no problems", format!("after 'version 1', each line has: {FIELDS}")).into());
+    }
+    Ok(out)
+}

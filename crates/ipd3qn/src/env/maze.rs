@@ -1,0 +1,318 @@
+use std::sync::Arc;
+
+use rand::RngCore;
+use serde::{Deserialize, Serialize};
+
+use super::map::{Cell, GridMap};
+use super::{Env, Step, check_arity};
+use crate::error::{Error, Result};
+
+/// Which moves the vessel has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(try_from = "u8", into = "u8")]
+pub enum Connectivity {
+    /// Up, down, left, right: the paper's four actions.
+    #[default]
+    Four,
+    /// The four plus the diagonals; a diagonal may not cut the corner of an obstacle.
+    Eight,
+}
+
+impl TryFrom<u8> for Connectivity {
+    type Error = String;
+    fn try_from(v: u8) -> Result<Self, String> {
+        match v {
+            4 => Ok(Connectivity::Four),
+            8 => Ok(Connectivity::Eight),
+            other => Err(format!("connectivity {other} is not 4 or 8")),
+        }
+    }
+}
+
+impl From<Connectivity> for u8 {
+    fn from(c: Connectivity) -> u8 {
+        match c {
+            Connectivity::Four => 4,
+            Connectivity::Eight => 8,
+        }
+    }
+}
+
+/// Action `a` moves by `MOVES[a]` as `(d_row, d_col)`: up, down, left, right, then the
+/// diagonals up-left, up-right, down-left, down-right.
+const MOVES: [(isize, isize); 8] = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)];
+
+/// The eight neighbours for the `local` encoding, clockwise from north.
+const RING: [(isize, isize); 8] = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)];
+
+impl Connectivity {
+    pub fn num_actions(self) -> usize {
+        match self {
+            Connectivity::Four => 4,
+            Connectivity::Eight => 8,
+        }
+    }
+
+    /// The free cells one move away, with the move's cost, for path search. A diagonal needs
+    /// both cardinal cells beside it free (no corner cutting, as in the Moving AI benchmark).
+    pub fn neighbours(self, map: &GridMap, (r, c): Cell) -> impl Iterator<Item = (Cell, f64)> + '_ {
+        MOVES[..self.num_actions()].iter().filter_map(move |&(dr, dc)| {
+            let (nr, nc) = (r as isize + dr, c as isize + dc);
+            if !map.in_bounds(nr, nc) || map.is_blocked((nr as usize, nc as usize)) {
+                return None;
+            }
+            if dr != 0 && dc != 0 && (map.is_blocked(((r as isize + dr) as usize, c)) || map.is_blocked((r, (c as isize + dc) as usize))) {
+                return None;
+            }
+            let cost = if dr != 0 && dc != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
+            Some(((nr as usize, nc as usize), cost))
+        })
+    }
+}
+
+/// How the vessel's situation is given to the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    /// Row and column scaled to [0, 1]: the paper-style 2-dim input.
+    #[default]
+    Coords,
+    /// One input per cell, 1 where the vessel is.
+    Onehot,
+    /// Coords plus the 8 neighbours' obstacle flags (1 for a reef or the chart's edge),
+    /// clockwise from north: a USV's short-range sensing.
+    Local,
+}
+
+impl Encoding {
+    pub fn observation_dim(self, map: &GridMap) -> usize {
+        match self {
+            Encoding::Coords => 2,
+            Encoding::Onehot => map.height() * map.width(),
+            Encoding::Local => 10,
+        }
+    }
+}
+
+/// The maze's rewards; the paper's by default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MazeRewards {
+    pub goal: f64,
+    pub obstacle: f64,
+    pub step: f64,
+}
+
+impl Default for MazeRewards {
+    fn default() -> Self {
+        MazeRewards {
+            goal: 100.0,
+            obstacle: -10.0,
+            step: 0.0,
+        }
+    }
+}
+
+/// The paper's grid maze: the vessel starts at the start cell; reaching the goal pays
+/// `rewards.goal` and terminates, entering an obstacle (or cutting its corner diagonally)
+/// pays `rewards.obstacle` and terminates, any other move pays `rewards.step`. Moving off
+/// the chart leaves the vessel in place. The 250-step limit is a [`TimeLimit`](super::TimeLimit).
+#[derive(Debug, Clone)]
+pub struct Maze {
+    map: Arc<GridMap>,
+    start: Cell,
+    goal: Cell,
+    position: Cell,
+    connectivity: Connectivity,
+    encoding: Encoding,
+    rewards: MazeRewards,
+    observation: Vec<f32>,
+    episode_return: f64,
+}
+
+impl Maze {
+    /// Checks that start and goal are free and that the goal is reachable, so an impossible
+    /// chart is an error before any training, not 1000 wasted episodes.
+    pub fn new(
+        map: Arc<GridMap>,
+        start: Cell,
+        goal: Cell,
+        connectivity: Connectivity,
+        encoding: Encoding,
+        rewards: MazeRewards,
+    ) -> Result<Self> {
+        map.check_free(start, "start")?;
+        map.check_free(goal, "goal")?;
+        if start == goal {
+            return Err(Error::invalid(
+                format!("{}: the start and the goal are the same cell {start:?}", map.source),
+                "choose a goal other than the start",
+            ));
+        }
+        if super::shortest_path(&map, start, goal, connectivity).is_none() {
+            let at = map.goal_at.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default();
+            return Err(Error::invalid(
+                format!(
+                    "{}{at}: the goal (row {}, column {}) cannot be reached from the start (row {}, column {}) with {}-connected moves",
+                    map.source,
+                    goal.0,
+                    goal.1,
+                    start.0,
+                    start.1,
+                    u8::from(connectivity)
+                ),
+                "open a passage of free water ('.') between them, or move the start or goal",
+            ));
+        }
+        let mut maze = Maze {
+            observation: vec![0.0; encoding.observation_dim(&map)],
+            map,
+            start,
+            goal,
+            position: start,
+            connectivity,
+            encoding,
+            rewards,
+            episode_return: 0.0,
+        };
+        maze.encode();
+        Ok(maze)
+    }
+
+    pub fn map(&self) -> &GridMap {
+        &self.map
+    }
+
+    pub fn start(&self) -> Cell {
+        self.start
+    }
+
+    pub fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    pub fn position(&self) -> Cell {
+        self.position
+    }
+
+    pub fn connectivity(&self) -> Connectivity {
+        self.connectivity
+    }
+
+    pub fn encoding(&self) -> Encoding {
+        self.encoding
+    }
+
+    /// Puts the vessel at `cell` (for tracing, and for planning from another start).
+    pub fn set_position(&mut self, cell: Cell) -> Result<()> {
+        if cell.0 >= self.map.height() || cell.1 >= self.map.width() {
+            return Err(Error::invalid(
+                format!("position {cell:?} is off the {}x{} chart", self.map.height(), self.map.width()),
+                "give a row and column inside the chart",
+            ));
+        }
+        self.position = cell;
+        self.encode();
+        Ok(())
+    }
+
+    fn blocked_or_edge(&self, r: isize, c: isize) -> bool {
+        !self.map.in_bounds(r, c) || self.map.is_blocked((r as usize, c as usize))
+    }
+
+    fn encode(&mut self) {
+        let (r, c) = self.position;
+        let scale = |v: usize, n: usize| if n > 1 { v as f32 / (n - 1) as f32 } else { 0.0 };
+        match self.encoding {
+            Encoding::Coords | Encoding::Local => {
+                self.observation[0] = scale(r, self.map.height());
+                self.observation[1] = scale(c, self.map.width());
+                if self.encoding == Encoding::Local {
+                    for (k, (dr, dc)) in RING.iter().enumerate() {
+                        let flag = self.blocked_or_edge(r as isize + dr, c as isize + dc);
+                        self.observation[2 + k] = if flag { 1.0 } else { 0.0 };
+                    }
+                }
+            }
+            Encoding::Onehot => {
+                self.observation.fill(0.0);
+                self.observation[r * self.map.width() + c] = 1.0;
+            }
+        }
+    }
+}
+
+impl Env for Maze {
+    fn observation_dim(&self) -> usize {
+        self.observation.len()
+    }
+
+    fn num_actions(&self) -> usize {
+        self.connectivity.num_actions()
+    }
+
+    fn reset(&mut self, _rng: &mut dyn RngCore) -> &[f32] {
+        self.position = self.start;
+        self.episode_return = 0.0;
+        self.encode();
+        &self.observation
+    }
+
+    fn step(&mut self, action: usize) -> Step<'_> {
+        assert!(action < self.num_actions(), "maze action {action} is out of range 0..{}", self.num_actions());
+        let (dr, dc) = MOVES[action];
+        let (r, c) = (self.position.0 as isize, self.position.1 as isize);
+        let (nr, nc) = (r + dr, c + dc);
+        let (reward, terminated) = if !self.map.in_bounds(nr, nc) {
+            (self.rewards.step, false)
+        } else {
+            let next = (nr as usize, nc as usize);
+            let corner_cut = dr != 0 && dc != 0 && (self.blocked_or_edge(r + dr, c) || self.blocked_or_edge(r, c + dc));
+            if self.map.is_blocked(next) {
+                self.position = next;
+                (self.rewards.obstacle, true)
+            } else if corner_cut {
+                // The hull would scrape the reef's corner: a collision, the vessel stays.
+                (self.rewards.obstacle, true)
+            } else if next == self.goal {
+                self.position = next;
+                (self.rewards.goal, true)
+            } else {
+                self.position = next;
+                (self.rewards.step, false)
+            }
+        };
+        self.episode_return += reward;
+        self.encode();
+        Step {
+            observation: &self.observation,
+            reward,
+            terminated,
+            truncated: false,
+        }
+    }
+
+    fn observation(&self) -> &[f32] {
+        &self.observation
+    }
+
+    /// The episode return (the paper reads the maze's convergence from it).
+    fn score(&self) -> f64 {
+        self.episode_return
+    }
+
+    fn state(&self) -> Vec<f64> {
+        vec![self.position.0 as f64, self.position.1 as f64]
+    }
+
+    fn set_state(&mut self, state: &[f64]) -> Result<()> {
+        check_arity("the maze", state, 2)?;
+        if state.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
+            return Err(Error::invalid(
+                format!("maze state {state:?} is not a cell"),
+                "give a row and a column as whole numbers",
+            ));
+        }
+        self.set_position((state[0] as usize, state[1] as usize))
+    }
+}

@@ -1,0 +1,117 @@
+//! Typed errors of the library.
+//!
+//! Every error that comes from what a user wrote (a map, a config, a flag value) says what is
+//! wrong, where (file:line:column where there is a file), and how to fix it, so the binary
+//! can print it as it is and exit with code 2.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// A problem at a place in a text file (a map, a scenario, a config).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseError {
+    /// The file, as the user named it.
+    pub path: String,
+    /// 1-based line and column, where the problem has a position.
+    pub position: Option<(usize, usize)>,
+    /// What is wrong.
+    pub message: String,
+    /// How to fix it.
+    pub help: String,
+}
+
+impl ParseError {
+    pub fn at(
+        path: impl Into<String>,
+        line: usize,
+        column: usize,
+        message: impl Into<String>,
+        help: impl Into<String>,
+    ) -> Self {
+        ParseError {
+            path: path.into(),
+            position: Some((line, column)),
+            message: message.into(),
+            help: help.into(),
+        }
+    }
+
+    pub fn file(path: impl Into<String>, message: impl Into<String>, help: impl Into<String>) -> Self {
+        ParseError {
+            path: path.into(),
+            position: None,
+            message: message.into(),
+            help: help.into(),
+        }
+    }
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.position {
+            Some((line, column)) => write!(f, "{}:{}:{}: {}", self.path, line, column, self.message)?,
+            None => write!(f, "{}: {}", self.path, self.message)?,
+        }
+        if !self.help.is_empty() {
+            write!(f, "\n  help: {}", self.help)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// The library's error type.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file the user gave does not parse or does not make sense.
+    #[error("{0}")]
+    Parse(#[from] ParseError),
+
+    /// A value the user gave (a flag, a config value, an action) is out of range.
+    #[error("{what}\n  help: {help}")]
+    Invalid { what: String, help: String },
+
+    /// A file could not be read or written.
+    #[error("{}: {action}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// Training diverged: a loss or Q-value became NaN or infinite.
+    #[error("run {run}: the TD loss became {value} at episode {episode}, step {step}; training diverged\n  help: lower agent.lr, enable agent.grad_clip, or use agent.loss = \"huber\"")]
+    Divergence {
+        run: String,
+        episode: usize,
+        step: u64,
+        value: f64,
+    },
+}
+
+impl Error {
+    pub fn invalid(what: impl Into<String>, help: impl Into<String>) -> Self {
+        Error::Invalid {
+            what: what.into(),
+            help: help.into(),
+        }
+    }
+
+    pub fn io(path: impl Into<PathBuf>, action: &'static str, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            action,
+            source,
+        }
+    }
+
+    /// True when the error comes from what the user gave (exit code 2), false when a run
+    /// itself failed (exit code 1).
+    pub fn is_input_error(&self) -> bool {
+        !matches!(self, Error::Divergence { .. })
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
