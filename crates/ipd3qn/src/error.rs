@@ -82,7 +82,9 @@ pub enum Error {
     },
 
     /// Training diverged: a loss or Q-value became NaN or infinite.
-    #[error("run {run}: the TD loss became {value} at episode {episode}, step {step}; training diverged\n  help: lower agent.lr, enable agent.grad_clip, or use agent.loss = \"huber\"")]
+    #[error(
+        "run {run}: the TD loss became {value} at episode {episode}, step {step}; training diverged\n  help: lower agent.lr, enable agent.grad_clip, or use agent.loss = \"huber\""
+    )]
     Divergence {
         run: String,
         episode: usize,

@@ -102,6 +102,8 @@ impl Env for CartPole {
 
         let [x, _, theta, _] = self.state;
         let threshold = Self::theta_threshold_radians();
+        // Strict comparisons, written as in the source so the boundary cases read the same.
+        #[allow(clippy::manual_range_contains)]
         let terminated = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -threshold || theta > threshold;
         let reward = match self.reward_scheme {
             RewardScheme::Gymnasium => 1.0,

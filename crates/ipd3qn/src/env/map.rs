@@ -58,7 +58,10 @@ impl GridMap {
         if meta.len() > (MAX_SIDE * (MAX_SIDE + 2) + 4096) as u64 {
             return Err(ParseError::file(
                 &name,
-                format!("the file is {} bytes, too large for a chart of at most {MAX_SIDE}x{MAX_SIDE} cells", meta.len()),
+                format!(
+                    "the file is {} bytes, too large for a chart of at most {MAX_SIDE}x{MAX_SIDE} cells",
+                    meta.len()
+                ),
                 "give a chart file: one row of cells per line",
             )
             .into());
@@ -68,7 +71,13 @@ impl GridMap {
             let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
             let line = upto.iter().filter(|b| **b == b'\n').count() + 1;
             let column = upto.iter().rev().take_while(|b| **b != b'\n').count() + 1;
-            Error::from(ParseError::at(&name, line, column, "the file is not UTF-8 text", "save the chart as plain text"))
+            Error::from(ParseError::at(
+                &name,
+                line,
+                column,
+                "the file is not UTF-8 text",
+                "save the chart as plain text",
+            ))
         })?;
         Self::parse(&text, &name)
     }
@@ -97,7 +106,10 @@ impl GridMap {
         }
         if self.is_blocked(cell) {
             return Err(Error::invalid(
-                format!("{}: the {what} (row {}, column {}) is on an obstacle", self.source, cell.0, cell.1),
+                format!(
+                    "{}: the {what} (row {}, column {}) is on an obstacle",
+                    self.source, cell.0, cell.1
+                ),
                 "choose a free-water cell",
             ));
         }
@@ -151,14 +163,9 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
                     false
                 }
                 other => {
-                    return Err(ParseError::at(
-                        source,
-                        line_no,
-                        col + 1,
-                        format!("unknown character {other:?}"),
-                        HELP,
-                    )
-                    .into());
+                    return Err(
+                        ParseError::at(source, line_no, col + 1, format!("unknown character {other:?}"), HELP).into(),
+                    );
                 }
             };
             blocked.push(is_blocked);
@@ -215,7 +222,10 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
 /// of W characters. Passable: `.`, `G`, `S` (terrain there, not start and goal); blocked:
 /// everything else (`@`, `O`, `T`, `W`).
 fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
-    let mut lines = text.split('\n').enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
+    let mut lines = text
+        .split('\n')
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
     let mut header = |key: &str| -> Result<(usize, String)> {
         for (no, line) in lines.by_ref() {
             if line.trim().is_empty() {
@@ -234,14 +244,26 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
             }
             return Ok((no, parts.collect::<Vec<_>>().join(" ")));
         }
-        Err(ParseError::file(source, format!("the header line '{key}' is missing"), "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'").into())
+        Err(ParseError::file(
+            source,
+            format!("the header line '{key}' is missing"),
+            "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'",
+        )
+        .into())
     };
     header("type")?;
     let mut number = |key: &str| -> Result<usize> {
         let (no, value) = header(key)?;
         match value.parse::<usize>() {
             Ok(n) if (1..=MAX_SIDE).contains(&n) => Ok(n),
-            _ => Err(ParseError::at(source, no, key.len() + 2, format!("{key} {value:?} is not a whole number from 1 to {MAX_SIDE}"), format!("write '{key} N'")).into()),
+            _ => Err(ParseError::at(
+                source,
+                no,
+                key.len() + 2,
+                format!("{key} {value:?} is not a whole number from 1 to {MAX_SIDE}"),
+                format!("write '{key} N'"),
+            )
+            .into()),
         }
     };
     let height = number("height")?;
@@ -256,7 +278,14 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
             if line.trim().is_empty() {
                 continue;
             }
-            return Err(ParseError::at(source, no, 1, format!("more than the {height} rows the header declares"), "fix 'height' or remove the extra rows").into());
+            return Err(ParseError::at(
+                source,
+                no,
+                1,
+                format!("more than the {height} rows the header declares"),
+                "fix 'height' or remove the extra rows",
+            )
+            .into());
         }
         let cells: Vec<char> = line.chars().take(width + 1).collect();
         if cells.len() != width {
@@ -264,7 +293,15 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
                 source,
                 no,
                 cells.len().min(width) + 1,
-                format!("row {} has {} cells but the header says width {width}", rows, if cells.len() > width { format!("more than {width}") } else { cells.len().to_string() }),
+                format!(
+                    "row {} has {} cells but the header says width {width}",
+                    rows,
+                    if cells.len() > width {
+                        format!("more than {width}")
+                    } else {
+                        cells.len().to_string()
+                    }
+                ),
                 "every row must have exactly 'width' characters",
             )
             .into());
@@ -273,7 +310,14 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
         rows += 1;
     }
     if rows < height {
-        return Err(ParseError::at(source, last_line.max(1), 1, format!("the map has {rows} rows but the header says height {height}"), "add the missing rows or fix 'height'").into());
+        return Err(ParseError::at(
+            source,
+            last_line.max(1),
+            1,
+            format!("the map has {rows} rows but the header says height {height}"),
+            "add the missing rows or fix 'height'",
+        )
+        .into());
     }
     Ok(GridMap {
         height,
@@ -326,12 +370,26 @@ pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
         }
         let fields: Vec<&str> = line.split('\t').collect();
         if fields.len() != 9 {
-            return Err(ParseError::at(source, no, 1, format!("{} tab-separated fields, expected 9", fields.len()), format!("each line has: {FIELDS}")).into());
+            return Err(ParseError::at(
+                source,
+                no,
+                1,
+                format!("{} tab-separated fields, expected 9", fields.len()),
+                format!("each line has: {FIELDS}"),
+            )
+            .into());
         }
         let column_of = |k: usize| fields[..k].iter().map(|f| f.chars().count() + 1).sum::<usize>() + 1;
         let int = |k: usize, name: &str| -> Result<usize> {
             fields[k].trim().parse::<usize>().map_err(|_| {
-                ParseError::at(source, no, column_of(k), format!("{name} {:?} is not a whole number", truncate(fields[k])), format!("each line has: {FIELDS}")).into()
+                ParseError::at(
+                    source,
+                    no,
+                    column_of(k),
+                    format!("{name} {:?} is not a whole number", truncate(fields[k])),
+                    format!("each line has: {FIELDS}"),
+                )
+                .into()
             })
         };
         let bucket = int(0, "bucket")? as u32;
@@ -343,7 +401,16 @@ pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
         let gy = int(7, "goal y")?;
         let optimal_length = match fields[8].trim().parse::<f64>() {
             Ok(v) if v.is_finite() && v >= 0.0 => v,
-            _ => return Err(ParseError::at(source, no, column_of(8), format!("optimal length {:?} is not a non-negative number", truncate(fields[8])), format!("each line has: {FIELDS}")).into()),
+            _ => {
+                return Err(ParseError::at(
+                    source,
+                    no,
+                    column_of(8),
+                    format!("optimal length {:?} is not a non-negative number", truncate(fields[8])),
+                    format!("each line has: {FIELDS}"),
+                )
+                .into());
+            }
         };
         out.push(Scenario {
             bucket,
@@ -357,7 +424,12 @@ pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
         });
     }
     if out.is_empty() {
-        return Err(ParseError::file(source, "the scenario file has no problems", format!("after 'version 1', each line has: {FIELDS}")).into());
+        return Err(ParseError::file(
+            source,
+            "the scenario file has no problems",
+            format!("after 'version 1', each line has: {FIELDS}"),
+        )
+        .into());
     }
     Ok(out)
 }

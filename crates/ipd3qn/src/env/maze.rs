@@ -61,10 +61,17 @@ impl Connectivity {
             if !map.in_bounds(nr, nc) || map.is_blocked((nr as usize, nc as usize)) {
                 return None;
             }
-            if dr != 0 && dc != 0 && (map.is_blocked(((r as isize + dr) as usize, c)) || map.is_blocked((r, (c as isize + dc) as usize))) {
+            if dr != 0
+                && dc != 0
+                && (map.is_blocked(((r as isize + dr) as usize, c)) || map.is_blocked((r, (c as isize + dc) as usize)))
+            {
                 return None;
             }
-            let cost = if dr != 0 && dc != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
+            let cost = if dr != 0 && dc != 0 {
+                std::f64::consts::SQRT_2
+            } else {
+                1.0
+            };
             Some(((nr as usize, nc as usize), cost))
         })
     }
@@ -207,7 +214,11 @@ impl Maze {
     pub fn set_position(&mut self, cell: Cell) -> Result<()> {
         if cell.0 >= self.map.height() || cell.1 >= self.map.width() {
             return Err(Error::invalid(
-                format!("position {cell:?} is off the {}x{} chart", self.map.height(), self.map.width()),
+                format!(
+                    "position {cell:?} is off the {}x{} chart",
+                    self.map.height(),
+                    self.map.width()
+                ),
                 "give a row and column inside the chart",
             ));
         }
@@ -259,7 +270,11 @@ impl Env for Maze {
     }
 
     fn step(&mut self, action: usize) -> Step<'_> {
-        assert!(action < self.num_actions(), "maze action {action} is out of range 0..{}", self.num_actions());
+        assert!(
+            action < self.num_actions(),
+            "maze action {action} is out of range 0..{}",
+            self.num_actions()
+        );
         let (dr, dc) = MOVES[action];
         let (r, c) = (self.position.0 as isize, self.position.1 as isize);
         let (nr, nc) = (r + dr, c + dc);

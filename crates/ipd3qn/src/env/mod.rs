@@ -32,7 +32,6 @@ use rand::RngCore;
 use crate::error::Result;
 
 /// What one call of [`Env::step`] returns.
-#[must_use]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step<'a> {
     /// The observation after the step.
@@ -61,7 +60,7 @@ pub trait Env: Send {
 
     /// Applies `action`. Panics if `action >= num_actions()`: callers validate actions that
     /// come from users (see the `trace` command).
-    #[must_use]
+    #[must_use = "the step says whether the episode terminated or was truncated"]
     fn step(&mut self, action: usize) -> Step<'_>;
 
     /// The current observation.
@@ -115,8 +114,8 @@ pub enum RewardScheme {
     Paper,
 }
 
-/// `Generator.uniform(low, high)` as numpy computes it from one raw u64: `low + (high - low)
-/// * ((u >> 11) * 2^-53)`. With [`seeding::NumpyPcg64`] as `rng` this reproduces Gymnasium's
+/// `Generator.uniform(low, high)` as numpy computes it from one raw u64:
+/// `low + (high - low) * ((u >> 11) * 2^-53)`. With [`seeding::NumpyPcg64`] as `rng` this reproduces Gymnasium's
 /// seeded resets bit for bit; with any other generator it is still the same formula.
 pub(crate) fn uniform(rng: &mut dyn RngCore, low: f64, high: f64) -> f64 {
     let unit = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
@@ -126,7 +125,10 @@ pub(crate) fn uniform(rng: &mut dyn RngCore, low: f64, high: f64) -> f64 {
 fn check_arity(name: &str, state: &[f64], expected: usize) -> Result<()> {
     if state.len() != expected {
         return Err(crate::Error::invalid(
-            format!("{name} has a state of {expected} values, but {} were given", state.len()),
+            format!(
+                "{name} has a state of {expected} values, but {} were given",
+                state.len()
+            ),
             format!("give exactly {expected} comma-separated numbers"),
         ));
     }

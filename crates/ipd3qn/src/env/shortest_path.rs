@@ -103,7 +103,11 @@ fn astar(map: &GridMap, start: Cell, goal: Cell) -> Option<ShortestPath> {
     let s = index(map, start);
     g[s] = 0.0;
     parent[s] = s;
-    open.push(Open { f: octile(start, goal), g: 0.0, cell: s });
+    open.push(Open {
+        f: octile(start, goal),
+        g: 0.0,
+        cell: s,
+    });
     while let Some(Open { g: cost, cell, .. }) = open.pop() {
         if closed[cell] {
             continue;
@@ -122,7 +126,11 @@ fn astar(map: &GridMap, start: Cell, goal: Cell) -> Option<ShortestPath> {
             if !closed[i] && ng < g[i] {
                 g[i] = ng;
                 parent[i] = cell;
-                open.push(Open { f: ng + octile(next, goal), g: ng, cell: i });
+                open.push(Open {
+                    f: ng + octile(next, goal),
+                    g: ng,
+                    cell: i,
+                });
             }
         }
     }

@@ -156,11 +156,17 @@ impl EnvConfig {
         let mut start = map.start;
         let mut goal = map.goal;
         if let Some(scen) = &self.scen {
-            let text = std::fs::read_to_string(scen).map_err(|e| Error::io(scen, "cannot read the scenario file", e))?;
+            let text =
+                std::fs::read_to_string(scen).map_err(|e| Error::io(scen, "cannot read the scenario file", e))?;
             let problems = parse_scenarios(&text, &scen.display().to_string())?;
             let p = problems.get(self.scen_index).ok_or_else(|| {
                 Error::invalid(
-                    format!("{}: scen_index {} but the file has {} problems", scen.display(), self.scen_index, problems.len()),
+                    format!(
+                        "{}: scen_index {} but the file has {} problems",
+                        scen.display(),
+                        self.scen_index,
+                        problems.len()
+                    ),
                     format!("give an index from 0 to {}", problems.len() - 1),
                 )
             })?;
@@ -209,7 +215,9 @@ pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
         return Err(Error::invalid("env.max_steps is 0", "give a step limit of at least 1"));
     }
     Ok(match config.name {
-        EnvName::CartPoleV0 | EnvName::CartPoleV1 => Box::new(TimeLimit::new(CartPole::new(RewardScheme::Gymnasium), limit)),
+        EnvName::CartPoleV0 | EnvName::CartPoleV1 => {
+            Box::new(TimeLimit::new(CartPole::new(RewardScheme::Gymnasium), limit))
+        }
         EnvName::CartPole => Box::new(TimeLimit::new(CartPole::new(RewardScheme::Paper), limit)),
         EnvName::MountainCarV0 => Box::new(TimeLimit::new(MountainCar::new(RewardScheme::Gymnasium), limit)),
         EnvName::MountainCar => Box::new(TimeLimit::new(MountainCar::new(RewardScheme::Paper), limit)),

@@ -1,0 +1,138 @@
+//! Flags shared by several commands.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use ipd3qn::env::{Connectivity, Encoding, EnvConfig, EnvName};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "ipd3qn",
+    version,
+    about = "Deep Q-learning path planning for unmanned surface vehicles (IPD3QN)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Replay actions from a given state and print one JSON object per step.
+    Trace(crate::commands::trace::TraceArgs),
+    /// The exact shortest path on a chart (BFS for 4-way, A* for 8-way moves).
+    ShortestPath(crate::commands::shortest_path::ShortestPathArgs),
+}
+
+/// Which environment, and for the maze which chart.
+#[derive(Debug, Clone, Args)]
+pub struct EnvArgs {
+    /// cartpole-v0, cartpole-v1, cartpole (the paper's), mountaincar-v0, mountaincar (the
+    /// paper's) or maze.
+    #[arg(long, value_parser = parse_env_name)]
+    pub env: EnvName,
+    /// The chart (maze): a text chart or a Moving AI `.map`; the default 8x8 chart if absent.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// A Moving AI `.scen` file whose problem gives start and goal.
+    #[arg(long)]
+    pub scen: Option<PathBuf>,
+    /// Which problem of --scen, 0-based.
+    #[arg(long, default_value_t = 0)]
+    pub scen_index: usize,
+    /// Start cell ROW,COL (overrides the chart's S).
+    #[arg(long, value_parser = parse_cell)]
+    pub start: Option<[usize; 2]>,
+    /// Goal cell ROW,COL (overrides the chart's G).
+    #[arg(long, value_parser = parse_cell)]
+    pub goal: Option<[usize; 2]>,
+    /// Maze moves: 4 (the paper's) or 8 (diagonals, no corner cutting).
+    #[arg(long, value_parser = parse_connectivity)]
+    pub connectivity: Option<Connectivity>,
+    /// Maze observation: coords, onehot or local.
+    #[arg(long, value_parser = parse_encoding)]
+    pub encoding: Option<Encoding>,
+    /// Step limit (the variant's own when absent).
+    #[arg(long)]
+    pub max_steps: Option<u32>,
+}
+
+impl EnvArgs {
+    /// Applies the flags that were given on top of `config`.
+    pub fn apply(&self, config: &mut EnvConfig) {
+        config.name = self.env;
+        if self.map.is_some() {
+            config.map = self.map.clone();
+        }
+        if self.scen.is_some() {
+            config.scen = self.scen.clone();
+            config.scen_index = self.scen_index;
+        }
+        if self.start.is_some() {
+            config.start = self.start;
+        }
+        if self.goal.is_some() {
+            config.goal = self.goal;
+        }
+        if let Some(c) = self.connectivity {
+            config.connectivity = c;
+        }
+        if let Some(e) = self.encoding {
+            config.encoding = e;
+        }
+        if self.max_steps.is_some() {
+            config.max_steps = self.max_steps;
+        }
+    }
+
+    pub fn to_config(&self) -> EnvConfig {
+        let mut config = EnvConfig::new(self.env);
+        self.apply(&mut config);
+        config
+    }
+}
+
+pub fn parse_env_name(s: &str) -> Result<EnvName, String> {
+    s.parse()
+}
+
+pub fn parse_cell(s: &str) -> Result<[usize; 2], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    match parts.as_slice() {
+        [r, c] => match (r.parse(), c.parse()) {
+            (Ok(r), Ok(c)) => Ok([r, c]),
+            _ => Err(format!(
+                "{s:?} is not a cell; write ROW,COL with whole numbers, e.g. 0,7"
+            )),
+        },
+        _ => Err(format!("{s:?} is not a cell; write ROW,COL, e.g. 0,7")),
+    }
+}
+
+pub fn parse_connectivity(s: &str) -> Result<Connectivity, String> {
+    s.parse::<u8>()
+        .map_err(|_| format!("{s:?} is not 4 or 8"))
+        .and_then(Connectivity::try_from)
+}
+
+pub fn parse_encoding(s: &str) -> Result<Encoding, String> {
+    match s {
+        "coords" => Ok(Encoding::Coords),
+        "onehot" => Ok(Encoding::Onehot),
+        "local" => Ok(Encoding::Local),
+        _ => Err(format!(
+            "unknown encoding {s:?}; the encodings are coords, onehot, local"
+        )),
+    }
+}
+
+/// A comma-separated list, each item parsed by `item`; `what` names an item in messages.
+pub fn parse_list<T>(s: &str, what: &str, item: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, String> {
+    if s.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    s.split(',')
+        .enumerate()
+        .map(|(i, v)| item(v.trim()).ok_or_else(|| format!("item {} ({:?}) is not {what}", i + 1, v.trim())))
+        .collect()
+}

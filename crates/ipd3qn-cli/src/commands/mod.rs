@@ -1,0 +1,13 @@
+use std::process::ExitCode;
+
+use crate::args::{Cli, Command};
+
+pub mod shortest_path;
+pub mod trace;
+
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Trace(args) => trace::run(args),
+        Command::ShortestPath(args) => shortest_path::run(args),
+    }
+}

@@ -1,0 +1,104 @@
+//! `ipd3qn shortest-path`: the exact optimal path on a chart, and a check of a Moving AI
+//! scenario file's optimal lengths.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use ipd3qn::env::{Connectivity, EnvConfig, EnvName, GridMap, parse_scenarios, shortest_path};
+use serde_json::json;
+
+use crate::args::{parse_cell, parse_connectivity};
+
+#[derive(Debug, Args)]
+pub struct ShortestPathArgs {
+    /// The chart: a text chart or a Moving AI `.map`.
+    #[arg(long)]
+    pub map: PathBuf,
+    /// 4 (BFS) or 8 (A*, octile distance, no corner cutting). Default: 4, or 8 with --scen,
+    /// whose optimal lengths are for 8-way moves.
+    #[arg(long, value_parser = parse_connectivity)]
+    pub connectivity: Option<Connectivity>,
+    /// Solve every problem of this Moving AI `.scen` file and compare with its optimal lengths.
+    #[arg(long)]
+    pub scen: Option<PathBuf>,
+    /// Start cell ROW,COL (overrides the chart's S).
+    #[arg(long, value_parser = parse_cell)]
+    pub start: Option<[usize; 2]>,
+    /// Goal cell ROW,COL (overrides the chart's G).
+    #[arg(long, value_parser = parse_cell)]
+    pub goal: Option<[usize; 2]>,
+}
+
+pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
+    if let Some(scen) = &args.scen {
+        let connectivity = args.connectivity.unwrap_or(Connectivity::Eight);
+        let map = GridMap::load(&args.map)?;
+        let text = std::fs::read_to_string(scen)
+            .with_context(|| format!("{}: cannot read the scenario file", scen.display()))?;
+        let problems = parse_scenarios(&text, &scen.display().to_string())?;
+        let (mut passed, mut failed) = (0, 0);
+        for p in &problems {
+            let reachable = p.start.0 < map.height()
+                && p.start.1 < map.width()
+                && p.goal.0 < map.height()
+                && p.goal.1 < map.width();
+            let found = if reachable {
+                shortest_path(&map, p.start, p.goal, connectivity)
+            } else {
+                None
+            };
+            match found {
+                Some(path) if (path.length - p.optimal_length).abs() < 1e-6 => passed += 1,
+                Some(path) => {
+                    failed += 1;
+                    eprintln!(
+                        "{}:{}: length {:.8}, the file says {:.8}",
+                        scen.display(),
+                        p.line,
+                        path.length,
+                        p.optimal_length
+                    );
+                }
+                None => {
+                    failed += 1;
+                    eprintln!(
+                        "{}:{}: no path found, the file says {:.8}",
+                        scen.display(),
+                        p.line,
+                        p.optimal_length
+                    );
+                }
+            }
+        }
+        println!("{passed} passed, {failed} failed");
+        return Ok(if failed == 0 {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        });
+    }
+
+    let mut config = EnvConfig::new(EnvName::Maze);
+    config.map = Some(args.map.clone());
+    config.start = args.start;
+    config.goal = args.goal;
+    let (map, start, goal) = config.load_map()?;
+    map.check_free(start, "start")?;
+    map.check_free(goal, "goal")?;
+    let connectivity = args.connectivity.unwrap_or_default();
+    let path = shortest_path(&map, start, goal, connectivity).ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: the goal {goal:?} cannot be reached from the start {start:?} with {}-connected moves\n  help: open a passage or move the start or goal",
+            map.source,
+            u8::from(connectivity)
+        )
+    })?;
+    let cells: Vec<[usize; 2]> = path.cells.iter().map(|&(r, c)| [r, c]).collect();
+    println!(
+        "{}",
+        json!({ "length": path.length, "moves": cells.len() - 1, "path": cells })
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,147 @@
+//! `ipd3qn trace`: replays actions and prints every step exactly, to check the physics
+//! against Gymnasium.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use anyhow::bail;
+use clap::Args;
+use ipd3qn::env::{self, Env, EnvName, seeding::NumpyPcg64};
+use serde::Serialize;
+
+use crate::args::{EnvArgs, parse_list};
+
+#[derive(Debug, Args)]
+pub struct TraceArgs {
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// The initial state, comma-separated (CartPole: x,x_dot,theta,theta_dot; MountainCar:
+    /// position,velocity; maze: row,col). Negative values work: --init=-0.01,0.2 or --init -0.01,0.2.
+    #[arg(long, allow_hyphen_values = true)]
+    pub init: Option<String>,
+    /// Reset as Gymnasium's `reset(seed=SEED)` does (numpy's PCG64 and SeedSequence, bit for
+    /// bit). With --init too, the state is overwritten after the seeded reset.
+    #[arg(long)]
+    pub seed: Option<u128>,
+    /// Gymnasium's reset option `low` (with --seed).
+    #[arg(long, allow_hyphen_values = true)]
+    pub reset_low: Option<f64>,
+    /// Gymnasium's reset option `high` (with --seed).
+    #[arg(long, allow_hyphen_values = true)]
+    pub reset_high: Option<f64>,
+    /// The actions, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    pub actions: String,
+}
+
+#[derive(Serialize)]
+struct TraceLine<'a> {
+    step: usize,
+    action: usize,
+    state: &'a [f64],
+    observation: Vec<f64>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+}
+
+pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
+    let config = args.env.to_config();
+    let mut env = match (config.name, args.reset_low, args.reset_high) {
+        (_, None, None) => env::make(&config)?,
+        (EnvName::Maze, _, _) => {
+            bail!("--reset-low and --reset-high are for CartPole and MountainCar\n  help: remove them")
+        }
+        (name, low, high) => {
+            let (dlow, dhigh) = if matches!(name, EnvName::MountainCar | EnvName::MountainCarV0) {
+                (-0.6, -0.4)
+            } else {
+                (-0.05, 0.05)
+            };
+            let (low, high) = (low.unwrap_or(dlow), high.unwrap_or(dhigh));
+            let scheme = if matches!(name, EnvName::CartPole | EnvName::MountainCar) {
+                env::RewardScheme::Paper
+            } else {
+                env::RewardScheme::Gymnasium
+            };
+            let limit = config.max_steps();
+            if matches!(name, EnvName::MountainCar | EnvName::MountainCarV0) {
+                Box::new(env::TimeLimit::new(
+                    env::MountainCar::new(scheme).with_reset_bounds(low, high),
+                    limit,
+                )) as Box<dyn Env>
+            } else {
+                Box::new(env::TimeLimit::new(
+                    env::CartPole::new(scheme).with_reset_bounds(low, high),
+                    limit,
+                ))
+            }
+        }
+    };
+    let actions =
+        parse_list(&args.actions, "an action (a whole number)", |v| v.parse::<usize>().ok()).map_err(|e| {
+            anyhow::anyhow!(
+                "--actions: {e}\n  help: write the actions as comma-separated whole numbers, e.g. --actions 0,1,1"
+            )
+        })?;
+    let n = env.num_actions();
+    if let Some((i, a)) = actions.iter().enumerate().find(|(_, a)| **a >= n) {
+        bail!(
+            "--actions: action {a} (item {}) is out of range; {} has actions 0 to {}\n  help: use actions from 0 to {}",
+            i + 1,
+            config.name,
+            n - 1,
+            n - 1
+        );
+    }
+
+    let mut rng = NumpyPcg64::from_seed(args.seed.unwrap_or(0));
+    let _ = env.reset(&mut rng);
+    match (&args.init, args.seed, config.name) {
+        (Some(init), _, _) => {
+            let values = parse_list(init, "a number", |v| v.parse::<f64>().ok()).map_err(|e| {
+                anyhow::anyhow!(
+                    "--init: {e}\n  help: write the state as comma-separated numbers, e.g. --init=-0.01,0.2,0.03,-0.1"
+                )
+            })?;
+            env.set_state(&values).map_err(|e| anyhow::anyhow!("--init: {e}"))?;
+        }
+        (None, Some(_), _) | (None, None, EnvName::Maze) => {}
+        (None, None, _) => bail!(
+            "give the initial state with --init or a Gymnasium reset seed with --seed\n  help: e.g. --init=0.01,0,-0.02,0 or --seed 42"
+        ),
+    }
+
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    for (t, &action) in actions.iter().enumerate() {
+        let step = env.step(action);
+        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+        // The f32 observation written as the f64 of that f32: exact when read as either type.
+        let observation = step.observation.iter().map(|&v| f64::from(v)).collect();
+        let state = env.state();
+        let line = TraceLine {
+            step: t + 1,
+            action,
+            state: &state,
+            observation,
+            reward,
+            terminated,
+            truncated,
+        };
+        serde_json::to_writer(&mut out, &line)?;
+        writeln!(out)?;
+        if terminated || truncated {
+            let left = actions.len() - t - 1;
+            if left > 0 {
+                eprintln!(
+                    "note: the episode ended at step {}; {left} later actions were not applied",
+                    t + 1
+                );
+            }
+            break;
+        }
+    }
+    out.flush()?;
+    Ok(ExitCode::SUCCESS)
+}

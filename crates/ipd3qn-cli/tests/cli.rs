@@ -1,0 +1,301 @@
+//! Runs the real `ipd3qn` binary: exit codes, messages, and the trace output's exactness.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ipd3qn(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ipd3qn"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap()
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn fixture(name: &str) -> String {
+    root()
+        .join("crates/ipd3qn/tests/fixtures")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Exit code 2, no panic, and a message that contains each of `needles`.
+fn assert_bad_input(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked") && !err.contains("RUST_BACKTRACE"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "expected {n:?} in: {err}");
+    }
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ipd3qn-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write_map(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn trace_reproduces_a_reference_trajectory_exactly() {
+    let data: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("cartpole_public.json")).unwrap()).unwrap();
+    for traj in data["trajectories"].as_array().unwrap() {
+        let env = match traj["env_id"].as_str().unwrap() {
+            "CartPole-v1" => "cartpole-v1",
+            _ => "cartpole-v0",
+        };
+        let init: Vec<String> = traj["states"][0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.to_string())
+            .collect();
+        let actions: Vec<String> = traj["actions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.to_string())
+            .collect();
+        let out = ipd3qn(&[
+            "trace",
+            "--env",
+            env,
+            "--init",
+            &init.join(","),
+            "--actions",
+            &actions.join(","),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(lines.len(), traj["length"].as_u64().unwrap() as usize);
+        for (t, line) in lines.iter().enumerate() {
+            assert_eq!(line["step"], t + 1);
+            assert_eq!(line["state"], traj["states"][t + 1], "step {}", t + 1);
+            assert_eq!(line["observation"], traj["obs"][t + 1], "step {}", t + 1);
+            assert_eq!(line["terminated"], traj["terminated"][t]);
+            assert_eq!(line["truncated"], traj["truncated"][t]);
+        }
+    }
+}
+
+#[test]
+fn trace_with_a_gymnasium_seed_reproduces_the_reset() {
+    let data: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("mountaincar_public.json")).unwrap()).unwrap();
+    let traj = &data["trajectories"][0];
+    assert!(traj["set_state"].is_null() && traj["reset_options"].is_null());
+    let seed = traj["seed_str"].as_str().unwrap();
+    let out = ipd3qn(&[
+        "trace",
+        "--env",
+        "mountaincar-v0",
+        "--seed",
+        seed,
+        "--actions",
+        &traj["actions"][0].to_string(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let line: serde_json::Value =
+        serde_json::from_str(String::from_utf8(out.stdout).unwrap().lines().next().unwrap()).unwrap();
+    assert_eq!(line["state"], traj["states"][1]);
+}
+
+#[test]
+fn trace_accepts_negative_initial_values_both_ways() {
+    let a = ipd3qn(&[
+        "trace",
+        "--env",
+        "mountaincar-v0",
+        "--init=-0.5,-0.01",
+        "--actions",
+        "0",
+    ]);
+    let b = ipd3qn(&[
+        "trace",
+        "--env",
+        "mountaincar-v0",
+        "--init",
+        "-0.5,-0.01",
+        "--actions",
+        "0",
+    ]);
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn trace_stops_after_the_terminating_step() {
+    let out = ipd3qn(&[
+        "trace",
+        "--env",
+        "cartpole-v1",
+        "--init",
+        "0,0,0.2094,1",
+        "--actions",
+        "0,0,0,0",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 1);
+    assert!(text.contains("\"terminated\":true"));
+}
+
+#[test]
+fn trace_bad_input() {
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "cartpole-v1", "--init", "0,0,0", "--actions", "0"]),
+        &["4 values", "3 were given"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "cartpole-v1", "--init", "0,0,0,0", "--actions", "0,2"]),
+        &["action 2 (item 2) is out of range", "0 to 1"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "cartpole-v1", "--init", "0,0,0,0", "--actions", "0,x"]),
+        &["item 2 (\"x\")"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "cartpole-v1", "--init", "0,a,0,0", "--actions", "0"]),
+        &["--init", "item 2"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "pendulum", "--actions", "0"]),
+        &["unknown environment \"pendulum\"", "cartpole-v1"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "cartpole-v1", "--actions", "0"]),
+        &["--init", "--seed"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "trace",
+            "--env",
+            "cartpole",
+            "--init",
+            "0,0,0,0",
+            "--actions",
+            "0",
+            "--frobnicate",
+        ]),
+        &["--frobnicate"],
+    );
+}
+
+#[test]
+fn shortest_path_prints_json() {
+    let out = ipd3qn(&["shortest-path", "--map", "maps/default-8x8.txt"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["length"], 14.0);
+    assert_eq!(v["path"].as_array().unwrap().len(), 15);
+}
+
+#[test]
+fn shortest_path_checks_a_moving_ai_scenario_file() {
+    let out = ipd3qn(&[
+        "shortest-path",
+        "--map",
+        &fixture("random-32-32-20.map"),
+        "--scen",
+        &fixture("random-32-32-20-random-1.scen"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(String::from_utf8(out.stdout).unwrap().trim(), "409 passed, 0 failed");
+    // 4-way moves cannot match the 8-way optimal lengths: failures, exit code 1.
+    let four = ipd3qn(&[
+        "shortest-path",
+        "--map",
+        &fixture("random-32-32-20.map"),
+        "--scen",
+        &fixture("random-32-32-20-random-1.scen"),
+        "--connectivity",
+        "4",
+    ]);
+    assert_eq!(four.status.code(), Some(1));
+    assert!(String::from_utf8(four.stdout).unwrap().trim().ends_with(" failed"));
+}
+
+#[test]
+fn bad_maps_are_clear_errors() {
+    let dir = temp_dir("maps");
+    let cases: Vec<(String, Vec<&str>)> = vec![
+        (
+            write_map(&dir, "nostart.txt", "...\n..G\n"),
+            vec!["nostart.txt: the chart has no start 'S'"],
+        ),
+        (
+            write_map(&dir, "twogoals.txt", "S.G\n..G\n"),
+            vec!["twogoals.txt:2:3: a second goal", "exactly one goal"],
+        ),
+        (
+            write_map(&dir, "ragged.txt", "S..\n.\n..G\n"),
+            vec!["ragged.txt:2:2: this row has 1 cells", "same length"],
+        ),
+        (
+            write_map(&dir, "unknown.txt", "S..\n.*.\n..G\n"),
+            vec!["unknown.txt:2:2: unknown character '*'"],
+        ),
+        (
+            write_map(&dir, "walled.txt", "S#.\n##.\n..G\n"),
+            vec!["walled.txt:3:3: the goal", "cannot be reached"],
+        ),
+        (
+            write_map(&dir, "empty.txt", ""),
+            vec!["empty.txt: the chart has no rows"],
+        ),
+        (
+            dir.join("missing.txt").display().to_string(),
+            vec!["missing.txt: cannot read the map"],
+        ),
+    ];
+    for (map, needles) in &cases {
+        assert_bad_input(
+            &ipd3qn(&["trace", "--env", "maze", "--map", map, "--actions", "0"]),
+            needles,
+        );
+    }
+    for (map, needles) in &cases[..4] {
+        assert_bad_input(&ipd3qn(&["shortest-path", "--map", map]), needles);
+    }
+}
+
+#[test]
+fn a_100_mb_line_is_refused_quickly_and_clearly() {
+    let dir = temp_dir("huge");
+    let path = dir.join("huge.txt");
+    let mut text = String::from("S");
+    text.push_str(&".".repeat(100 * 1024 * 1024));
+    text.push_str("G\n");
+    std::fs::write(&path, text).unwrap();
+    let out = ipd3qn(&[
+        "trace",
+        "--env",
+        "maze",
+        "--map",
+        &path.display().to_string(),
+        "--actions",
+        "0",
+    ]);
+    assert_bad_input(&out, &["huge.txt", "too large"]);
+    assert!(stderr(&out).len() < 1000, "the message must not echo the line");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

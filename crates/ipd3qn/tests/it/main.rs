@@ -1,0 +1,4 @@
+//! The library's integration tests, as one binary.
+
+mod maze;
+mod parity;

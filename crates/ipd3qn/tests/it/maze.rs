@@ -1,0 +1,177 @@
+//! The grid maze, its charts and shortest paths.
+
+use std::sync::Arc;
+
+use ipd3qn::env::{
+    self, Connectivity, Encoding, Env, EnvConfig, EnvName, GridMap, Maze, MazeRewards, parse_scenarios, shortest_path,
+};
+use rand::SeedableRng;
+
+fn fixture(name: &str) -> std::path::PathBuf {
+    format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR")).into()
+}
+
+fn maze(rows: &[&str], connectivity: Connectivity, encoding: Encoding) -> Maze {
+    let map = GridMap::from_rows(rows).unwrap();
+    let (s, g) = (map.start.unwrap(), map.goal.unwrap());
+    Maze::new(Arc::new(map), s, g, connectivity, encoding, MazeRewards::default()).unwrap()
+}
+
+fn rng() -> rand_chacha::ChaCha8Rng {
+    rand_chacha::ChaCha8Rng::seed_from_u64(0)
+}
+
+#[test]
+fn rewards_termination_and_off_map_moves() {
+    let mut m = maze(&["S.#", "..G"], Connectivity::Four, Encoding::Coords);
+    let _ = m.reset(&mut rng());
+    // Up from the top row: off the chart, the vessel stays, no reward, no termination.
+    let s = m.step(0);
+    assert_eq!((s.reward, s.terminated), (0.0, false));
+    assert_eq!(m.position(), (0, 0));
+    let s = m.step(3); // right to (0,1)
+    assert_eq!((s.reward, s.terminated), (0.0, false));
+    let s = m.step(3); // right into the reef at (0,2)
+    assert_eq!((s.reward, s.terminated, s.truncated), (-10.0, true, false));
+    assert_eq!(m.score(), -10.0);
+    let _ = m.reset(&mut rng());
+    let _ = m.step(1); // down to (1,0)
+    let _ = m.step(3); // (1,1)
+    let s = m.step(3); // goal
+    assert_eq!((s.reward, s.terminated), (100.0, true));
+    assert_eq!(m.score(), 100.0);
+}
+
+#[test]
+fn the_paper_step_limit_truncates_at_250() {
+    let mut env = env::make(&EnvConfig::new(EnvName::Maze)).unwrap();
+    let _ = env.reset(&mut rng());
+    for t in 1..=250 {
+        let s = env.step(0); // up, off the chart from row 0: never terminates
+        assert!(!s.terminated);
+        assert_eq!(s.truncated, t == 250, "step {t}");
+    }
+}
+
+#[test]
+fn eight_way_moves_do_not_cut_corners() {
+    let mut m = maze(&["S#", ".G"], Connectivity::Eight, Encoding::Coords);
+    assert_eq!(m.num_actions(), 8);
+    let _ = m.reset(&mut rng());
+    let s = m.step(7); // down-right past the reef's corner: a collision
+    assert_eq!((s.reward, s.terminated), (-10.0, true));
+    let mut open = maze(&["S.", ".G"], Connectivity::Eight, Encoding::Coords);
+    let _ = open.reset(&mut rng());
+    let s = open.step(7);
+    assert_eq!((s.reward, s.terminated), (100.0, true));
+}
+
+#[test]
+fn encodings() {
+    let rows = ["S..", ".#.", "..G"];
+    let mut c = maze(&rows, Connectivity::Four, Encoding::Coords);
+    assert_eq!(c.observation_dim(), 2);
+    let _ = c.reset(&mut rng());
+    let o = c.step(3).observation.to_vec(); // (0,1)
+    assert_eq!(o, vec![0.0, 0.5]);
+
+    let mut h = maze(&rows, Connectivity::Four, Encoding::Onehot);
+    assert_eq!(h.observation_dim(), 9);
+    let _ = h.reset(&mut rng());
+    let o = h.step(1).observation.to_vec(); // (1,0)
+    let mut want = vec![0.0; 9];
+    want[3] = 1.0;
+    assert_eq!(o, want);
+
+    let mut l = maze(&rows, Connectivity::Four, Encoding::Local);
+    assert_eq!(l.observation_dim(), 10);
+    let o = l.reset(&mut rng()).to_vec(); // (0,0): N, NE off-map; SE is the reef; SW, W, NW off-map
+    assert_eq!(o, vec![0.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0]);
+}
+
+#[test]
+fn default_charts_have_their_documented_shortest_paths() {
+    for (name, reefs, length) in [("default-8x8.txt", 12, 14.0), ("detour-8x8.txt", 22, 20.0)] {
+        let path = format!("{}/../../maps/{name}", env!("CARGO_MANIFEST_DIR"));
+        let map = GridMap::load(path.as_ref()).unwrap();
+        assert_eq!(map.obstacle_count(), reefs, "{name}");
+        let p = shortest_path(&map, map.start.unwrap(), map.goal.unwrap(), Connectivity::Four).unwrap();
+        assert_eq!(p.length, length, "{name}");
+        assert_eq!(p.cells.len(), length as usize + 1);
+        // Each move is one cardinal step onto free water.
+        for w in p.cells.windows(2) {
+            assert_eq!(w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1), 1);
+            assert!(!map.is_blocked(w[1]));
+        }
+    }
+}
+
+#[test]
+fn moving_ai_scenarios_all_409_optimal_lengths() {
+    let map = GridMap::load(&fixture("random-32-32-20.map")).unwrap();
+    assert_eq!((map.height(), map.width()), (32, 32));
+    let text = std::fs::read_to_string(fixture("random-32-32-20-random-1.scen")).unwrap();
+    let problems = parse_scenarios(&text, "scen").unwrap();
+    assert_eq!(problems.len(), 409);
+    for p in &problems {
+        let path = shortest_path(&map, p.start, p.goal, Connectivity::Eight)
+            .unwrap_or_else(|| panic!("line {}: no path", p.line));
+        assert!(
+            (path.length - p.optimal_length).abs() < 1e-6,
+            "line {}: {} vs {}",
+            p.line,
+            path.length,
+            p.optimal_length
+        );
+        // 4-way BFS is never shorter than the 8-way optimum.
+        let four = shortest_path(&map, p.start, p.goal, Connectivity::Four).unwrap();
+        assert!(four.length + 1e-9 >= path.length);
+    }
+}
+
+#[test]
+fn parse_errors_say_where() {
+    let cases: [(&str, &str); 6] = [
+        ("S..\n.x.\n..G", "<t>:2:2: unknown character 'x'"),
+        ("S..\n..\n..G", "<t>:2:3: this row has 2 cells"),
+        ("S..\n...\nG.G", "<t>:3:3: a second goal 'G' (the first is at 3:1)"),
+        ("...\n..G", "<t>: the chart has no start 'S'"),
+        ("", "<t>: the chart has no rows"),
+        ("; only a comment\n\n", "<t>: the chart has no rows"),
+    ];
+    for (text, want) in cases {
+        let err = GridMap::parse(text, "<t>").unwrap_err().to_string();
+        assert!(err.starts_with(want), "{text:?}: got {err:?}");
+        assert!(err.contains("help:"), "{err}");
+    }
+    // Blank lines and comments are skipped, and line numbers still count them.
+    let err = GridMap::parse("; chart\n\nS.\n.?G", "<t>").unwrap_err().to_string();
+    assert!(err.starts_with("<t>:4:2:"), "{err}");
+}
+
+#[test]
+fn moving_ai_header_errors() {
+    let err = GridMap::parse("type octile\nheight 2\nwidth 3\nmap\n...\n..", "m")
+        .unwrap_err()
+        .to_string();
+    assert!(err.starts_with("m:6:3: row 1 has 2 cells"), "{err}");
+    let err = GridMap::parse("type octile\nheight x\nwidth 3\nmap\n", "m")
+        .unwrap_err()
+        .to_string();
+    assert!(err.starts_with("m:2:"), "{err}");
+}
+
+#[test]
+fn an_unreachable_goal_is_an_error_before_training() {
+    let map = GridMap::from_rows(&["S#.", "##.", "..G"]).unwrap();
+    let err = Maze::new(
+        Arc::new(map),
+        (0, 0),
+        (2, 2),
+        Connectivity::Four,
+        Encoding::Coords,
+        MazeRewards::default(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("cannot be reached"), "{err}");
+}
