@@ -23,5 +23,6 @@
 
 pub mod env;
 pub mod error;
+pub mod nn;
 
 pub use error::{Error, ParseError, Result};

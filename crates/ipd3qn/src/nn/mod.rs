@@ -1,0 +1,326 @@
+//! The Q-network, written by hand for tiny nets: an MLP with ReLU hidden layers and either a
+//! plain linear head or the dueling head `Q = V + (A - mean(A))` (Eq. 10).
+//!
+//! Why by hand: measured on this machine, one Double-DQN update of the 4-20-2 net at batch 32
+//! takes about 4.5 us in tight Rust against about 46 us in candle on one thread; at these sizes
+//! a framework's per-op dispatch is the whole cost. Parameters live in one flat `Vec<f32>`
+//! (weights stored input-major, `w[i * out + o]`, so the inner loop runs over contiguous
+//! outputs and vectorizes), which makes the soft update (Eq. 15), the optimizers and
+//! save/load single loops over one slice. Forward and backward write into a preallocated
+//! [`Workspace`]: no allocation per step.
+
+mod io;
+mod optimizer;
+
+pub use io::{load_safetensors, save_safetensors};
+pub use optimizer::{Optimizer, OptimizerConfig, clip_grad_norm};
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// The shape of a Q-network.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NetSpec {
+    pub input: usize,
+    pub hidden: Vec<usize>,
+    pub outputs: usize,
+    pub dueling: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Layer {
+    input: usize,
+    output: usize,
+    w: usize,
+    b: usize,
+}
+
+impl Layer {
+    fn weights<'a>(&self, params: &'a [f32]) -> &'a [f32] {
+        &params[self.w..self.w + self.input * self.output]
+    }
+    fn bias<'a>(&self, params: &'a [f32]) -> &'a [f32] {
+        &params[self.b..self.b + self.output]
+    }
+}
+
+/// The layer structure of a [`NetSpec`]: where each layer's weights sit in the flat parameter
+/// vector. The parameters themselves are held by the caller (online and target nets share one
+/// `QNetwork`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct QNetwork {
+    spec: NetSpec,
+    trunk: Vec<Layer>,
+    /// The plain head, or the advantage stream of the dueling head.
+    head: Layer,
+    /// The value stream of the dueling head.
+    value: Option<Layer>,
+    num_params: usize,
+}
+
+impl QNetwork {
+    pub fn new(spec: NetSpec) -> Self {
+        let mut offset = 0;
+        let mut layer = |input: usize, output: usize| {
+            let l = Layer {
+                input,
+                output,
+                w: offset,
+                b: offset + input * output,
+            };
+            offset += input * output + output;
+            l
+        };
+        let mut trunk = Vec::new();
+        let mut width = spec.input;
+        for &h in &spec.hidden {
+            trunk.push(layer(width, h));
+            width = h;
+        }
+        let value = spec.dueling.then(|| layer(width, 1));
+        let head = layer(width, spec.outputs);
+        QNetwork {
+            trunk,
+            head,
+            value,
+            num_params: offset,
+            spec,
+        }
+    }
+
+    pub fn spec(&self) -> &NetSpec {
+        &self.spec
+    }
+
+    pub fn num_params(&self) -> usize {
+        self.num_params
+    }
+
+    pub fn num_actions(&self) -> usize {
+        self.spec.outputs
+    }
+
+    /// The named tensors in parameter order: `(name, offset, shape)`, shapes `[in, out]` for
+    /// weights and `[out]` for biases.
+    pub fn tensors(&self) -> Vec<(String, usize, Vec<usize>)> {
+        let mut out = Vec::new();
+        let mut push = |name: String, l: &Layer| {
+            out.push((format!("{name}.weight"), l.w, vec![l.input, l.output]));
+            out.push((format!("{name}.bias"), l.b, vec![l.output]));
+        };
+        for (k, l) in self.trunk.iter().enumerate() {
+            push(format!("hidden.{k}"), l);
+        }
+        if let Some(v) = &self.value {
+            push("value".into(), v);
+            push("advantage".into(), &self.head);
+        } else {
+            push("q".into(), &self.head);
+        }
+        out.sort_by_key(|t| t.1);
+        out
+    }
+
+    /// Fresh parameters, PyTorch's `nn.Linear` default: weights and biases uniform in
+    /// `±1/sqrt(fan_in)`.
+    pub fn init_params(&self, rng: &mut impl Rng) -> Vec<f32> {
+        let mut params = vec![0.0; self.num_params];
+        let layers = self.trunk.iter().chain(self.value.iter()).chain(std::iter::once(&self.head));
+        for l in layers {
+            let bound = 1.0 / (l.input as f32).sqrt();
+            for p in &mut params[l.w..l.b + l.output] {
+                *p = rng.random_range(-bound..bound);
+            }
+        }
+        params
+    }
+
+    /// A workspace for batches of up to `max_batch` observations.
+    pub fn workspace(&self, max_batch: usize) -> Workspace {
+        Workspace {
+            max_batch,
+            hidden: self.trunk.iter().map(|l| vec![0.0; max_batch * l.output]).collect(),
+            d_hidden: self.trunk.iter().map(|l| vec![0.0; max_batch * l.output]).collect(),
+            value: vec![0.0; max_batch],
+            d_value: vec![0.0; max_batch],
+            advantage: vec![0.0; max_batch * self.spec.outputs],
+            d_head: vec![0.0; max_batch * self.spec.outputs],
+            q: vec![0.0; max_batch * self.spec.outputs],
+        }
+    }
+
+    /// Q-values of a batch (`x` is `batch` rows of `input` values); returns `batch` rows of
+    /// `outputs` values, and keeps the activations in `ws` for [`backward`](Self::backward).
+    pub fn forward<'w>(&self, params: &[f32], x: &[f32], batch: usize, ws: &'w mut Workspace) -> &'w [f32] {
+        assert!(batch <= ws.max_batch, "batch {batch} exceeds the workspace's {}", ws.max_batch);
+        assert_eq!(x.len(), batch * self.spec.input, "input size");
+        let n = self.spec.outputs;
+        for k in 0..self.trunk.len() {
+            let l = self.trunk[k];
+            let (before, rest) = ws.hidden.split_at_mut(k);
+            let input: &[f32] = if k == 0 { x } else { &before[k - 1][..batch * l.input] };
+            linear_forward(input, batch, &l, params, &mut rest[0][..batch * l.output], true);
+        }
+        let features: &[f32] = match ws.hidden.last() {
+            Some(h) => &h[..batch * self.head.input],
+            None => x,
+        };
+        match &self.value {
+            None => linear_forward(features, batch, &self.head, params, &mut ws.q[..batch * n], false),
+            Some(v) => {
+                linear_forward(features, batch, v, params, &mut ws.value[..batch], false);
+                linear_forward(features, batch, &self.head, params, &mut ws.advantage[..batch * n], false);
+                // Eq. (10): Q = V + (A - mean(A)).
+                for s in 0..batch {
+                    let a = &ws.advantage[s * n..(s + 1) * n];
+                    let mean = a.iter().sum::<f32>() / n as f32;
+                    let v = ws.value[s];
+                    for (q, &a) in ws.q[s * n..(s + 1) * n].iter_mut().zip(a) {
+                        *q = v + (a - mean);
+                    }
+                }
+            }
+        }
+        &ws.q[..batch * n]
+    }
+
+    /// Adds to `grads` the gradient of the loss whose derivative with respect to the Q-values
+    /// of the last [`forward`](Self::forward) on `x` is `d_q` (`batch` rows of `outputs`).
+    pub fn backward(&self, params: &[f32], x: &[f32], batch: usize, d_q: &[f32], ws: &mut Workspace, grads: &mut [f32]) {
+        let n = self.spec.outputs;
+        let depth = self.trunk.len();
+        let (features, d_features): (&[f32], Option<&mut Vec<f32>>) = match depth {
+            0 => (x, None),
+            _ => (&ws.hidden[depth - 1][..], Some(&mut ws.d_hidden[depth - 1])),
+        };
+        let mut d_features = d_features.map(|d| &mut d[..batch * self.head.input]);
+        match &self.value {
+            None => linear_backward(features, &d_q[..batch * n], batch, &self.head, params, grads, d_features.as_deref_mut(), false),
+            Some(v) => {
+                // Through Eq. (10): dV = sum_a dQ_a, dA_j = dQ_j - mean_a dQ_a.
+                for s in 0..batch {
+                    let dq = &d_q[s * n..(s + 1) * n];
+                    let sum: f32 = dq.iter().sum();
+                    ws.d_value[s] = sum;
+                    let mean = sum / n as f32;
+                    for (da, &g) in ws.d_head[s * n..(s + 1) * n].iter_mut().zip(dq) {
+                        *da = g - mean;
+                    }
+                }
+                linear_backward(features, &ws.d_value[..batch], batch, v, params, grads, d_features.as_deref_mut(), false);
+                linear_backward(features, &ws.d_head[..batch * n], batch, &self.head, params, grads, d_features.as_deref_mut(), true);
+            }
+        }
+        for k in (0..depth).rev() {
+            let l = self.trunk[k];
+            // ReLU: the gradient passes where the unit was active.
+            let (h, dh) = (&ws.hidden[k][..batch * l.output], &mut ws.d_hidden[k][..batch * l.output]);
+            for (d, &a) in dh.iter_mut().zip(h) {
+                if a <= 0.0 {
+                    *d = 0.0;
+                }
+            }
+            let (d_before, d_rest) = ws.d_hidden.split_at_mut(k);
+            let input: &[f32] = if k == 0 { x } else { &ws.hidden[k - 1][..batch * l.input] };
+            let d_input = if k == 0 { None } else { Some(&mut d_before[k - 1][..batch * l.input]) };
+            linear_backward(input, &d_rest[0][..batch * l.output], batch, &l, params, grads, d_input, false);
+        }
+    }
+}
+
+/// Preallocated activations and their gradients for one network and a maximum batch.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    max_batch: usize,
+    hidden: Vec<Vec<f32>>,
+    d_hidden: Vec<Vec<f32>>,
+    value: Vec<f32>,
+    d_value: Vec<f32>,
+    advantage: Vec<f32>,
+    d_head: Vec<f32>,
+    q: Vec<f32>,
+}
+
+/// `y = x W + b`, optionally followed by ReLU.
+fn linear_forward(x: &[f32], batch: usize, l: &Layer, params: &[f32], y: &mut [f32], relu: bool) {
+    let (w, b) = (l.weights(params), l.bias(params));
+    let (n_in, n_out) = (l.input, l.output);
+    for s in 0..batch {
+        let row = &mut y[s * n_out..(s + 1) * n_out];
+        row.copy_from_slice(b);
+        for (i, &xi) in x[s * n_in..(s + 1) * n_in].iter().enumerate() {
+            // One-hot and ReLU inputs are mostly zeros.
+            if xi != 0.0 {
+                for (r, &wi) in row.iter_mut().zip(&w[i * n_out..(i + 1) * n_out]) {
+                    *r += xi * wi;
+                }
+            }
+        }
+        if relu {
+            for r in row.iter_mut() {
+                *r = r.max(0.0);
+            }
+        }
+    }
+}
+
+/// Accumulates `dW += x^T dy`, `db += sum dy`, and writes (or adds, with `accumulate`)
+/// `dx = dy W^T`.
+#[allow(clippy::too_many_arguments)]
+fn linear_backward(
+    x: &[f32],
+    dy: &[f32],
+    batch: usize,
+    l: &Layer,
+    params: &[f32],
+    grads: &mut [f32],
+    dx: Option<&mut [f32]>,
+    accumulate: bool,
+) {
+    let (n_in, n_out) = (l.input, l.output);
+    {
+        let (dw_all, db_all) = grads[l.w..l.b + n_out].split_at_mut(n_in * n_out);
+        for s in 0..batch {
+            let dys = &dy[s * n_out..(s + 1) * n_out];
+            for (d, &g) in db_all.iter_mut().zip(dys) {
+                *d += g;
+            }
+            for (i, &xi) in x[s * n_in..(s + 1) * n_in].iter().enumerate() {
+                if xi != 0.0 {
+                    for (d, &g) in dw_all[i * n_out..(i + 1) * n_out].iter_mut().zip(dys) {
+                        *d += xi * g;
+                    }
+                }
+            }
+        }
+    }
+    if let Some(dx) = dx {
+        let w = l.weights(params);
+        for s in 0..batch {
+            let dys = &dy[s * n_out..(s + 1) * n_out];
+            for i in 0..n_in {
+                let wi = &w[i * n_out..(i + 1) * n_out];
+                let mut acc = 0.0;
+                for (&a, &b) in wi.iter().zip(dys) {
+                    acc += a * b;
+                }
+                let slot = &mut dx[s * n_in + i];
+                *slot = if accumulate { *slot + acc } else { acc };
+            }
+        }
+    }
+}
+
+/// Index of the largest value; the first one on ties.
+pub fn argmax(values: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate().skip(1) {
+        if v > values[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests;

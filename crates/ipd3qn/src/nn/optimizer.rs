@@ -1,0 +1,85 @@
+use serde::{Deserialize, Serialize};
+
+/// Which gradient-descent rule, with its constants.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum OptimizerConfig {
+    /// RMSProp with TensorFlow/Keras semantics (the paper used TensorFlow 2.4): `ms = rho *
+    /// ms + (1 - rho) * g^2`, `w -= lr * g / sqrt(ms + eps)`, `ms` starting at 0. Keras's
+    /// defaults: rho 0.9, eps 1e-7. (PyTorch differs: `alpha` 0.99 and `eps` outside the
+    /// square root.)
+    Rmsprop { rho: f64, eps: f64 },
+    /// Adam with bias correction (Kingma and Ba): `w -= lr * m_hat / (sqrt(v_hat) + eps)`.
+    Adam { beta1: f64, beta2: f64, eps: f64 },
+}
+
+impl Default for OptimizerConfig {
+    fn default() -> Self {
+        OptimizerConfig::Rmsprop { rho: 0.9, eps: 1e-7 }
+    }
+}
+
+/// The optimizer state for one flat parameter vector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Optimizer {
+    pub config: OptimizerConfig,
+    pub lr: f32,
+    /// RMSProp's mean square, or Adam's first moment.
+    pub m: Vec<f32>,
+    /// Adam's second moment (empty for RMSProp).
+    pub v: Vec<f32>,
+    pub t: u64,
+}
+
+impl Optimizer {
+    pub fn new(config: OptimizerConfig, lr: f32, num_params: usize) -> Self {
+        let v = match config {
+            OptimizerConfig::Adam { .. } => vec![0.0; num_params],
+            OptimizerConfig::Rmsprop { .. } => Vec::new(),
+        };
+        Optimizer {
+            config,
+            lr,
+            m: vec![0.0; num_params],
+            v,
+            t: 0,
+        }
+    }
+
+    /// One descent step on `params` from `grads`.
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
+        self.t += 1;
+        let lr = self.lr;
+        match self.config {
+            OptimizerConfig::Rmsprop { rho, eps } => {
+                let (rho, eps) = (rho as f32, eps as f32);
+                for ((p, ms), &g) in params.iter_mut().zip(&mut self.m).zip(grads) {
+                    *ms = rho * *ms + (1.0 - rho) * g * g;
+                    *p -= lr * g / (*ms + eps).sqrt();
+                }
+            }
+            OptimizerConfig::Adam { beta1, beta2, eps } => {
+                let (b1, b2, eps) = (beta1 as f32, beta2 as f32, eps as f32);
+                let c1 = 1.0 - b1.powi(self.t.min(i32::MAX as u64) as i32);
+                let c2 = 1.0 - b2.powi(self.t.min(i32::MAX as u64) as i32);
+                for (((p, m), v), &g) in params.iter_mut().zip(&mut self.m).zip(&mut self.v).zip(grads) {
+                    *m = b1 * *m + (1.0 - b1) * g;
+                    *v = b2 * *v + (1.0 - b2) * g * g;
+                    *p -= lr * (*m / c1) / ((*v / c2).sqrt() + eps);
+                }
+            }
+        }
+    }
+}
+
+/// Scales `grads` so that their L2 norm is at most `max_norm`; returns the norm before.
+pub fn clip_grad_norm(grads: &mut [f32], max_norm: f32) -> f32 {
+    let norm = grads.iter().map(|g| g * g).sum::<f32>().sqrt();
+    if norm > max_norm {
+        let scale = max_norm / norm;
+        for g in grads.iter_mut() {
+            *g *= scale;
+        }
+    }
+    norm
+}

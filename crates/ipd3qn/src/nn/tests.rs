@@ -1,0 +1,177 @@
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+
+/// An independent f64 forward pass over the same parameter layout.
+fn reference_q(net: &QNetwork, params: &[f64], x: &[f64]) -> Vec<f64> {
+    let linear = |l: &Layer, x: &[f64], relu: bool| -> Vec<f64> {
+        (0..l.output)
+            .map(|o| {
+                let mut y = params[l.b + o];
+                for i in 0..l.input {
+                    y += x[i] * params[l.w + i * l.output + o];
+                }
+                if relu { y.max(0.0) } else { y }
+            })
+            .collect()
+    };
+    let mut h = x.to_vec();
+    for l in &net.trunk {
+        h = linear(l, &h, true);
+    }
+    match &net.value {
+        None => linear(&net.head, &h, false),
+        Some(v) => {
+            let value = linear(v, &h, false)[0];
+            let a = linear(&net.head, &h, false);
+            let mean = a.iter().sum::<f64>() / a.len() as f64;
+            a.iter().map(|a| value + a - mean).collect()
+        }
+    }
+}
+
+fn check_gradient(spec: NetSpec, batch: usize, seed: u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let net = QNetwork::new(spec.clone());
+    let params = net.init_params(&mut rng);
+    let x: Vec<f32> = (0..batch * spec.input).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let actions: Vec<usize> = (0..batch).map(|_| rng.random_range(0..spec.outputs)).collect();
+    let coef: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
+    // Loss = sum_b coef_b * Q(x_b)[a_b]: the taken action only, as in the TD loss.
+    let mut d_q = vec![0.0f32; batch * spec.outputs];
+    for b in 0..batch {
+        d_q[b * spec.outputs + actions[b]] = coef[b];
+    }
+    let mut ws = net.workspace(batch);
+    let mut grads = vec![0.0f32; net.num_params()];
+    let _ = net.forward(&params, &x, batch, &mut ws);
+    net.backward(&params, &x, batch, &d_q, &mut ws, &mut grads);
+
+    let x64: Vec<f64> = x.iter().map(|&v| f64::from(v)).collect();
+    let loss = |p: &[f64]| -> f64 {
+        (0..batch)
+            .map(|b| {
+                let q = reference_q(&net, p, &x64[b * spec.input..(b + 1) * spec.input]);
+                f64::from(coef[b]) * q[actions[b]]
+            })
+            .sum()
+    };
+    let mut p64: Vec<f64> = params.iter().map(|&v| f64::from(v)).collect();
+    let h = 1e-6;
+    for i in 0..net.num_params() {
+        let orig = p64[i];
+        p64[i] = orig + h;
+        let up = loss(&p64);
+        p64[i] = orig - h;
+        let down = loss(&p64);
+        p64[i] = orig;
+        let numeric = (up - down) / (2.0 * h);
+        let analytic = f64::from(grads[i]);
+        assert!(
+            (numeric - analytic).abs() <= 1e-4 + 1e-3 * numeric.abs(),
+            "{spec:?} param {i}: numeric {numeric} analytic {analytic}"
+        );
+    }
+    // The f32 forward agrees with the f64 reference too.
+    let q = net.forward(&params, &x, batch, &mut ws).to_vec();
+    for b in 0..batch {
+        let r = reference_q(&net, &p64, &x64[b * spec.input..(b + 1) * spec.input]);
+        for a in 0..spec.outputs {
+            assert!((f64::from(q[b * spec.outputs + a]) - r[a]).abs() < 1e-5);
+        }
+    }
+}
+
+#[test]
+fn gradients_match_finite_differences_plain_and_dueling() {
+    let shapes = [(4, vec![20], 2), (2, vec![50], 3), (2, vec![20], 4), (10, vec![16, 8], 4), (3, vec![], 2)];
+    for (k, (input, hidden, outputs)) in shapes.into_iter().enumerate() {
+        for dueling in [false, true] {
+            let spec = NetSpec {
+                input,
+                hidden: hidden.clone(),
+                outputs,
+                dueling,
+            };
+            check_gradient(spec, 5, k as u64);
+        }
+    }
+}
+
+#[test]
+fn dueling_head_is_mean_centred() {
+    let spec = NetSpec {
+        input: 3,
+        hidden: vec![8],
+        outputs: 4,
+        dueling: true,
+    };
+    let net = QNetwork::new(spec);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let params = net.init_params(&mut rng);
+    let mut ws = net.workspace(1);
+    let x = [0.3, -0.2, 0.9];
+    let q = net.forward(&params, &x, 1, &mut ws).to_vec();
+    // mean_a Q = V exactly when the advantages are centred.
+    let mean_q = q.iter().sum::<f32>() / 4.0;
+    assert!((mean_q - ws.value[0]).abs() < 1e-6, "{mean_q} vs {}", ws.value[0]);
+    let mean_a = ws.advantage[..4].iter().sum::<f32>() / 4.0;
+    for a in 0..4 {
+        assert!((q[a] - (ws.value[0] + ws.advantage[a] - mean_a)).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn save_then_load_gives_identical_q_values() {
+    for dueling in [false, true] {
+        let spec = NetSpec {
+            input: 10,
+            hidden: vec![32, 16],
+            outputs: 4,
+            dueling,
+        };
+        let net = QNetwork::new(spec.clone());
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let params = net.init_params(&mut rng);
+        let bytes = save_safetensors(&net, &params, &[("env", "maze".into())]).unwrap();
+        let (loaded, loaded_params, meta) = load_safetensors(&bytes, "m.safetensors".as_ref()).unwrap();
+        assert_eq!(loaded.spec(), &spec);
+        assert_eq!(meta["env"], "maze");
+        assert_eq!(loaded_params, params);
+        let x: Vec<f32> = (0..30).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut ws = net.workspace(3);
+        let a = net.forward(&params, &x, 3, &mut ws).to_vec();
+        let b = loaded.forward(&loaded_params, &x, 3, &mut ws).to_vec();
+        assert_eq!(a, b);
+        // A truncated file is an error, not a panic.
+        let err = load_safetensors(&bytes[..bytes.len() / 2], "m.safetensors".as_ref()).unwrap_err();
+        assert!(err.to_string().contains("m.safetensors"), "{err}");
+        assert!(load_safetensors(b"not a model at all", "x".as_ref()).is_err());
+    }
+}
+
+#[test]
+fn rmsprop_follows_keras_semantics() {
+    let mut opt = Optimizer::new(OptimizerConfig::Rmsprop { rho: 0.9, eps: 1e-7 }, 0.01, 1);
+    let mut p = [1.0f32];
+    opt.step(&mut p, &[0.5]);
+    // ms = 0.1 * 0.25 = 0.025; p -= 0.01 * 0.5 / sqrt(0.025 + 1e-7)
+    let want = 1.0 - 0.01 * 0.5 / (0.025f32 + 1e-7).sqrt();
+    assert!((p[0] - want).abs() < 1e-7, "{} vs {want}", p[0]);
+    let mut adam = Optimizer::new(OptimizerConfig::Adam { beta1: 0.9, beta2: 0.999, eps: 1e-8 }, 0.1, 1);
+    let mut q = [0.0f32];
+    adam.step(&mut q, &[2.0]);
+    // The first bias-corrected Adam step is lr * sign(g).
+    assert!((q[0] + 0.1).abs() < 1e-6, "{}", q[0]);
+}
+
+#[test]
+fn gradient_clipping_bounds_the_norm() {
+    let mut g = [3.0f32, 4.0];
+    assert_eq!(clip_grad_norm(&mut g, 1.0), 5.0);
+    assert!((g[0] - 0.6).abs() < 1e-6 && (g[1] - 0.8).abs() < 1e-6);
+    let mut small = [0.1f32];
+    clip_grad_norm(&mut small, 1.0);
+    assert_eq!(small, [0.1]);
+}
