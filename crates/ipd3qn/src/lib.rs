@@ -24,5 +24,6 @@
 pub mod env;
 pub mod error;
 pub mod nn;
+pub mod replay;
 
 pub use error::{Error, ParseError, Result};

@@ -1,0 +1,76 @@
+/// A sum tree with a min tree beside it over `capacity` leaves: O(log n) update, prefix-sum
+/// search (for proportional sampling) and minimum (for the importance-weight normalizer).
+///
+/// Parents are recomputed from their children on every update rather than adjusted by a
+/// delta, so the total never drifts. Empty leaves hold 0 in the sum tree and +inf in the min
+/// tree: the minimum is over the filled leaves only (counting empty leaves as priority 0 is
+/// the well-known bug that breaks the weights before the buffer is full).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SumTree {
+    capacity: usize,
+    /// Leaves start at `size` (a power of two >= capacity); node k has children 2k, 2k+1.
+    size: usize,
+    sum: Vec<f64>,
+    min: Vec<f64>,
+}
+
+impl SumTree {
+    pub fn new(capacity: usize) -> Self {
+        assert!(capacity > 0, "a sum tree needs at least one leaf");
+        let size = capacity.next_power_of_two();
+        SumTree {
+            capacity,
+            size,
+            sum: vec![0.0; 2 * size],
+            min: vec![f64::INFINITY; 2 * size],
+        }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The sum of all leaves.
+    pub fn total(&self) -> f64 {
+        self.sum[1]
+    }
+
+    /// The smallest filled leaf (+inf when none is filled).
+    pub fn min(&self) -> f64 {
+        self.min[1]
+    }
+
+    pub fn get(&self, index: usize) -> f64 {
+        self.sum[self.size + index]
+    }
+
+    pub fn set(&mut self, index: usize, priority: f64) {
+        assert!(index < self.capacity, "leaf {index} out of range");
+        debug_assert!(priority >= 0.0 && priority.is_finite());
+        let mut k = self.size + index;
+        self.sum[k] = priority;
+        self.min[k] = priority;
+        while k > 1 {
+            k /= 2;
+            self.sum[k] = self.sum[2 * k] + self.sum[2 * k + 1];
+            self.min[k] = self.min[2 * k].min(self.min[2 * k + 1]);
+        }
+    }
+
+    /// The leaf whose cumulative range contains `mass` (in `[0, total)`); never an empty leaf.
+    pub fn find(&self, mut mass: f64) -> usize {
+        let mut k = 1;
+        while k < self.size {
+            let left = 2 * k;
+            // Go right only if the right subtree has mass: rounding can leave `mass` just at
+            // or above the left sum when the right side is empty.
+            if mass >= self.sum[left] && self.sum[left + 1] > 0.0 {
+                mass -= self.sum[left];
+                k = left + 1;
+            } else {
+                k = left;
+            }
+        }
+        k - self.size
+    }
+}
