@@ -21,9 +21,11 @@
 //! assert!(!step.terminated && !step.truncated);
 //! ```
 
+pub mod agent;
 pub mod env;
 pub mod error;
 pub mod nn;
 pub mod replay;
+pub mod schedule;
 
 pub use error::{Error, ParseError, Result};

@@ -1,0 +1,121 @@
+use serde::{Deserialize, Serialize};
+
+use crate::nn::OptimizerConfig;
+use crate::replay::Sampling;
+use crate::schedule::Schedule;
+
+/// How the target network follows the online network.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum TargetUpdate {
+    /// Copy the online weights every `period` learn steps (DQN's).
+    Hard { period: u64 },
+    /// Eq. (15): `w' <- w' + tau (w - w')` after every learn step.
+    Soft { tau: f64 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    #[default]
+    Rmsprop,
+    Adam,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Loss {
+    /// Eq. (14): the importance-weighted squared TD error, averaged over the batch.
+    #[default]
+    Mse,
+    /// Huber (delta 1) on the TD error, importance-weighted.
+    Huber,
+}
+
+/// Every switch and hyperparameter of the one agent. The six algorithms of the paper are
+/// presets of the five switches (`double_q`, `dueling`, `sampling`, `target_update`,
+/// `exploration`); see [`Algo`](super::Algo).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Eq. (6): the online net chooses the next action, the target net values it.
+    pub double_q: bool,
+    /// Eq. (10): the dueling head.
+    pub dueling: bool,
+    pub hidden: Vec<usize>,
+    pub gamma: f64,
+    pub lr: f64,
+    pub optimizer: OptimizerKind,
+    /// RMSProp's decay rho (Keras semantics, see [`OptimizerConfig`]).
+    pub rmsprop_rho: f64,
+    /// Adam's beta1 and beta2.
+    pub adam_betas: [f64; 2],
+    /// The optimizer's epsilon.
+    pub optimizer_eps: f64,
+    pub loss: Loss,
+    /// Clip the gradient's global L2 norm at this value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grad_clip: Option<f64>,
+    pub batch_size: usize,
+    pub buffer_capacity: usize,
+    /// Environment steps stored before the first learn step.
+    pub learning_starts: u64,
+    /// Learn once every this many environment steps.
+    pub train_every: u64,
+    pub sampling: Sampling,
+    pub target_update: TargetUpdate,
+    pub exploration: Schedule,
+}
+
+impl Default for AgentConfig {
+    /// The paper's CartPole setup with IPD3QN's switches.
+    fn default() -> Self {
+        AgentConfig {
+            double_q: true,
+            dueling: true,
+            hidden: vec![20],
+            gamma: 0.9,
+            lr: 0.01,
+            optimizer: OptimizerKind::Rmsprop,
+            rmsprop_rho: 0.9,
+            adam_betas: [0.9, 0.999],
+            optimizer_eps: 1e-7,
+            loss: Loss::Mse,
+            grad_clip: None,
+            batch_size: 32,
+            buffer_capacity: 2000,
+            learning_starts: 200,
+            train_every: 1,
+            sampling: Sampling::Prioritized {
+                alpha: 0.6,
+                beta: 0.4,
+                beta_increment: 0.001,
+                eps: 0.01,
+                clip: Some(1.0),
+            },
+            target_update: TargetUpdate::Soft { tau: 0.01 },
+            exploration: Schedule::Dynamic {
+                a: 1.5,
+                b: 2.0,
+                delta: 25.0,
+                x: 180.0,
+            },
+        }
+    }
+}
+
+impl AgentConfig {
+    pub fn optimizer_config(&self) -> OptimizerConfig {
+        match self.optimizer {
+            OptimizerKind::Rmsprop => OptimizerConfig::Rmsprop {
+                rho: self.rmsprop_rho,
+                eps: self.optimizer_eps,
+            },
+            OptimizerKind::Adam => OptimizerConfig::Adam {
+                beta1: self.adam_betas[0],
+                beta2: self.adam_betas[1],
+                eps: self.optimizer_eps,
+            },
+        }
+    }
+}

@@ -1,0 +1,294 @@
+//! The one agent. Its switches ([`AgentConfig`]) make DQN, D3QN, PDQN, PD2QN, PD3QN and
+//! IPD3QN ([`Algo`]): no subclass per algorithm.
+
+mod config;
+mod presets;
+mod td_target;
+
+pub use config::{AgentConfig, Loss, OptimizerKind, TargetUpdate};
+pub use presets::{Algo, PresetParams, Switches};
+pub use td_target::td_targets;
+
+use rand::{Rng, RngCore};
+use serde::{Deserialize, Serialize};
+
+use crate::nn::{self, NetSpec, Optimizer, QNetwork, Workspace};
+use crate::replay::{Batch, Replay};
+
+/// What one learn step measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LearnStats {
+    /// The batch loss (Eq. 14, averaged over the batch).
+    pub loss: f64,
+    /// Mean |TD error| over the batch.
+    pub mean_abs_td_error: f64,
+    /// Largest |Q| of the online net on the batch, to catch divergence early.
+    pub max_abs_q: f64,
+}
+
+/// The learning state that a checkpoint must hold, apart from the replay buffer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentState {
+    pub online: Vec<f32>,
+    pub target: Vec<f32>,
+    pub optimizer: Optimizer,
+    pub learn_steps: u64,
+}
+
+pub struct Agent {
+    config: AgentConfig,
+    net: QNetwork,
+    online: Vec<f32>,
+    target: Vec<f32>,
+    grads: Vec<f32>,
+    optimizer: Optimizer,
+    replay: Replay,
+    batch: Batch,
+    ws_online: Workspace,
+    ws_next: Workspace,
+    ws_act: Workspace,
+    q_next_target: Vec<f32>,
+    targets: Vec<f32>,
+    td_errors: Vec<f32>,
+    d_q: Vec<f32>,
+    learn_steps: u64,
+}
+
+impl Agent {
+    /// A fresh agent; the network's initial weights come from `rng`.
+    pub fn new(config: AgentConfig, observation_dim: usize, num_actions: usize, rng: &mut impl Rng) -> Self {
+        let net = QNetwork::new(NetSpec {
+            input: observation_dim,
+            hidden: config.hidden.clone(),
+            outputs: num_actions,
+            dueling: config.dueling,
+        });
+        let online = net.init_params(rng);
+        let b = config.batch_size;
+        Agent {
+            target: online.clone(),
+            grads: vec![0.0; net.num_params()],
+            optimizer: Optimizer::new(config.optimizer_config(), config.lr as f32, net.num_params()),
+            replay: Replay::new(config.buffer_capacity, observation_dim, config.sampling),
+            batch: Batch::new(b, observation_dim),
+            ws_online: net.workspace(b),
+            ws_next: net.workspace(b),
+            ws_act: net.workspace(1),
+            q_next_target: vec![0.0; b * num_actions],
+            targets: vec![0.0; b],
+            td_errors: vec![0.0; b],
+            d_q: vec![0.0; b * num_actions],
+            learn_steps: 0,
+            online,
+            net,
+            config,
+        }
+    }
+
+    pub fn config(&self) -> &AgentConfig {
+        &self.config
+    }
+
+    pub fn network(&self) -> &QNetwork {
+        &self.net
+    }
+
+    pub fn online_params(&self) -> &[f32] {
+        &self.online
+    }
+
+    pub fn target_params(&self) -> &[f32] {
+        &self.target
+    }
+
+    pub fn replay(&self) -> &Replay {
+        &self.replay
+    }
+
+    pub fn learn_steps(&self) -> u64 {
+        self.learn_steps
+    }
+
+    /// The learning state, for checkpoints.
+    pub fn state(&self) -> AgentState {
+        AgentState {
+            online: self.online.clone(),
+            target: self.target.clone(),
+            optimizer: self.optimizer.clone(),
+            learn_steps: self.learn_steps,
+        }
+    }
+
+    /// Restores a checkpoint taken with [`state`](Self::state) and [`replay`](Self::replay).
+    pub fn restore(&mut self, state: AgentState, replay: Replay) {
+        assert_eq!(state.online.len(), self.net.num_params(), "checkpoint of another network");
+        self.online = state.online;
+        self.target = state.target;
+        self.optimizer = state.optimizer;
+        self.learn_steps = state.learn_steps;
+        self.replay = replay;
+    }
+
+    /// Replaces the online weights (and the target's), e.g. with a loaded model.
+    pub fn set_params(&mut self, params: Vec<f32>) {
+        assert_eq!(params.len(), self.net.num_params());
+        self.target.clone_from(&params);
+        self.online = params;
+    }
+
+    /// Q-values of one observation under the online net.
+    pub fn q_values(&mut self, observation: &[f32]) -> &[f32] {
+        self.net.forward(&self.online, observation, 1, &mut self.ws_act)
+    }
+
+    pub fn greedy_action(&mut self, observation: &[f32]) -> usize {
+        nn::argmax(self.q_values(observation))
+    }
+
+    /// Epsilon-greedy: a uniformly random action with probability `epsilon`.
+    pub fn act(&mut self, observation: &[f32], epsilon: f64, rng: &mut dyn RngCore) -> usize {
+        if rng.random::<f64>() < epsilon {
+            rng.random_range(0..self.net.num_actions())
+        } else {
+            self.greedy_action(observation)
+        }
+    }
+
+    /// Stores a transition. `terminated` (not `truncated`) stops the bootstrap.
+    pub fn remember(&mut self, observation: &[f32], action: usize, reward: f64, next_observation: &[f32], terminated: bool) {
+        self.replay.push(observation, action, reward, next_observation, terminated);
+    }
+
+    /// Enough stored to learn: at least `learning_starts` transitions and one batch.
+    pub fn can_learn(&self) -> bool {
+        let len = self.replay.len() as u64;
+        len >= self.config.learning_starts && len >= self.config.batch_size as u64
+    }
+
+    /// One learn step: sample, TD targets (Eq. 6 with Double-Q), importance-weighted loss
+    /// (Eq. 14), one optimizer step, new priorities (Eq. 11), target update (Eq. 15 when soft).
+    pub fn learn(&mut self, rng: &mut dyn RngCore) -> LearnStats {
+        let b = self.config.batch_size;
+        let n = self.net.num_actions();
+        self.replay.sample(rng, &mut self.batch);
+
+        let q_next = self.net.forward(&self.target, &self.batch.next_observations, b, &mut self.ws_next);
+        self.q_next_target.copy_from_slice(q_next);
+        let q_next_online = if self.config.double_q {
+            Some(self.net.forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next))
+        } else {
+            None
+        };
+        td_targets(
+            &self.batch.rewards,
+            &self.batch.terminated,
+            &self.q_next_target,
+            q_next_online,
+            self.config.gamma as f32,
+            n,
+            &mut self.targets,
+        );
+
+        let q = self.net.forward(&self.online, &self.batch.observations, b, &mut self.ws_online);
+        self.d_q.fill(0.0);
+        let mut loss = 0.0f64;
+        let mut abs_td = 0.0f64;
+        let mut max_abs_q = 0.0f64;
+        let scale = 1.0 / b as f32;
+        for i in 0..b {
+            let a = self.batch.actions[i];
+            let qa = q[i * n + a];
+            let delta = self.targets[i] - qa;
+            let w = self.batch.weights[i];
+            self.td_errors[i] = delta;
+            abs_td += f64::from(delta.abs());
+            max_abs_q = max_abs_q.max(f64::from(qa.abs()));
+            let (l, grad) = match self.config.loss {
+                // d/dQ of w * (y - Q)^2 / B
+                Loss::Mse => (w * delta * delta, -2.0 * w * delta),
+                Loss::Huber if delta.abs() <= 1.0 => (w * 0.5 * delta * delta, -w * delta),
+                Loss::Huber => (w * (delta.abs() - 0.5), -w * delta.signum()),
+            };
+            loss += f64::from(l);
+            self.d_q[i * n + a] = grad * scale;
+        }
+        self.grads.fill(0.0);
+        self.net.backward(&self.online, &self.batch.observations, b, &self.d_q, &mut self.ws_online, &mut self.grads);
+        if let Some(max_norm) = self.config.grad_clip {
+            nn::clip_grad_norm(&mut self.grads, max_norm as f32);
+        }
+        self.optimizer.step(&mut self.online, &self.grads);
+        self.replay.update_priorities(&self.batch.indices, &self.td_errors);
+
+        self.learn_steps += 1;
+        match self.config.target_update {
+            TargetUpdate::Hard { period } => {
+                if self.learn_steps % period == 0 {
+                    self.target.copy_from_slice(&self.online);
+                }
+            }
+            TargetUpdate::Soft { tau } => soft_update(&mut self.target, &self.online, tau as f32),
+        }
+        LearnStats {
+            loss: loss / b as f64,
+            mean_abs_td_error: abs_td / b as f64,
+            max_abs_q,
+        }
+    }
+}
+
+/// Eq. (15): `w' <- w' + tau (w - w')`, evaluated as the convex combination
+/// `tau w + (1 - tau) w'`, which is the same in exact arithmetic but in floating point gives
+/// exactly `w` at `tau = 1` (the incremental form can be an ulp off).
+pub fn soft_update(target: &mut [f32], online: &[f32], tau: f32) {
+    let keep = 1.0 - tau;
+    for (t, &o) in target.iter_mut().zip(online) {
+        *t = tau * o + keep * *t;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    #[test]
+    fn soft_update_with_tau_one_is_a_hard_copy() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let online: Vec<f32> = (0..50).map(|_| rng.random_range(-3.0..3.0)).collect();
+        let mut target: Vec<f32> = (0..50).map(|_| rng.random_range(-3.0..3.0)).collect();
+        soft_update(&mut target, &online, 1.0);
+        assert_eq!(target, online);
+        let mut half = vec![0.0f32; 2];
+        soft_update(&mut half, &[1.0, -2.0], 0.25);
+        assert_eq!(half, vec![0.25, -0.5]);
+    }
+
+    #[test]
+    fn hard_update_copies_every_period_learn_steps() {
+        let config = AgentConfig {
+            batch_size: 4,
+            learning_starts: 4,
+            target_update: TargetUpdate::Hard { period: 3 },
+            ..AgentConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut agent = Agent::new(config, 2, 2, &mut rng);
+        for k in 0..8 {
+            agent.remember(&[k as f32, 1.0], k % 2, 1.0, &[0.0, 0.0], false);
+        }
+        let before = agent.target_params().to_vec();
+        for step in 1..=6 {
+            let _ = agent.learn(&mut rng);
+            if step % 3 == 0 {
+                assert_eq!(agent.target_params(), agent.online_params(), "copied at step {step}");
+            } else if step < 3 {
+                assert_eq!(agent.target_params(), &before[..], "unchanged at step {step}");
+            } else {
+                assert_ne!(agent.target_params(), agent.online_params());
+            }
+        }
+    }
+}

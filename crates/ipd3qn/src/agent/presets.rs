@@ -1,0 +1,212 @@
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::{AgentConfig, TargetUpdate};
+use crate::replay::Sampling;
+use crate::schedule::Schedule;
+
+/// The six algorithms the paper compares: one agent, five switches.
+///
+/// | preset | double | dueling | prioritized | target update | exploration |
+/// |---|---|---|---|---|---|
+/// | DQN | no | no | no | hard | conventional |
+/// | D3QN | yes | yes | no | hard | conventional |
+/// | PDQN | no | no | yes | hard | conventional |
+/// | PD2QN | yes | no | yes | hard | conventional |
+/// | PD3QN | yes | yes | yes | hard | conventional |
+/// | IPD3QN | yes | yes | yes | soft | dynamic (Eq. 16) |
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum Algo {
+    Dqn,
+    D3qn,
+    Pdqn,
+    Pd2qn,
+    Pd3qn,
+    Ipd3qn,
+}
+
+/// The switches a preset sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Switches {
+    pub double_q: bool,
+    pub dueling: bool,
+    pub prioritized: bool,
+    pub soft_update: bool,
+    pub dynamic_epsilon: bool,
+}
+
+impl Algo {
+    /// In the paper's order of comparison.
+    pub const ALL: [Algo; 6] = [Algo::Dqn, Algo::D3qn, Algo::Pdqn, Algo::Pd2qn, Algo::Pd3qn, Algo::Ipd3qn];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Algo::Dqn => "dqn",
+            Algo::D3qn => "d3qn",
+            Algo::Pdqn => "pdqn",
+            Algo::Pd2qn => "pd2qn",
+            Algo::Pd3qn => "pd3qn",
+            Algo::Ipd3qn => "ipd3qn",
+        }
+    }
+
+    /// The paper's spelling, for tables and figures.
+    pub fn label(self) -> &'static str {
+        match self {
+            Algo::Dqn => "DQN",
+            Algo::D3qn => "D3QN",
+            Algo::Pdqn => "PDQN",
+            Algo::Pd2qn => "PD2QN",
+            Algo::Pd3qn => "PD3QN",
+            Algo::Ipd3qn => "IPD3QN",
+        }
+    }
+
+    pub fn switches(self) -> Switches {
+        let (double_q, dueling, prioritized) = match self {
+            Algo::Dqn => (false, false, false),
+            Algo::D3qn => (true, true, false),
+            Algo::Pdqn => (false, false, true),
+            Algo::Pd2qn => (true, false, true),
+            Algo::Pd3qn | Algo::Ipd3qn => (true, true, true),
+        };
+        let improved = self == Algo::Ipd3qn;
+        Switches {
+            double_q,
+            dueling,
+            prioritized,
+            soft_update: improved,
+            dynamic_epsilon: improved,
+        }
+    }
+
+    /// Sets the five switches of `agent`, taking each switch's parameters from `params`;
+    /// every other hyperparameter is left as it is, shared by all six.
+    pub fn apply(self, agent: &mut AgentConfig, params: &PresetParams) {
+        let s = self.switches();
+        agent.double_q = s.double_q;
+        agent.dueling = s.dueling;
+        agent.sampling = if s.prioritized { params.prioritized } else { Sampling::Uniform };
+        agent.target_update = if s.soft_update { params.soft } else { params.hard };
+        agent.exploration = if s.dynamic_epsilon { params.dynamic } else { params.conventional };
+    }
+}
+
+impl fmt::Display for Algo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Algo {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let lower = s.to_ascii_lowercase();
+        Algo::ALL.into_iter().find(|a| a.as_str() == lower).ok_or_else(|| {
+            let names: Vec<_> = Algo::ALL.iter().map(|a| a.as_str()).collect();
+            format!("unknown algorithm {s:?}; the algorithms are {}", names.join(", "))
+        })
+    }
+}
+
+impl TryFrom<String> for Algo {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<Algo> for String {
+    fn from(a: Algo) -> String {
+        a.as_str().to_string()
+    }
+}
+
+/// The parameters each switch uses when a preset turns it on (the `[presets]` section of a
+/// config). Defaults: the paper's CartPole setup.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PresetParams {
+    /// Sampling of PDQN, PD2QN, PD3QN, IPD3QN (must be `kind = "prioritized"`).
+    pub prioritized: Sampling,
+    /// Target update of DQN .. PD3QN (must be `kind = "hard"`).
+    pub hard: TargetUpdate,
+    /// Target update of IPD3QN (must be `kind = "soft"`).
+    pub soft: TargetUpdate,
+    /// Exploration of DQN .. PD3QN.
+    pub conventional: Schedule,
+    /// Exploration of IPD3QN (Eq. 16).
+    pub dynamic: Schedule,
+}
+
+impl Default for PresetParams {
+    fn default() -> Self {
+        let agent = AgentConfig::default();
+        PresetParams {
+            prioritized: agent.sampling,
+            hard: TargetUpdate::Hard { period: 100 },
+            soft: agent.target_update,
+            conventional: Schedule::Linear {
+                start: 1.0,
+                end: 0.1,
+                decrement: 0.001,
+            },
+            dynamic: agent.exploration,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_six_presets_differ_only_in_their_switches() {
+        let base = AgentConfig {
+            hidden: vec![7, 5],
+            lr: 0.123,
+            gamma: 0.77,
+            batch_size: 11,
+            ..AgentConfig::default()
+        };
+        let params = PresetParams::default();
+        let configs: Vec<AgentConfig> = Algo::ALL
+            .iter()
+            .map(|a| {
+                let mut c = base.clone();
+                a.apply(&mut c, &params);
+                c
+            })
+            .collect();
+        for c in &configs {
+            // Blank the switches: what is left must be identical across the six.
+            let mut rest = c.clone();
+            Algo::Dqn.apply(&mut rest, &params);
+            let mut want = base.clone();
+            Algo::Dqn.apply(&mut want, &params);
+            assert_eq!(rest, want);
+        }
+        // And the switches are pairwise distinct.
+        for i in 0..6 {
+            for j in i + 1..6 {
+                assert_ne!(configs[i], configs[j], "{:?} and {:?}", Algo::ALL[i], Algo::ALL[j]);
+            }
+        }
+        let ipd3qn = &configs[5];
+        assert!(ipd3qn.double_q && ipd3qn.dueling);
+        assert!(matches!(ipd3qn.target_update, TargetUpdate::Soft { .. }));
+        assert!(matches!(ipd3qn.exploration, Schedule::Dynamic { .. }));
+        assert!(matches!(configs[0].sampling, Sampling::Uniform));
+        assert!(!configs[3].dueling && configs[3].double_q);
+    }
+
+    #[test]
+    fn names_parse_case_insensitively_and_unknown_names_list_the_choices() {
+        assert_eq!("IPD3QN".parse::<Algo>(), Ok(Algo::Ipd3qn));
+        let err = "rainbow".parse::<Algo>().unwrap_err();
+        assert!(err.contains("dqn, d3qn, pdqn, pd2qn, pd3qn, ipd3qn"), "{err}");
+    }
+}
