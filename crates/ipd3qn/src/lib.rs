@@ -22,7 +22,9 @@
 //! ```
 
 pub mod agent;
+pub mod config;
 pub mod env;
+pub mod metrics;
 pub mod error;
 pub mod nn;
 pub mod replay;

@@ -35,8 +35,9 @@ pub enum Loss {
 /// Every switch and hyperparameter of the one agent. The six algorithms of the paper are
 /// presets of the five switches (`double_q`, `dueling`, `sampling`, `target_update`,
 /// `exploration`); see [`Algo`](super::Algo).
+/// Keys left out of a config take the values of [`AgentConfig::default`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct AgentConfig {
     /// Eq. (6): the online net chooses the next action, the target net values it.
     pub double_q: bool,

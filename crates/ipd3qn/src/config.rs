@@ -1,0 +1,396 @@
+//! Configs: TOML and flags, resolved into one validated [`Plan`] (saved beside the results
+//! as `plan.toml`, so that every result says exactly how it was made).
+//!
+//! Resolution order: the config file (or the embedded default for the env), then the
+//! command's flags, then each `--set key=value`, then the `--algo` preset's switches (with
+//! their parameters from `[presets]`), then the `--set`s once more, so that a `--set` on a
+//! switch's parameter (`agent.target_update.tau`) wins over the preset.
+
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{AgentConfig, Algo, PresetParams, TargetUpdate};
+use crate::env::{EnvConfig, EnvName};
+use crate::error::{Error, ParseError, Result};
+use crate::metrics::{Convergence, Direction};
+use crate::replay::Sampling;
+use crate::schedule::Schedule;
+
+/// `[train]`: the budget and the seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub episodes: usize,
+    pub seed: u64,
+    /// Greedy evaluation every this many training episodes (0: none).
+    pub eval_every: usize,
+    pub eval_episodes: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            episodes: 1000,
+            seed: 0,
+            eval_every: 0,
+            eval_episodes: 5,
+        }
+    }
+}
+
+/// A whole experiment setup for one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    /// The preset the agent's switches came from, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub algo: Option<Algo>,
+    pub env: EnvConfig,
+    #[serde(default)]
+    pub agent: AgentConfig,
+    #[serde(default)]
+    pub presets: PresetParams,
+    #[serde(default)]
+    pub train: TrainConfig,
+    /// Definition 1's M and N; the env's own (the paper's) when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convergence: Option<Convergence>,
+}
+
+/// The embedded default config of an env (the paper's setup), and the name it is known by.
+pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
+    match env {
+        EnvName::CartPole | EnvName::CartPoleV0 | EnvName::CartPoleV1 => {
+            (include_str!("../../../configs/cartpole.toml"), "configs/cartpole.toml (embedded)")
+        }
+        EnvName::MountainCar | EnvName::MountainCarV0 => {
+            (include_str!("../../../configs/mountaincar.toml"), "configs/mountaincar.toml (embedded)")
+        }
+        EnvName::Maze => (include_str!("../../../configs/maze.toml"), "configs/maze.toml (embedded)"),
+    }
+}
+
+/// Definition 1's settings from the paper, per env.
+pub fn default_convergence(env: EnvName) -> Convergence {
+    match env {
+        EnvName::CartPole | EnvName::CartPoleV0 | EnvName::CartPoleV1 => Convergence {
+            window: 100,
+            threshold: 195.0,
+            direction: Direction::AtLeast,
+        },
+        EnvName::MountainCar | EnvName::MountainCarV0 => Convergence {
+            window: 45,
+            threshold: 320.0,
+            direction: Direction::AtMost,
+        },
+        EnvName::Maze => Convergence {
+            window: 50,
+            threshold: 70.0,
+            direction: Direction::AtLeast,
+        },
+    }
+}
+
+/// A config's text and the name it is reported by.
+#[derive(Debug, Clone)]
+pub struct ConfigSource {
+    pub text: String,
+    pub name: String,
+}
+
+/// What the command line adds on top of a config file.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `key = value` pairs from the command's own flags (e.g. `--episodes`), as TOML values.
+    pub flags: Vec<(String, toml::Value)>,
+    pub algo: Option<Algo>,
+    /// `--set key=value`, as written.
+    pub sets: Vec<String>,
+}
+
+/// `file:line:column` from a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+fn toml_error(source: &ConfigSource, err: &toml::de::Error) -> Error {
+    let message = err.message().trim().to_string();
+    let help = if message.contains("unknown field") {
+        "remove the key or correct its spelling (the keys it accepts are listed above)"
+    } else if message.contains("missing field") {
+        "add the missing key"
+    } else {
+        "see configs/*.toml for the shape of a config"
+    };
+    match err.span() {
+        Some(span) => {
+            let (line, column) = line_column(&source.text, span.start);
+            ParseError::at(&source.name, line, column, message, help).into()
+        }
+        None => ParseError::file(&source.name, message, help).into(),
+    }
+}
+
+/// Parses `key=value` from `--set`: the value as TOML, or as a bare string if it is not.
+pub fn parse_set(set: &str) -> Result<(String, toml::Value)> {
+    let Some((key, value)) = set.split_once('=') else {
+        return Err(Error::invalid(
+            format!("--set {set:?} is not key=value"),
+            "write --set section.key=value, e.g. --set agent.lr=0.005",
+        ));
+    };
+    let key = key.trim();
+    let valid_key = !key.is_empty()
+        && key
+            .split('.')
+            .all(|part| !part.is_empty() && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'));
+    if !valid_key {
+        return Err(Error::invalid(
+            format!("--set {set:?}: {key:?} is not a key path"),
+            "write the dotted path of a config key, e.g. agent.target_update.tau",
+        ));
+    }
+    let value = value.trim();
+    let parsed = format!("v = {value}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    Ok((key.to_string(), parsed))
+}
+
+fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> std::result::Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut current = table;
+    for (i, part) in parts[..parts.len() - 1].iter().enumerate() {
+        let entry = current.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        current = match entry {
+            toml::Value::Table(t) => t,
+            _ => return Err(format!("{} is a value, not a section", parts[..=i].join("."))),
+        };
+    }
+    current.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+fn to_value<T: Serialize>(v: &T) -> toml::Value {
+    toml::Value::try_from(v).expect("config values serialize to TOML")
+}
+
+impl Plan {
+    /// Resolves a config and the command line into a validated plan.
+    pub fn resolve(source: &ConfigSource, overrides: &Overrides) -> Result<Plan> {
+        // The file alone first, so that its own errors point into it.
+        toml::from_str::<Plan>(&source.text).map_err(|e| toml_error(source, &e))?;
+        let mut table: toml::Table = source.text.parse().map_err(|e: toml::de::Error| toml_error(source, &e))?;
+        for (key, value) in &overrides.flags {
+            set_path(&mut table, key, value.clone()).map_err(|e| Error::invalid(e, "check the flag"))?;
+        }
+        // Every key present (defaults filled in), so that a --set can change a nested value
+        // the file left out, such as agent.target_update.tau.
+        let complete = Plan::deserialize(toml::Value::Table(table)).map_err(|e| Error::invalid(e.message().trim().to_string(), "check the flags"))?;
+        let toml::Value::Table(mut table) = to_value(&complete) else { unreachable!("a plan is a table") };
+        let sets: Vec<(String, String, toml::Value)> = overrides
+            .sets
+            .iter()
+            .map(|s| parse_set(s).map(|(k, v)| (s.clone(), k, v)))
+            .collect::<Result<_>>()?;
+        let apply_sets = |table: &mut toml::Table| -> Result<()> {
+            for (raw, key, value) in &sets {
+                let bad = |e: String| Error::invalid(format!("--set {raw}: {e}"), "check the key against configs/*.toml");
+                set_path(table, key, value.clone()).map_err(bad)?;
+                // Each --set is checked on its own so an error names the one that caused it.
+                Plan::deserialize(toml::Value::Table(table.clone())).map_err(|e| bad(e.message().trim().to_string()))?;
+            }
+            Ok(())
+        };
+        apply_sets(&mut table)?;
+        if let Some(algo) = overrides.algo {
+            let plan = Plan::deserialize(toml::Value::Table(table.clone()))
+                .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
+            let mut agent = plan.agent.clone();
+            algo.apply(&mut agent, &plan.presets);
+            set_path(&mut table, "algo", toml::Value::String(algo.to_string())).expect("top level");
+            let agent_value = to_value(&agent);
+            table.insert("agent".into(), agent_value);
+            apply_sets(&mut table)?;
+        }
+        let mut plan =
+            Plan::deserialize(toml::Value::Table(table)).map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
+        if plan.convergence.is_none() {
+            plan.convergence = Some(default_convergence(plan.env.name));
+        }
+        plan.validate(source, &sets)?;
+        Ok(plan)
+    }
+
+    /// The embedded default plan of an env with a preset, as `train --env NAME --algo A` uses.
+    pub fn default_for(env: EnvName, algo: Algo) -> Result<Plan> {
+        let (text, name) = default_config(env);
+        let source = ConfigSource {
+            text: text.to_string(),
+            name: name.to_string(),
+        };
+        Plan::resolve(
+            &source,
+            &Overrides {
+                flags: vec![("env.name".into(), toml::Value::String(env.to_string()))],
+                algo: Some(algo),
+                sets: Vec::new(),
+            },
+        )
+    }
+
+    pub fn convergence(&self) -> Convergence {
+        self.convergence.unwrap_or_else(|| default_convergence(self.env.name))
+    }
+
+    /// The plan as TOML, as saved in `plan.toml`.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a plan serializes to TOML")
+    }
+
+    fn validate(&self, source: &ConfigSource, sets: &[(String, String, toml::Value)]) -> Result<()> {
+        // Where a value came from: the last --set of the key, else its line in the file.
+        let place = |key: &str| -> String {
+            if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == key) {
+                return format!("--set {raw}");
+            }
+            match locate(&source.text, key) {
+                Some((line, column)) => format!("{}:{line}:{column}: {key}", source.name),
+                None => format!("{key} (from {})", source.name),
+            }
+        };
+        let fail = |key: &str, what: String, help: &str| Err(Error::invalid(format!("{}: {what}", place(key)), help));
+        let a = &self.agent;
+        if !(a.lr > 0.0 && a.lr.is_finite()) {
+            return fail("agent.lr", format!("the learning rate is {}, it must be positive", a.lr), "give e.g. agent.lr = 0.01");
+        }
+        if !(0.0..=1.0).contains(&a.gamma) {
+            return fail("agent.gamma", format!("the discount factor is {}, it must be in [0, 1]", a.gamma), "give e.g. agent.gamma = 0.9");
+        }
+        if a.hidden.contains(&0) {
+            return fail("agent.hidden", "a hidden layer has 0 units".into(), "give positive layer sizes, e.g. hidden = [20]");
+        }
+        if a.buffer_capacity == 0 {
+            return fail("agent.buffer_capacity", "the replay buffer has capacity 0".into(), "give e.g. buffer_capacity = 2000");
+        }
+        if a.batch_size == 0 || a.batch_size > a.buffer_capacity {
+            return fail(
+                "agent.batch_size",
+                format!("the batch size is {}, it must be from 1 to the buffer capacity {}", a.batch_size, a.buffer_capacity),
+                "lower agent.batch_size or raise agent.buffer_capacity",
+            );
+        }
+        if a.train_every == 0 {
+            return fail("agent.train_every", "train_every is 0".into(), "give 1 to learn after every step");
+        }
+        if !(a.optimizer_eps > 0.0) || !(0.0..1.0).contains(&a.rmsprop_rho) || a.adam_betas.iter().any(|b| !(0.0..1.0).contains(b)) {
+            return fail("agent.optimizer_eps", "the optimizer constants are out of range".into(), "eps > 0, rmsprop_rho and adam_betas in [0, 1)");
+        }
+        if let Some(c) = a.grad_clip
+            && !(c > 0.0)
+        {
+            return fail("agent.grad_clip", format!("grad_clip is {c}, it must be positive"), "give e.g. grad_clip = 10, or remove it");
+        }
+        for (prefix, sampling) in [("agent.sampling", a.sampling), ("presets.prioritized", self.presets.prioritized)] {
+            if let Sampling::Prioritized { alpha, beta, beta_increment, eps, clip } = sampling {
+                if !(0.0..=1.0).contains(&alpha) {
+                    return fail(&format!("{prefix}.alpha"), format!("alpha is {alpha}, it must be in [0, 1]"), "give e.g. alpha = 0.6");
+                }
+                if !(0.0..=1.0).contains(&beta) {
+                    return fail(&format!("{prefix}.beta"), format!("beta is {beta}, it must be in [0, 1]"), "give e.g. beta = 0.4");
+                }
+                if !(beta_increment >= 0.0) {
+                    return fail(&format!("{prefix}.beta_increment"), format!("beta_increment is {beta_increment}"), "give a value >= 0");
+                }
+                if !(eps > 0.0) {
+                    return fail(&format!("{prefix}.eps"), format!("eps is {eps}, it must be positive"), "give e.g. eps = 0.01");
+                }
+                if let Some(c) = clip
+                    && !(c > 0.0)
+                {
+                    return fail(&format!("{prefix}.clip"), format!("clip is {c}, it must be positive"), "give e.g. clip = 1.0");
+                }
+            }
+        }
+        if matches!(self.presets.prioritized, Sampling::Uniform) {
+            return fail("presets.prioritized.kind", "the prioritized preset is uniform".into(), "give kind = \"prioritized\"");
+        }
+        for (key, update) in [("agent.target_update", a.target_update), ("presets.hard", self.presets.hard), ("presets.soft", self.presets.soft)] {
+            match update {
+                TargetUpdate::Soft { tau } if !(tau > 0.0 && tau <= 1.0) => {
+                    return fail(&format!("{key}.tau"), format!("tau is {tau}, it must be in (0, 1]"), "give e.g. tau = 0.01");
+                }
+                TargetUpdate::Hard { period: 0 } => {
+                    return fail(&format!("{key}.period"), "the hard update period is 0".into(), "give e.g. period = 100");
+                }
+                _ => {}
+            }
+        }
+        if !matches!(self.presets.hard, TargetUpdate::Hard { .. }) || !matches!(self.presets.soft, TargetUpdate::Soft { .. }) {
+            return fail("presets.hard", "presets.hard must be kind = \"hard\" and presets.soft kind = \"soft\"".into(), "fix the kinds");
+        }
+        for (key, s) in [("agent.exploration", a.exploration), ("presets.conventional", self.presets.conventional), ("presets.dynamic", self.presets.dynamic)] {
+            let ok = match s {
+                Schedule::Constant { epsilon } => (0.0..=1.0).contains(&epsilon),
+                Schedule::Linear { start, end, decrement } => {
+                    (0.0..=1.0).contains(&start) && (0.0..=1.0).contains(&end) && decrement >= 0.0
+                }
+                Schedule::Dynamic { a, b, delta, x } => a > 0.0 && b > 0.0 && delta >= 0.0 && x > 0.0,
+            };
+            if !ok {
+                return fail(key, format!("the schedule {s:?} is out of range"), "epsilons in [0, 1], decrement >= 0; dynamic: a, b, x > 0, delta >= 0");
+            }
+        }
+        let t = &self.train;
+        if t.episodes == 0 {
+            return fail("train.episodes", "the episode budget is 0".into(), "give at least 1 episode");
+        }
+        if t.eval_every > 0 && t.eval_episodes == 0 {
+            return fail("train.eval_episodes", "evaluation is on but eval_episodes is 0".into(), "give eval_episodes >= 1, or eval_every = 0");
+        }
+        let c = self.convergence();
+        if c.window == 0 || c.window > t.episodes {
+            return fail(
+                "convergence.window",
+                format!("the window N is {} but the budget is {} episodes", c.window, t.episodes),
+                "N must be from 1 to train.episodes: raise the episodes or lower the window",
+            );
+        }
+        if !c.threshold.is_finite() {
+            return fail("convergence.threshold", "the threshold is not finite".into(), "give a number");
+        }
+        if self.env.max_steps == Some(0) {
+            return fail("env.max_steps", "the step limit is 0".into(), "give at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// The line and column of `key`'s value in TOML `text`, for the usual layouts (`[a.b]` then
+/// `c = ...`, or dotted keys); `None` if not found.
+fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
+    let mut section = String::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if let Some(header) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            section = header.trim().to_string();
+            continue;
+        }
+        if let Some((k, _)) = line.split_once('=') {
+            let k = k.trim();
+            let full = if section.is_empty() { k.to_string() } else { format!("{section}.{k}") };
+            if full == key {
+                let column = raw.find('=').map_or(1, |p| p + 2 + raw[p + 1..].len() - raw[p + 1..].trim_start().len());
+                return Some((i + 1, column));
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests;
