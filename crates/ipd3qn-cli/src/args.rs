@@ -22,6 +22,8 @@ pub enum Command {
     Trace(crate::commands::trace::TraceArgs),
     /// The exact shortest path on a chart (BFS for 4-way, A* for 8-way moves).
     ShortestPath(crate::commands::shortest_path::ShortestPathArgs),
+    /// Train one agent on one environment and write its results.
+    Train(crate::commands::train::TrainArgs),
 }
 
 /// Which environment, and for the maze which chart.
@@ -30,7 +32,7 @@ pub struct EnvArgs {
     /// cartpole-v0, cartpole-v1, cartpole (the paper's), mountaincar-v0, mountaincar (the
     /// paper's) or maze.
     #[arg(long, value_parser = parse_env_name)]
-    pub env: EnvName,
+    pub env: Option<EnvName>,
     /// The chart (maze): a text chart or a Moving AI `.map`; the default 8x8 chart if absent.
     #[arg(long)]
     pub map: Option<PathBuf>,
@@ -60,7 +62,9 @@ pub struct EnvArgs {
 impl EnvArgs {
     /// Applies the flags that were given on top of `config`.
     pub fn apply(&self, config: &mut EnvConfig) {
-        config.name = self.env;
+        if let Some(env) = self.env {
+            config.name = env;
+        }
         if self.map.is_some() {
             config.map = self.map.clone();
         }
@@ -85,10 +89,51 @@ impl EnvArgs {
         }
     }
 
-    pub fn to_config(&self) -> EnvConfig {
-        let mut config = EnvConfig::new(self.env);
+    /// The env config of the flags alone (for commands without a config file).
+    pub fn to_config(&self) -> anyhow::Result<EnvConfig> {
+        let env = self.env.ok_or_else(|| anyhow::anyhow!("--env is required\n  help: name one of cartpole-v0, cartpole-v1, cartpole, mountaincar-v0, mountaincar, maze"))?;
+        let mut config = EnvConfig::new(env);
         self.apply(&mut config);
-        config
+        Ok(config)
+    }
+
+    /// The flags that were given, as config overrides (`env.map = ...`).
+    pub fn overrides(&self) -> Vec<(String, toml::Value)> {
+        use toml::Value;
+        let mut out = Vec::new();
+        let path = |p: &std::path::Path| Value::String(p.display().to_string());
+        let cell = |c: [usize; 2]| Value::Array(vec![Value::Integer(c[0] as i64), Value::Integer(c[1] as i64)]);
+        if let Some(env) = self.env {
+            out.push(("env.name".into(), Value::String(env.to_string())));
+        }
+        if let Some(m) = &self.map {
+            out.push(("env.map".into(), path(m)));
+        }
+        if let Some(s) = &self.scen {
+            out.push(("env.scen".into(), path(s)));
+            out.push(("env.scen_index".into(), Value::Integer(self.scen_index as i64)));
+        }
+        if let Some(c) = self.start {
+            out.push(("env.start".into(), cell(c)));
+        }
+        if let Some(c) = self.goal {
+            out.push(("env.goal".into(), cell(c)));
+        }
+        if let Some(c) = self.connectivity {
+            out.push(("env.connectivity".into(), Value::Integer(i64::from(u8::from(c)))));
+        }
+        if let Some(e) = self.encoding {
+            let name = match e {
+                Encoding::Coords => "coords",
+                Encoding::Onehot => "onehot",
+                Encoding::Local => "local",
+            };
+            out.push(("env.encoding".into(), Value::String(name.into())));
+        }
+        if let Some(m) = self.max_steps {
+            out.push(("env.max_steps".into(), Value::Integer(i64::from(m))));
+        }
+        out
     }
 }
 

@@ -27,7 +27,9 @@ pub mod env;
 pub mod metrics;
 pub mod error;
 pub mod nn;
+pub mod output;
 pub mod replay;
 pub mod schedule;
+pub mod train;
 
 pub use error::{Error, ParseError, Result};

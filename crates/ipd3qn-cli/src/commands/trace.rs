@@ -46,7 +46,7 @@ struct TraceLine<'a> {
 }
 
 pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
-    let config = args.env.to_config();
+    let config = args.env.to_config()?;
     let mut env = match (config.name, args.reset_low, args.reset_high) {
         (_, None, None) => env::make(&config)?,
         (EnvName::Maze, _, _) => {

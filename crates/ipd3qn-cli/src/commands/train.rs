@@ -1,0 +1,115 @@
+//! `ipd3qn train`: one agent, one environment, one seed.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use ipd3qn::agent::Algo;
+use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
+use ipd3qn::output;
+use ipd3qn::train::Trainer;
+
+use crate::args::EnvArgs;
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// dqn, d3qn, pdqn, pd2qn, pd3qn or ipd3qn: sets the agent's five switches. Without it,
+    /// the config's [agent] switches are used as written.
+    #[arg(long, value_parser = |s: &str| s.parse::<Algo>())]
+    pub algo: Option<Algo>,
+    /// A TOML config (see configs/); the embedded default of --env when absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Override a config key: --set agent.lr=0.005 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// The output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The config text a command starts from: --config, or the embedded default of --env.
+pub fn config_source(config: &Option<PathBuf>, env: &EnvArgs) -> anyhow::Result<ConfigSource> {
+    match (config, env.env) {
+        (Some(path), _) => {
+            let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: cannot read the config: {e}\n  help: check the path", path.display()))?;
+            Ok(ConfigSource {
+                text,
+                name: path.display().to_string(),
+            })
+        }
+        (None, Some(name)) => {
+            let (text, source) = default_config(name);
+            Ok(ConfigSource {
+                text: text.to_string(),
+                name: source.to_string(),
+            })
+        }
+        (None, None) => anyhow::bail!("give --env NAME or --config FILE\n  help: e.g. --env maze"),
+    }
+}
+
+pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    let source = config_source(&args.config, &args.env)?;
+    let mut flags = args.env.overrides();
+    if let Some(seed) = args.seed {
+        flags.push(("train.seed".into(), toml::Value::Integer(seed as i64)));
+    }
+    if let Some(episodes) = args.episodes {
+        flags.push(("train.episodes".into(), toml::Value::Integer(episodes as i64)));
+    }
+    let plan = Plan::resolve(
+        &source,
+        &Overrides {
+            flags,
+            algo: args.algo,
+            sets: args.sets.clone(),
+        },
+    )?;
+    // Build the env (and check the chart) before anything is written.
+    let run_name = format!(
+        "{}/{}/seed-{}",
+        plan.env.name,
+        plan.algo.map_or("custom".to_string(), |a| a.to_string()),
+        plan.train.seed
+    );
+    let mut trainer = Trainer::new(&plan, &run_name)?;
+    output::write_plan(&args.out, &plan)?;
+
+    let bar = ProgressBar::new(plan.train.episodes as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes {elapsed}<{eta} {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(run_name.clone());
+    trainer.run(&mut |record| {
+        bar.set_position(record.episode as u64);
+        if record.episode % 10 == 0 {
+            bar.set_message(format!("score {}", record.score));
+        }
+    })?;
+    bar.finish_and_clear();
+    let summary = output::write_run(&args.out, &trainer).with_context(|| format!("writing the results of {run_name}"))?;
+    let converged = match summary.report.convergence_episode {
+        Some(e) => format!("converged at episode {e}, stability {:.3}", summary.report.convergence_stability.unwrap_or(f64::NAN)),
+        None => "did not converge".to_string(),
+    };
+    println!(
+        "{run_name}: {} episodes, {} env steps in {:.1} s; {converged}; final mean score {:.2} -> {}",
+        summary.episodes,
+        summary.env_steps,
+        summary.wall_seconds,
+        summary.final_mean_score,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

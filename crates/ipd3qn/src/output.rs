@@ -1,0 +1,167 @@
+//! Result files, written atomically: a temporary file in the same directory, then a rename,
+//! so that a reader (or a resumed experiment) never sees half a file.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::train::{EpisodeRecord, EvalRecord};
+
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        use std::io::Write;
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, "cannot write", e)
+    })
+}
+
+/// The identity columns that every row of a run's CSV files starts with.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunKey<'a> {
+    pub env: &'a str,
+    pub algo: &'a str,
+    pub seed: u64,
+}
+
+/// A record that is one CSV row (after the [`RunKey`] columns). Written by hand rather than
+/// through serde, whose flattening the csv crate does not support.
+pub trait CsvRow {
+    fn fields(&self) -> Vec<String>;
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|v| v.to_string()).unwrap_or_default()
+}
+
+impl CsvRow for EpisodeRecord {
+    fn fields(&self) -> Vec<String> {
+        vec![
+            self.episode.to_string(),
+            self.score.to_string(),
+            self.shaped_return.to_string(),
+            self.steps.to_string(),
+            self.epsilon.to_string(),
+            opt(self.td_loss),
+            opt(self.td_error),
+            self.learn_steps.to_string(),
+            self.env_steps.to_string(),
+            format!("{:.6}", self.wall_seconds),
+        ]
+    }
+}
+
+impl CsvRow for EvalRecord {
+    fn fields(&self) -> Vec<String> {
+        vec![
+            self.episode.to_string(),
+            self.eval_mean_score.to_string(),
+            self.eval_min_score.to_string(),
+            self.eval_max_score.to_string(),
+            self.eval_episodes.to_string(),
+        ]
+    }
+}
+
+fn to_csv<T: CsvRow>(key: &RunKey<'_>, records: &[T], header: &[&str]) -> Result<Vec<u8>> {
+    let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+    let fail = |e: csv::Error| Error::invalid(format!("cannot format CSV: {e}"), "report this as a bug");
+    w.write_record(header).map_err(fail)?;
+    for record in records {
+        let mut row = vec![key.env.to_string(), key.algo.to_string(), key.seed.to_string()];
+        row.extend(record.fields());
+        w.write_record(&row).map_err(fail)?;
+    }
+    w.into_inner().map_err(|e| Error::invalid(format!("cannot format CSV: {e}"), "report this as a bug"))
+}
+
+pub const EPISODE_COLUMNS: [&str; 13] = [
+    "env",
+    "algo",
+    "seed",
+    "episode",
+    "score",
+    "shaped_return",
+    "steps",
+    "epsilon",
+    "td_loss",
+    "td_error",
+    "learn_steps",
+    "env_steps",
+    "wall_seconds",
+];
+
+pub const EVAL_COLUMNS: [&str; 8] = [
+    "env",
+    "algo",
+    "seed",
+    "episode",
+    "eval_mean_score",
+    "eval_min_score",
+    "eval_max_score",
+    "eval_episodes",
+];
+
+pub fn episodes_csv(key: &RunKey<'_>, records: &[EpisodeRecord]) -> Result<Vec<u8>> {
+    to_csv(key, records, &EPISODE_COLUMNS)
+}
+
+pub fn evals_csv(key: &RunKey<'_>, records: &[EvalRecord]) -> Result<Vec<u8>> {
+    to_csv(key, records, &EVAL_COLUMNS)
+}
+
+/// Reads back an `episodes.csv` (for `plot` and resumed experiments).
+pub fn read_episodes_csv(path: &Path) -> Result<Vec<EpisodeRecord>> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| Error::invalid(format!("{}: {e}", path.display()), "is it an episodes.csv written by ipd3qn?"))?;
+    r.deserialize::<EpisodeRecord>()
+        .map(|row| row.map_err(|e| Error::invalid(format!("{}: {e}", path.display()), "is it an episodes.csv written by ipd3qn?")))
+        .collect()
+}
+
+/// Writes a finished run's files into `dir`: `episodes.csv`, `evals.csv` (when it
+/// evaluated), `model.safetensors`, and last `summary.json`, so that a run is complete
+/// exactly when its summary exists. `plan.toml` is written by [`write_plan`] before training.
+pub fn write_run(dir: &Path, trainer: &crate::train::Trainer) -> Result<crate::train::RunSummary> {
+    let plan = trainer.plan();
+    let env = plan.env.name.to_string();
+    let algo = plan.algo.map(|a| a.to_string()).unwrap_or_else(|| "custom".into());
+    let key = RunKey {
+        env: &env,
+        algo: &algo,
+        seed: plan.train.seed,
+    };
+    atomic_write(&dir.join("episodes.csv"), &episodes_csv(&key, &trainer.episodes)?)?;
+    if !trainer.evals.is_empty() {
+        atomic_write(&dir.join("evals.csv"), &evals_csv(&key, &trainer.evals)?)?;
+    }
+    let agent = trainer.agent();
+    let extra = [
+        ("env", env.clone()),
+        ("algo", algo.clone()),
+        ("encoding", serde_json::to_string(&plan.env.encoding).unwrap_or_default().trim_matches('"').to_string()),
+        ("connectivity", u8::from(plan.env.connectivity).to_string()),
+        ("plan", plan.to_toml()),
+    ];
+    let model = crate::nn::save_safetensors(agent.network(), agent.online_params(), &extra)?;
+    atomic_write(&dir.join("model.safetensors"), &model)?;
+    let summary = trainer.summary();
+    let json = serde_json::to_vec_pretty(&summary).map_err(|e| Error::invalid(format!("cannot format JSON: {e}"), "report this as a bug"))?;
+    atomic_write(&dir.join("summary.json"), &json)?;
+    Ok(summary)
+}
+
+/// Creates `dir` and writes the resolved `plan.toml` into it.
+pub fn write_plan(dir: &Path, plan: &crate::config::Plan) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the output directory", e))?;
+    atomic_write(&dir.join("plan.toml"), plan.to_toml().as_bytes())
+}

@@ -1,0 +1,271 @@
+//! The training loop, top to bottom in [`Trainer::run_episode`]: act, step, store, learn
+//! (which syncs the target), record.
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::Agent;
+use crate::config::Plan;
+use crate::env::{self, Env};
+use crate::error::{Error, Result};
+use crate::metrics::{ConvergenceReport, convergence};
+use crate::schedule::Clock;
+
+/// One row of `episodes.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    /// 1-based.
+    pub episode: usize,
+    /// What the convergence criterion reads (CartPole: steps balanced; MountainCar: steps
+    /// taken; maze: the return).
+    pub score: f64,
+    /// The sum of the training (shaped) rewards.
+    pub shaped_return: f64,
+    pub steps: u64,
+    /// Epsilon at the episode's last step.
+    pub epsilon: f64,
+    /// Mean TD loss of the episode's learn steps (empty when it had none).
+    pub td_loss: Option<f64>,
+    /// Mean |TD error| of the episode's learn steps.
+    pub td_error: Option<f64>,
+    pub learn_steps: u64,
+    /// Environment steps since the start of the run.
+    pub env_steps: u64,
+    /// Wall time since the start of the run (the one column that differs between reruns).
+    pub wall_seconds: f64,
+}
+
+/// One row of `evals.csv`: greedy episodes after a training episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalRecord {
+    pub episode: usize,
+    pub eval_mean_score: f64,
+    pub eval_min_score: f64,
+    pub eval_max_score: f64,
+    pub eval_episodes: usize,
+}
+
+/// What a whole run says of itself (`summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub run: String,
+    pub env: String,
+    pub algo: Option<String>,
+    pub seed: u64,
+    pub episodes: usize,
+    pub env_steps: u64,
+    pub learn_steps: u64,
+    pub wall_seconds: f64,
+    pub convergence_window: usize,
+    pub convergence_threshold: f64,
+    #[serde(flatten)]
+    pub report: ConvergenceReport,
+    /// Mean score of the last `convergence_window` episodes.
+    pub final_mean_score: f64,
+    /// Best rolling mean over `convergence_window` episodes.
+    pub best_mean_score: Option<f64>,
+}
+
+/// A training run in progress. The loop is re-entrant at episode boundaries, which is where
+/// checkpoints are taken.
+pub struct Trainer {
+    plan: Plan,
+    run: String,
+    env: Box<dyn Env>,
+    eval_env: Option<Box<dyn Env>>,
+    agent: Agent,
+    env_rng: ChaCha8Rng,
+    agent_rng: ChaCha8Rng,
+    eval_rng: ChaCha8Rng,
+    observation: Vec<f32>,
+    clock: Clock,
+    env_steps: u64,
+    wall_offset: f64,
+    started: Instant,
+    pub episodes: Vec<EpisodeRecord>,
+    pub evals: Vec<EvalRecord>,
+}
+
+/// Independent streams of one seed, so that e.g. evaluating more often does not change the
+/// training episodes.
+fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}
+
+impl Trainer {
+    /// `run` names the run in error messages (e.g. `maze/ipd3qn/seed-3`).
+    pub fn new(plan: &Plan, run: impl Into<String>) -> Result<Self> {
+        let env = env::make(&plan.env)?;
+        let eval_env = if plan.train.eval_every > 0 { Some(env::make(&plan.env)?) } else { None };
+        let seed = plan.train.seed;
+        let mut init_rng = stream(seed, 0);
+        let agent = Agent::new(plan.agent.clone(), env.observation_dim(), env.num_actions(), &mut init_rng);
+        Ok(Trainer {
+            observation: vec![0.0; env.observation_dim()],
+            plan: plan.clone(),
+            run: run.into(),
+            env,
+            eval_env,
+            agent,
+            env_rng: stream(seed, 1),
+            agent_rng: stream(seed, 2),
+            eval_rng: stream(seed, 3),
+            clock: Clock::default(),
+            env_steps: 0,
+            wall_offset: 0.0,
+            started: Instant::now(),
+            episodes: Vec::new(),
+            evals: Vec::new(),
+        })
+    }
+
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    pub fn agent_mut(&mut self) -> &mut Agent {
+        &mut self.agent
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.episodes.len() >= self.plan.train.episodes
+    }
+
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    fn wall_seconds(&self) -> f64 {
+        self.wall_offset + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Runs one training episode (and the greedy evaluation after it, when due).
+    pub fn run_episode(&mut self) -> Result<&EpisodeRecord> {
+        let train_every = self.plan.agent.train_every;
+        self.observation.copy_from_slice(self.env.reset(&mut self.env_rng));
+        let (mut shaped_return, mut steps) = (0.0, 0u64);
+        let mut epsilon;
+        let (mut loss_sum, mut td_sum, mut learns) = (0.0, 0.0, 0u64);
+        loop {
+            epsilon = self.plan.agent.exploration.epsilon(self.clock);
+            let action = self.agent.act(&self.observation, epsilon, &mut self.agent_rng);
+            let step = self.env.step(action);
+            let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+            // Only `terminated` stops the bootstrap; a time-limit cut is not a terminal state.
+            self.agent.remember(&self.observation, action, reward, step.observation, terminated);
+            self.observation.copy_from_slice(step.observation);
+            shaped_return += reward;
+            steps += 1;
+            self.env_steps += 1;
+            if self.agent.can_learn() && self.env_steps % train_every == 0 {
+                let stats = self.agent.learn(&mut self.agent_rng);
+                if !stats.loss.is_finite() || !stats.max_abs_q.is_finite() {
+                    return Err(Error::Divergence {
+                        run: self.run.clone(),
+                        episode: self.episodes.len() + 1,
+                        step: self.env_steps,
+                        value: if stats.loss.is_finite() { stats.max_abs_q } else { stats.loss },
+                    });
+                }
+                self.clock.learn_steps = self.agent.learn_steps();
+                loss_sum += stats.loss;
+                td_sum += stats.mean_abs_td_error;
+                learns += 1;
+            }
+            if terminated || truncated {
+                break;
+            }
+        }
+        let record = EpisodeRecord {
+            episode: self.episodes.len() + 1,
+            score: self.env.score(),
+            shaped_return,
+            steps,
+            epsilon,
+            td_loss: (learns > 0).then(|| loss_sum / learns as f64),
+            td_error: (learns > 0).then(|| td_sum / learns as f64),
+            learn_steps: self.agent.learn_steps(),
+            env_steps: self.env_steps,
+            wall_seconds: self.wall_seconds(),
+        };
+        self.episodes.push(record);
+        self.clock.episode += 1;
+        let every = self.plan.train.eval_every;
+        if every > 0 && self.episodes.len() % every == 0 {
+            self.evaluate();
+        }
+        Ok(self.episodes.last().expect("just pushed"))
+    }
+
+    /// Greedy episodes on a separate env instance.
+    fn evaluate(&mut self) {
+        let Some(env) = self.eval_env.as_mut() else { return };
+        let k = self.plan.train.eval_episodes;
+        let mut scores = Vec::with_capacity(k);
+        let mut observation = vec![0.0; env.observation_dim()];
+        for _ in 0..k {
+            observation.copy_from_slice(env.reset(&mut self.eval_rng));
+            loop {
+                let action = self.agent.greedy_action(&observation);
+                let step = env.step(action);
+                observation.copy_from_slice(step.observation);
+                if step.terminated || step.truncated {
+                    break;
+                }
+            }
+            scores.push(env.score());
+        }
+        self.evals.push(EvalRecord {
+            episode: self.episodes.len(),
+            eval_mean_score: scores.iter().sum::<f64>() / k as f64,
+            eval_min_score: scores.iter().copied().fold(f64::INFINITY, f64::min),
+            eval_max_score: scores.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            eval_episodes: k,
+        });
+    }
+
+    /// Runs the remaining episodes, calling `on_episode` after each.
+    pub fn run(&mut self, on_episode: &mut dyn FnMut(&EpisodeRecord)) -> Result<()> {
+        while !self.is_done() {
+            let record = self.run_episode()?;
+            on_episode(record);
+        }
+        Ok(())
+    }
+
+    pub fn summary(&self) -> RunSummary {
+        let scores: Vec<f64> = self.episodes.iter().map(|e| e.score).collect();
+        let criterion = self.plan.convergence();
+        let report = convergence(&scores, &criterion);
+        let tail = &scores[scores.len().saturating_sub(criterion.window)..];
+        let means = crate::metrics::rolling_mean(&scores, criterion.window);
+        let best = match criterion.direction {
+            crate::metrics::Direction::AtLeast => means.iter().copied().reduce(f64::max),
+            crate::metrics::Direction::AtMost => means.iter().copied().reduce(f64::min),
+        };
+        RunSummary {
+            run: self.run.clone(),
+            env: self.plan.env.name.to_string(),
+            algo: self.plan.algo.map(|a| a.to_string()),
+            seed: self.plan.train.seed,
+            episodes: self.episodes.len(),
+            env_steps: self.env_steps,
+            learn_steps: self.agent.learn_steps(),
+            wall_seconds: self.wall_seconds(),
+            convergence_window: criterion.window,
+            convergence_threshold: criterion.threshold,
+            report,
+            final_mean_score: if tail.is_empty() { f64::NAN } else { tail.iter().sum::<f64>() / tail.len() as f64 },
+            best_mean_score: best,
+        }
+    }
+}
