@@ -299,3 +299,125 @@ fn a_100_mb_line_is_refused_quickly_and_clearly() {
     assert!(stderr(&out).len() < 1000, "the message must not echo the line");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn strip_wall_time(csv: &str) -> String {
+    csv.lines()
+        .map(|l| l.rsplit_once(',').map_or(l, |(head, _)| head))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn train_writes_every_file_and_is_reproducible() {
+    let dir = temp_dir("train");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    for out in [&a, &b] {
+        let o = ipd3qn(&[
+            "train",
+            "--env",
+            "maze",
+            "--algo",
+            "ipd3qn",
+            "--episodes",
+            "60",
+            "--seed",
+            "4",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("maze/ipd3qn/seed-4: 60 episodes"));
+    }
+    for file in ["plan.toml", "episodes.csv", "summary.json", "model.safetensors"] {
+        assert!(a.join(file).is_file(), "{file} missing");
+    }
+    let csv_a = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let csv_b = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(csv_a.lines().count(), 61);
+    assert!(csv_a.starts_with(
+        "env,algo,seed,episode,score,shaped_return,steps,epsilon,td_loss,td_error,learn_steps,env_steps,wall_seconds\n"
+    ));
+    assert_eq!(strip_wall_time(&csv_a), strip_wall_time(&csv_b));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"], 60);
+    assert_eq!(summary["algo"], "ipd3qn");
+    // The saved plan is a config that trains the same run again.
+    let c = dir.join("c");
+    let o = ipd3qn(&[
+        "train",
+        "--config",
+        &a.join("plan.toml").display().to_string(),
+        "--out",
+        &c.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        strip_wall_time(&std::fs::read_to_string(c.join("episodes.csv")).unwrap()),
+        strip_wall_time(&csv_a)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_bad_input_writes_nothing() {
+    let dir = temp_dir("train-bad");
+    let bad_config = write_map(
+        &dir,
+        "bad.toml",
+        "[env]\nname = \"maze\"\n\n[agent]\nlearning_rate = 0.1\n",
+    );
+    let walled = write_map(&dir, "walled.txt", "S#.\n##.\n..G\n");
+    let out = dir.join("out");
+    let o = out.display().to_string();
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["--env", "maze", "--algo", "rainbow"],
+            vec!["unknown algorithm \"rainbow\""],
+        ),
+        (
+            vec!["--config", &bad_config],
+            vec!["bad.toml:5:1: unknown field `learning_rate`"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "dqn", "--set", "agent.lr=-1"],
+            vec!["--set agent.lr=-1", "learning rate is -1"],
+        ),
+        (
+            vec![
+                "--env",
+                "maze",
+                "--algo",
+                "ipd3qn",
+                "--set",
+                "agent.target_update.tau=0",
+            ],
+            vec!["tau is 0"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--set", "agent.nope=1"],
+            vec!["--set agent.nope=1", "unknown field `nope`"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--episodes", "0"],
+            vec!["budget is 0"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--episodes", "10"],
+            vec!["window N is 50", "10 episodes"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--map", &walled],
+            vec!["cannot be reached"],
+        ),
+        (vec!["--algo", "ipd3qn"], vec!["--env NAME or --config FILE"]),
+    ];
+    for (args, needles) in &cases {
+        let mut all = vec!["train"];
+        all.extend(args.iter().copied());
+        all.extend(["--out", &o]);
+        assert_bad_input(&ipd3qn(&all), needles);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -59,13 +59,18 @@ pub struct Plan {
 /// The embedded default config of an env (the paper's setup), and the name it is known by.
 pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
     match env {
-        EnvName::CartPole | EnvName::CartPoleV0 | EnvName::CartPoleV1 => {
-            (include_str!("../../../configs/cartpole.toml"), "configs/cartpole.toml (embedded)")
-        }
-        EnvName::MountainCar | EnvName::MountainCarV0 => {
-            (include_str!("../../../configs/mountaincar.toml"), "configs/mountaincar.toml (embedded)")
-        }
-        EnvName::Maze => (include_str!("../../../configs/maze.toml"), "configs/maze.toml (embedded)"),
+        EnvName::CartPole | EnvName::CartPoleV0 | EnvName::CartPoleV1 => (
+            include_str!("../../../configs/cartpole.toml"),
+            "configs/cartpole.toml (embedded)",
+        ),
+        EnvName::MountainCar | EnvName::MountainCarV0 => (
+            include_str!("../../../configs/mountaincar.toml"),
+            "configs/mountaincar.toml (embedded)",
+        ),
+        EnvName::Maze => (
+            include_str!("../../../configs/maze.toml"),
+            "configs/maze.toml (embedded)",
+        ),
     }
 }
 
@@ -165,7 +170,9 @@ fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> std::resu
     let parts: Vec<&str> = key.split('.').collect();
     let mut current = table;
     for (i, part) in parts[..parts.len() - 1].iter().enumerate() {
-        let entry = current.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = current
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         current = match entry {
             toml::Value::Table(t) => t,
             _ => return Err(format!("{} is a value, not a section", parts[..=i].join("."))),
@@ -184,14 +191,20 @@ impl Plan {
     pub fn resolve(source: &ConfigSource, overrides: &Overrides) -> Result<Plan> {
         // The file alone first, so that its own errors point into it.
         toml::from_str::<Plan>(&source.text).map_err(|e| toml_error(source, &e))?;
-        let mut table: toml::Table = source.text.parse().map_err(|e: toml::de::Error| toml_error(source, &e))?;
+        let mut table: toml::Table = source
+            .text
+            .parse()
+            .map_err(|e: toml::de::Error| toml_error(source, &e))?;
         for (key, value) in &overrides.flags {
             set_path(&mut table, key, value.clone()).map_err(|e| Error::invalid(e, "check the flag"))?;
         }
         // Every key present (defaults filled in), so that a --set can change a nested value
         // the file left out, such as agent.target_update.tau.
-        let complete = Plan::deserialize(toml::Value::Table(table)).map_err(|e| Error::invalid(e.message().trim().to_string(), "check the flags"))?;
-        let toml::Value::Table(mut table) = to_value(&complete) else { unreachable!("a plan is a table") };
+        let complete = Plan::deserialize(toml::Value::Table(table))
+            .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the flags"))?;
+        let toml::Value::Table(mut table) = to_value(&complete) else {
+            unreachable!("a plan is a table")
+        };
         let sets: Vec<(String, String, toml::Value)> = overrides
             .sets
             .iter()
@@ -199,10 +212,12 @@ impl Plan {
             .collect::<Result<_>>()?;
         let apply_sets = |table: &mut toml::Table| -> Result<()> {
             for (raw, key, value) in &sets {
-                let bad = |e: String| Error::invalid(format!("--set {raw}: {e}"), "check the key against configs/*.toml");
+                let bad =
+                    |e: String| Error::invalid(format!("--set {raw}: {e}"), "check the key against configs/*.toml");
                 set_path(table, key, value.clone()).map_err(bad)?;
                 // Each --set is checked on its own so an error names the one that caused it.
-                Plan::deserialize(toml::Value::Table(table.clone())).map_err(|e| bad(e.message().trim().to_string()))?;
+                Plan::deserialize(toml::Value::Table(table.clone()))
+                    .map_err(|e| bad(e.message().trim().to_string()))?;
             }
             Ok(())
         };
@@ -217,8 +232,8 @@ impl Plan {
             table.insert("agent".into(), agent_value);
             apply_sets(&mut table)?;
         }
-        let mut plan =
-            Plan::deserialize(toml::Value::Table(table)).map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
+        let mut plan = Plan::deserialize(toml::Value::Table(table))
+            .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
         if plan.convergence.is_none() {
             plan.convergence = Some(default_convergence(plan.env.name));
         }
@@ -266,74 +281,164 @@ impl Plan {
         let fail = |key: &str, what: String, help: &str| Err(Error::invalid(format!("{}: {what}", place(key)), help));
         let a = &self.agent;
         if !(a.lr > 0.0 && a.lr.is_finite()) {
-            return fail("agent.lr", format!("the learning rate is {}, it must be positive", a.lr), "give e.g. agent.lr = 0.01");
+            return fail(
+                "agent.lr",
+                format!("the learning rate is {}, it must be positive", a.lr),
+                "give e.g. agent.lr = 0.01",
+            );
         }
         if !(0.0..=1.0).contains(&a.gamma) {
-            return fail("agent.gamma", format!("the discount factor is {}, it must be in [0, 1]", a.gamma), "give e.g. agent.gamma = 0.9");
+            return fail(
+                "agent.gamma",
+                format!("the discount factor is {}, it must be in [0, 1]", a.gamma),
+                "give e.g. agent.gamma = 0.9",
+            );
         }
         if a.hidden.contains(&0) {
-            return fail("agent.hidden", "a hidden layer has 0 units".into(), "give positive layer sizes, e.g. hidden = [20]");
+            return fail(
+                "agent.hidden",
+                "a hidden layer has 0 units".into(),
+                "give positive layer sizes, e.g. hidden = [20]",
+            );
         }
         if a.buffer_capacity == 0 {
-            return fail("agent.buffer_capacity", "the replay buffer has capacity 0".into(), "give e.g. buffer_capacity = 2000");
+            return fail(
+                "agent.buffer_capacity",
+                "the replay buffer has capacity 0".into(),
+                "give e.g. buffer_capacity = 2000",
+            );
         }
         if a.batch_size == 0 || a.batch_size > a.buffer_capacity {
             return fail(
                 "agent.batch_size",
-                format!("the batch size is {}, it must be from 1 to the buffer capacity {}", a.batch_size, a.buffer_capacity),
+                format!(
+                    "the batch size is {}, it must be from 1 to the buffer capacity {}",
+                    a.batch_size, a.buffer_capacity
+                ),
                 "lower agent.batch_size or raise agent.buffer_capacity",
             );
         }
         if a.train_every == 0 {
-            return fail("agent.train_every", "train_every is 0".into(), "give 1 to learn after every step");
+            return fail(
+                "agent.train_every",
+                "train_every is 0".into(),
+                "give 1 to learn after every step",
+            );
         }
-        if !(a.optimizer_eps > 0.0) || !(0.0..1.0).contains(&a.rmsprop_rho) || a.adam_betas.iter().any(|b| !(0.0..1.0).contains(b)) {
-            return fail("agent.optimizer_eps", "the optimizer constants are out of range".into(), "eps > 0, rmsprop_rho and adam_betas in [0, 1)");
+        if !positive(a.optimizer_eps)
+            || !(0.0..1.0).contains(&a.rmsprop_rho)
+            || a.adam_betas.iter().any(|b| !(0.0..1.0).contains(b))
+        {
+            return fail(
+                "agent.optimizer_eps",
+                "the optimizer constants are out of range".into(),
+                "eps > 0, rmsprop_rho and adam_betas in [0, 1)",
+            );
         }
         if let Some(c) = a.grad_clip
-            && !(c > 0.0)
+            && !positive(c)
         {
-            return fail("agent.grad_clip", format!("grad_clip is {c}, it must be positive"), "give e.g. grad_clip = 10, or remove it");
+            return fail(
+                "agent.grad_clip",
+                format!("grad_clip is {c}, it must be positive"),
+                "give e.g. grad_clip = 10, or remove it",
+            );
         }
-        for (prefix, sampling) in [("agent.sampling", a.sampling), ("presets.prioritized", self.presets.prioritized)] {
-            if let Sampling::Prioritized { alpha, beta, beta_increment, eps, clip } = sampling {
+        for (prefix, sampling) in [
+            ("agent.sampling", a.sampling),
+            ("presets.prioritized", self.presets.prioritized),
+        ] {
+            if let Sampling::Prioritized {
+                alpha,
+                beta,
+                beta_increment,
+                eps,
+                clip,
+            } = sampling
+            {
                 if !(0.0..=1.0).contains(&alpha) {
-                    return fail(&format!("{prefix}.alpha"), format!("alpha is {alpha}, it must be in [0, 1]"), "give e.g. alpha = 0.6");
+                    return fail(
+                        &format!("{prefix}.alpha"),
+                        format!("alpha is {alpha}, it must be in [0, 1]"),
+                        "give e.g. alpha = 0.6",
+                    );
                 }
                 if !(0.0..=1.0).contains(&beta) {
-                    return fail(&format!("{prefix}.beta"), format!("beta is {beta}, it must be in [0, 1]"), "give e.g. beta = 0.4");
+                    return fail(
+                        &format!("{prefix}.beta"),
+                        format!("beta is {beta}, it must be in [0, 1]"),
+                        "give e.g. beta = 0.4",
+                    );
                 }
-                if !(beta_increment >= 0.0) {
-                    return fail(&format!("{prefix}.beta_increment"), format!("beta_increment is {beta_increment}"), "give a value >= 0");
+                if !(positive(beta_increment) || beta_increment == 0.0) {
+                    return fail(
+                        &format!("{prefix}.beta_increment"),
+                        format!("beta_increment is {beta_increment}"),
+                        "give a value >= 0",
+                    );
                 }
-                if !(eps > 0.0) {
-                    return fail(&format!("{prefix}.eps"), format!("eps is {eps}, it must be positive"), "give e.g. eps = 0.01");
+                if !positive(eps) {
+                    return fail(
+                        &format!("{prefix}.eps"),
+                        format!("eps is {eps}, it must be positive"),
+                        "give e.g. eps = 0.01",
+                    );
                 }
                 if let Some(c) = clip
-                    && !(c > 0.0)
+                    && !positive(c)
                 {
-                    return fail(&format!("{prefix}.clip"), format!("clip is {c}, it must be positive"), "give e.g. clip = 1.0");
+                    return fail(
+                        &format!("{prefix}.clip"),
+                        format!("clip is {c}, it must be positive"),
+                        "give e.g. clip = 1.0",
+                    );
                 }
             }
         }
         if matches!(self.presets.prioritized, Sampling::Uniform) {
-            return fail("presets.prioritized.kind", "the prioritized preset is uniform".into(), "give kind = \"prioritized\"");
+            return fail(
+                "presets.prioritized.kind",
+                "the prioritized preset is uniform".into(),
+                "give kind = \"prioritized\"",
+            );
         }
-        for (key, update) in [("agent.target_update", a.target_update), ("presets.hard", self.presets.hard), ("presets.soft", self.presets.soft)] {
+        for (key, update) in [
+            ("agent.target_update", a.target_update),
+            ("presets.hard", self.presets.hard),
+            ("presets.soft", self.presets.soft),
+        ] {
             match update {
                 TargetUpdate::Soft { tau } if !(tau > 0.0 && tau <= 1.0) => {
-                    return fail(&format!("{key}.tau"), format!("tau is {tau}, it must be in (0, 1]"), "give e.g. tau = 0.01");
+                    return fail(
+                        &format!("{key}.tau"),
+                        format!("tau is {tau}, it must be in (0, 1]"),
+                        "give e.g. tau = 0.01",
+                    );
                 }
                 TargetUpdate::Hard { period: 0 } => {
-                    return fail(&format!("{key}.period"), "the hard update period is 0".into(), "give e.g. period = 100");
+                    return fail(
+                        &format!("{key}.period"),
+                        "the hard update period is 0".into(),
+                        "give e.g. period = 100",
+                    );
                 }
                 _ => {}
             }
         }
-        if !matches!(self.presets.hard, TargetUpdate::Hard { .. }) || !matches!(self.presets.soft, TargetUpdate::Soft { .. }) {
-            return fail("presets.hard", "presets.hard must be kind = \"hard\" and presets.soft kind = \"soft\"".into(), "fix the kinds");
+        if !matches!(self.presets.hard, TargetUpdate::Hard { .. })
+            || !matches!(self.presets.soft, TargetUpdate::Soft { .. })
+        {
+            return fail(
+                "presets.hard",
+                "presets.hard must be kind = \"hard\" and presets.soft kind = \"soft\"".into(),
+                "fix the kinds",
+            );
         }
-        for (key, s) in [("agent.exploration", a.exploration), ("presets.conventional", self.presets.conventional), ("presets.dynamic", self.presets.dynamic)] {
+        for (key, s) in [
+            ("agent.exploration", a.exploration),
+            ("presets.conventional", self.presets.conventional),
+            ("presets.dynamic", self.presets.dynamic),
+        ] {
             let ok = match s {
                 Schedule::Constant { epsilon } => (0.0..=1.0).contains(&epsilon),
                 Schedule::Linear { start, end, decrement } => {
@@ -342,15 +447,27 @@ impl Plan {
                 Schedule::Dynamic { a, b, delta, x } => a > 0.0 && b > 0.0 && delta >= 0.0 && x > 0.0,
             };
             if !ok {
-                return fail(key, format!("the schedule {s:?} is out of range"), "epsilons in [0, 1], decrement >= 0; dynamic: a, b, x > 0, delta >= 0");
+                return fail(
+                    key,
+                    format!("the schedule {s:?} is out of range"),
+                    "epsilons in [0, 1], decrement >= 0; dynamic: a, b, x > 0, delta >= 0",
+                );
             }
         }
         let t = &self.train;
         if t.episodes == 0 {
-            return fail("train.episodes", "the episode budget is 0".into(), "give at least 1 episode");
+            return fail(
+                "train.episodes",
+                "the episode budget is 0".into(),
+                "give at least 1 episode",
+            );
         }
         if t.eval_every > 0 && t.eval_episodes == 0 {
-            return fail("train.eval_episodes", "evaluation is on but eval_episodes is 0".into(), "give eval_episodes >= 1, or eval_every = 0");
+            return fail(
+                "train.eval_episodes",
+                "evaluation is on but eval_episodes is 0".into(),
+                "give eval_episodes >= 1, or eval_every = 0",
+            );
         }
         let c = self.convergence();
         if c.window == 0 || c.window > t.episodes {
@@ -361,13 +478,22 @@ impl Plan {
             );
         }
         if !c.threshold.is_finite() {
-            return fail("convergence.threshold", "the threshold is not finite".into(), "give a number");
+            return fail(
+                "convergence.threshold",
+                "the threshold is not finite".into(),
+                "give a number",
+            );
         }
         if self.env.max_steps == Some(0) {
             return fail("env.max_steps", "the step limit is 0".into(), "give at least 1");
         }
         Ok(())
     }
+}
+
+/// True for a positive number; false for zero, negatives and NaN.
+fn positive(x: f64) -> bool {
+    x > 0.0
 }
 
 /// The line and column of `key`'s value in TOML `text`, for the usual layouts (`[a.b]` then
@@ -382,9 +508,15 @@ fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
         }
         if let Some((k, _)) = line.split_once('=') {
             let k = k.trim();
-            let full = if section.is_empty() { k.to_string() } else { format!("{section}.{k}") };
+            let full = if section.is_empty() {
+                k.to_string()
+            } else {
+                format!("{section}.{k}")
+            };
             if full == key {
-                let column = raw.find('=').map_or(1, |p| p + 2 + raw[p + 1..].len() - raw[p + 1..].trim_start().len());
+                let column = raw
+                    .find('=')
+                    .map_or(1, |p| p + 2 + raw[p + 1..].len() - raw[p + 1..].trim_start().len());
                 return Some((i + 1, column));
             }
         }

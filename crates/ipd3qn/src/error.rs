@@ -65,7 +65,7 @@ impl std::error::Error for ParseError {}
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A file the user gave does not parse or does not make sense.
-    #[error("{0}")]
+    #[error(transparent)]
     Parse(#[from] ParseError),
 
     /// A value the user gave (a flag, a config value, an action) is out of range.

@@ -10,8 +10,14 @@ use crate::train::{EpisodeRecord, EvalRecord};
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         use std::io::Write;
@@ -82,7 +88,8 @@ fn to_csv<T: CsvRow>(key: &RunKey<'_>, records: &[T], header: &[&str]) -> Result
         row.extend(record.fields());
         w.write_record(&row).map_err(fail)?;
     }
-    w.into_inner().map_err(|e| Error::invalid(format!("cannot format CSV: {e}"), "report this as a bug"))
+    w.into_inner()
+        .map_err(|e| Error::invalid(format!("cannot format CSV: {e}"), "report this as a bug"))
 }
 
 pub const EPISODE_COLUMNS: [&str; 13] = [
@@ -122,9 +129,21 @@ pub fn evals_csv(key: &RunKey<'_>, records: &[EvalRecord]) -> Result<Vec<u8>> {
 
 /// Reads back an `episodes.csv` (for `plot` and resumed experiments).
 pub fn read_episodes_csv(path: &Path) -> Result<Vec<EpisodeRecord>> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| Error::invalid(format!("{}: {e}", path.display()), "is it an episodes.csv written by ipd3qn?"))?;
+    let mut r = csv::Reader::from_path(path).map_err(|e| {
+        Error::invalid(
+            format!("{}: {e}", path.display()),
+            "is it an episodes.csv written by ipd3qn?",
+        )
+    })?;
     r.deserialize::<EpisodeRecord>()
-        .map(|row| row.map_err(|e| Error::invalid(format!("{}: {e}", path.display()), "is it an episodes.csv written by ipd3qn?")))
+        .map(|row| {
+            row.map_err(|e| {
+                Error::invalid(
+                    format!("{}: {e}", path.display()),
+                    "is it an episodes.csv written by ipd3qn?",
+                )
+            })
+        })
         .collect()
 }
 
@@ -148,14 +167,21 @@ pub fn write_run(dir: &Path, trainer: &crate::train::Trainer) -> Result<crate::t
     let extra = [
         ("env", env.clone()),
         ("algo", algo.clone()),
-        ("encoding", serde_json::to_string(&plan.env.encoding).unwrap_or_default().trim_matches('"').to_string()),
+        (
+            "encoding",
+            serde_json::to_string(&plan.env.encoding)
+                .unwrap_or_default()
+                .trim_matches('"')
+                .to_string(),
+        ),
         ("connectivity", u8::from(plan.env.connectivity).to_string()),
         ("plan", plan.to_toml()),
     ];
     let model = crate::nn::save_safetensors(agent.network(), agent.online_params(), &extra)?;
     atomic_write(&dir.join("model.safetensors"), &model)?;
     let summary = trainer.summary();
-    let json = serde_json::to_vec_pretty(&summary).map_err(|e| Error::invalid(format!("cannot format JSON: {e}"), "report this as a bug"))?;
+    let json = serde_json::to_vec_pretty(&summary)
+        .map_err(|e| Error::invalid(format!("cannot format JSON: {e}"), "report this as a bug"))?;
     atomic_write(&dir.join("summary.json"), &json)?;
     Ok(summary)
 }

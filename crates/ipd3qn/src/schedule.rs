@@ -33,7 +33,11 @@ impl Schedule {
             Schedule::Constant { epsilon } => epsilon,
             Schedule::Linear { start, end, decrement } => {
                 let moved = decrement * clock.learn_steps as f64;
-                if start >= end { (start - moved).max(end) } else { (start + moved).min(end) }
+                if start >= end {
+                    (start - moved).max(end)
+                } else {
+                    (start + moved).min(end)
+                }
             }
             Schedule::Dynamic { a, b, delta, x } => {
                 let t = clock.episode as f64;
@@ -48,14 +52,32 @@ mod tests {
     use super::*;
 
     fn at(s: Schedule, episode: u64) -> f64 {
-        s.epsilon(Clock { episode, learn_steps: 0 })
+        s.epsilon(Clock {
+            episode,
+            learn_steps: 0,
+        })
     }
 
     #[test]
     fn dynamic_epsilon_matches_the_papers_equations() {
-        let eq17 = Schedule::Dynamic { a: 1.5, b: 2.0, delta: 25.0, x: 180.0 };
-        let eq18 = Schedule::Dynamic { a: 1.0, b: 1.0, delta: 25.0, x: 120.0 };
-        let eq19 = Schedule::Dynamic { a: 1.8, b: 2.0, delta: 25.0, x: 180.0 };
+        let eq17 = Schedule::Dynamic {
+            a: 1.5,
+            b: 2.0,
+            delta: 25.0,
+            x: 180.0,
+        };
+        let eq18 = Schedule::Dynamic {
+            a: 1.0,
+            b: 1.0,
+            delta: 25.0,
+            x: 120.0,
+        };
+        let eq19 = Schedule::Dynamic {
+            a: 1.8,
+            b: 2.0,
+            delta: 25.0,
+            x: 180.0,
+        };
         for (s, t, want) in [
             (eq17, 0, 0.584891),
             (eq17, 50, 0.936596),
@@ -68,14 +90,28 @@ mod tests {
             assert!((got - want).abs() < 5e-7, "{s:?} at t={t}: {got} vs {want}");
         }
         // Clamped to 1 where the formula exceeds it.
-        let steep = Schedule::Dynamic { a: 1.0, b: 100.0, delta: 25.0, x: 10.0 };
+        let steep = Schedule::Dynamic {
+            a: 1.0,
+            b: 100.0,
+            delta: 25.0,
+            x: 10.0,
+        };
         assert_eq!(at(steep, 10), 1.0);
     }
 
     #[test]
     fn linear_decays_per_learn_step_to_its_floor() {
-        let s = Schedule::Linear { start: 1.0, end: 0.1, decrement: 0.001 };
-        let e = |n| s.epsilon(Clock { episode: 99, learn_steps: n });
+        let s = Schedule::Linear {
+            start: 1.0,
+            end: 0.1,
+            decrement: 0.001,
+        };
+        let e = |n| {
+            s.epsilon(Clock {
+                episode: 99,
+                learn_steps: n,
+            })
+        };
         assert_eq!(e(0), 1.0);
         assert!((e(500) - 0.5).abs() < 1e-12);
         assert_eq!(e(900_000), 0.1);

@@ -101,11 +101,26 @@ impl Trainer {
     /// `run` names the run in error messages (e.g. `maze/ipd3qn/seed-3`).
     pub fn new(plan: &Plan, run: impl Into<String>) -> Result<Self> {
         let env = env::make(&plan.env)?;
-        let eval_env = if plan.train.eval_every > 0 { Some(env::make(&plan.env)?) } else { None };
+        let eval_env = if plan.train.eval_every > 0 {
+            Some(env::make(&plan.env)?)
+        } else {
+            None
+        };
+        Ok(Self::with_env(plan, run, env, eval_env))
+    }
+
+    /// A run on an env of the caller's (the plan's `[env]` is then only a label); the second
+    /// env, if any, is for the greedy evaluations.
+    pub fn with_env(plan: &Plan, run: impl Into<String>, env: Box<dyn Env>, eval_env: Option<Box<dyn Env>>) -> Self {
         let seed = plan.train.seed;
         let mut init_rng = stream(seed, 0);
-        let agent = Agent::new(plan.agent.clone(), env.observation_dim(), env.num_actions(), &mut init_rng);
-        Ok(Trainer {
+        let agent = Agent::new(
+            plan.agent.clone(),
+            env.observation_dim(),
+            env.num_actions(),
+            &mut init_rng,
+        );
+        Trainer {
             observation: vec![0.0; env.observation_dim()],
             plan: plan.clone(),
             run: run.into(),
@@ -121,7 +136,7 @@ impl Trainer {
             started: Instant::now(),
             episodes: Vec::new(),
             evals: Vec::new(),
-        })
+        }
     }
 
     pub fn plan(&self) -> &Plan {
@@ -161,19 +176,24 @@ impl Trainer {
             let step = self.env.step(action);
             let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
             // Only `terminated` stops the bootstrap; a time-limit cut is not a terminal state.
-            self.agent.remember(&self.observation, action, reward, step.observation, terminated);
+            self.agent
+                .remember(&self.observation, action, reward, step.observation, terminated);
             self.observation.copy_from_slice(step.observation);
             shaped_return += reward;
             steps += 1;
             self.env_steps += 1;
-            if self.agent.can_learn() && self.env_steps % train_every == 0 {
+            if self.agent.can_learn() && self.env_steps.is_multiple_of(train_every) {
                 let stats = self.agent.learn(&mut self.agent_rng);
                 if !stats.loss.is_finite() || !stats.max_abs_q.is_finite() {
                     return Err(Error::Divergence {
                         run: self.run.clone(),
                         episode: self.episodes.len() + 1,
                         step: self.env_steps,
-                        value: if stats.loss.is_finite() { stats.max_abs_q } else { stats.loss },
+                        value: if stats.loss.is_finite() {
+                            stats.max_abs_q
+                        } else {
+                            stats.loss
+                        },
                     });
                 }
                 self.clock.learn_steps = self.agent.learn_steps();
@@ -200,7 +220,7 @@ impl Trainer {
         self.episodes.push(record);
         self.clock.episode += 1;
         let every = self.plan.train.eval_every;
-        if every > 0 && self.episodes.len() % every == 0 {
+        if every > 0 && self.episodes.len().is_multiple_of(every) {
             self.evaluate();
         }
         Ok(self.episodes.last().expect("just pushed"))
@@ -264,7 +284,11 @@ impl Trainer {
             convergence_window: criterion.window,
             convergence_threshold: criterion.threshold,
             report,
-            final_mean_score: if tail.is_empty() { f64::NAN } else { tail.iter().sum::<f64>() / tail.len() as f64 },
+            final_mean_score: if tail.is_empty() {
+                f64::NAN
+            } else {
+                tail.iter().sum::<f64>() / tail.len() as f64
+            },
             best_mean_score: best,
         }
     }

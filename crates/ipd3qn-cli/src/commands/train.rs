@@ -40,7 +40,12 @@ pub struct TrainArgs {
 pub fn config_source(config: &Option<PathBuf>, env: &EnvArgs) -> anyhow::Result<ConfigSource> {
     match (config, env.env) {
         (Some(path), _) => {
-            let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: cannot read the config: {e}\n  help: check the path", path.display()))?;
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: cannot read the config: {e}\n  help: check the path",
+                    path.display()
+                )
+            })?;
             Ok(ConfigSource {
                 text,
                 name: path.display().to_string(),
@@ -98,9 +103,13 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         }
     })?;
     bar.finish_and_clear();
-    let summary = output::write_run(&args.out, &trainer).with_context(|| format!("writing the results of {run_name}"))?;
+    let summary =
+        output::write_run(&args.out, &trainer).with_context(|| format!("writing the results of {run_name}"))?;
     let converged = match summary.report.convergence_episode {
-        Some(e) => format!("converged at episode {e}, stability {:.3}", summary.report.convergence_stability.unwrap_or(f64::NAN)),
+        Some(e) => format!(
+            "converged at episode {e}, stability {:.3}",
+            summary.report.convergence_stability.unwrap_or(f64::NAN)
+        ),
         None => "did not converge".to_string(),
     };
     println!(

@@ -121,7 +121,11 @@ impl Agent {
 
     /// Restores a checkpoint taken with [`state`](Self::state) and [`replay`](Self::replay).
     pub fn restore(&mut self, state: AgentState, replay: Replay) {
-        assert_eq!(state.online.len(), self.net.num_params(), "checkpoint of another network");
+        assert_eq!(
+            state.online.len(),
+            self.net.num_params(),
+            "checkpoint of another network"
+        );
         self.online = state.online;
         self.target = state.target;
         self.optimizer = state.optimizer;
@@ -155,8 +159,16 @@ impl Agent {
     }
 
     /// Stores a transition. `terminated` (not `truncated`) stops the bootstrap.
-    pub fn remember(&mut self, observation: &[f32], action: usize, reward: f64, next_observation: &[f32], terminated: bool) {
-        self.replay.push(observation, action, reward, next_observation, terminated);
+    pub fn remember(
+        &mut self,
+        observation: &[f32],
+        action: usize,
+        reward: f64,
+        next_observation: &[f32],
+        terminated: bool,
+    ) {
+        self.replay
+            .push(observation, action, reward, next_observation, terminated);
     }
 
     /// Enough stored to learn: at least `learning_starts` transitions and one batch.
@@ -172,10 +184,15 @@ impl Agent {
         let n = self.net.num_actions();
         self.replay.sample(rng, &mut self.batch);
 
-        let q_next = self.net.forward(&self.target, &self.batch.next_observations, b, &mut self.ws_next);
+        let q_next = self
+            .net
+            .forward(&self.target, &self.batch.next_observations, b, &mut self.ws_next);
         self.q_next_target.copy_from_slice(q_next);
         let q_next_online = if self.config.double_q {
-            Some(self.net.forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next))
+            Some(
+                self.net
+                    .forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next),
+            )
         } else {
             None
         };
@@ -189,7 +206,9 @@ impl Agent {
             &mut self.targets,
         );
 
-        let q = self.net.forward(&self.online, &self.batch.observations, b, &mut self.ws_online);
+        let q = self
+            .net
+            .forward(&self.online, &self.batch.observations, b, &mut self.ws_online);
         self.d_q.fill(0.0);
         let mut loss = 0.0f64;
         let mut abs_td = 0.0f64;
@@ -213,7 +232,14 @@ impl Agent {
             self.d_q[i * n + a] = grad * scale;
         }
         self.grads.fill(0.0);
-        self.net.backward(&self.online, &self.batch.observations, b, &self.d_q, &mut self.ws_online, &mut self.grads);
+        self.net.backward(
+            &self.online,
+            &self.batch.observations,
+            b,
+            &self.d_q,
+            &mut self.ws_online,
+            &mut self.grads,
+        );
         if let Some(max_norm) = self.config.grad_clip {
             nn::clip_grad_norm(&mut self.grads, max_norm as f32);
         }
@@ -223,7 +249,7 @@ impl Agent {
         self.learn_steps += 1;
         match self.config.target_update {
             TargetUpdate::Hard { period } => {
-                if self.learn_steps % period == 0 {
+                if self.learn_steps.is_multiple_of(period) {
                     self.target.copy_from_slice(&self.online);
                 }
             }

@@ -40,7 +40,14 @@ pub struct Switches {
 
 impl Algo {
     /// In the paper's order of comparison.
-    pub const ALL: [Algo; 6] = [Algo::Dqn, Algo::D3qn, Algo::Pdqn, Algo::Pd2qn, Algo::Pd3qn, Algo::Ipd3qn];
+    pub const ALL: [Algo; 6] = [
+        Algo::Dqn,
+        Algo::D3qn,
+        Algo::Pdqn,
+        Algo::Pd2qn,
+        Algo::Pd3qn,
+        Algo::Ipd3qn,
+    ];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -89,9 +96,17 @@ impl Algo {
         let s = self.switches();
         agent.double_q = s.double_q;
         agent.dueling = s.dueling;
-        agent.sampling = if s.prioritized { params.prioritized } else { Sampling::Uniform };
+        agent.sampling = if s.prioritized {
+            params.prioritized
+        } else {
+            Sampling::Uniform
+        };
         agent.target_update = if s.soft_update { params.soft } else { params.hard };
-        agent.exploration = if s.dynamic_epsilon { params.dynamic } else { params.conventional };
+        agent.exploration = if s.dynamic_epsilon {
+            params.dynamic
+        } else {
+            params.conventional
+        };
     }
 }
 

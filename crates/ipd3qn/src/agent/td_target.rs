@@ -47,7 +47,15 @@ mod tests {
     #[test]
     fn terminal_transitions_do_not_bootstrap() {
         let mut out = [0.0; 2];
-        td_targets(&[0.0, 0.0], &[true, false], &[100.0, 100.0, 100.0, 100.0], None, 0.99, 2, &mut out);
+        td_targets(
+            &[0.0, 0.0],
+            &[true, false],
+            &[100.0, 100.0, 100.0, 100.0],
+            None,
+            0.99,
+            2,
+            &mut out,
+        );
         assert_eq!(out, [0.0, 99.0]);
     }
 }

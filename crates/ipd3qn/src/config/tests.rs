@@ -39,7 +39,7 @@ fn the_papers_values_come_through() {
     let plan = Plan::default_for(EnvName::MountainCar, Algo::Ipd3qn).unwrap();
     assert_eq!(plan.agent.hidden, vec![50]);
     assert_eq!(plan.train.episodes, 400);
-    assert_eq!(plan.exploration_is_dynamic(), true);
+    assert!(plan.exploration_is_dynamic());
     assert_eq!(plan.convergence().threshold, 320.0);
     let dqn = Plan::default_for(EnvName::Maze, Algo::Dqn).unwrap();
     assert_eq!(dqn.agent.target_update, TargetUpdate::Hard { period: 200 });
@@ -54,7 +54,11 @@ impl Plan {
 
 #[test]
 fn set_overrides_win_over_the_preset() {
-    let plan = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), &["agent.target_update.tau=0.05", "agent.lr=0.005"])).unwrap();
+    let plan = Plan::resolve(
+        &maze(),
+        &with(Some(Algo::Ipd3qn), &["agent.target_update.tau=0.05", "agent.lr=0.005"]),
+    )
+    .unwrap();
     assert_eq!(plan.agent.target_update, TargetUpdate::Soft { tau: 0.05 });
     assert_eq!(plan.agent.lr, 0.005);
     // A preset parameter set on the command line reaches the preset.
@@ -70,20 +74,33 @@ fn unknown_keys_are_errors_with_line_and_column() {
     let text = "[env]\nname = \"maze\"\n\n[agent]\nlearning_rate = 0.1\n";
     let err = Plan::resolve(&source(text), &with(None, &[])).unwrap_err().to_string();
     assert!(err.starts_with("test.toml:5:1: unknown field `learning_rate`"), "{err}");
-    let err = Plan::resolve(&source("[env]\nname = \"maze\"\n[agent\n"), &with(None, &[])).unwrap_err().to_string();
+    let err = Plan::resolve(&source("[env]\nname = \"maze\"\n[agent\n"), &with(None, &[]))
+        .unwrap_err()
+        .to_string();
     assert!(err.starts_with("test.toml:3:"), "{err}");
-    let err = Plan::resolve(&source("[env]\nname = \"pong\"\n"), &with(None, &[])).unwrap_err().to_string();
+    let err = Plan::resolve(&source("[env]\nname = \"pong\"\n"), &with(None, &[]))
+        .unwrap_err()
+        .to_string();
     assert!(err.starts_with("test.toml:2:8: unknown environment \"pong\""), "{err}");
 }
 
 #[test]
 fn set_on_a_key_that_does_not_exist_names_the_set() {
-    let err = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), &["agent.lr=0.1", "agent.lrr=0.1"])).unwrap_err().to_string();
+    let err = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), &["agent.lr=0.1", "agent.lrr=0.1"]))
+        .unwrap_err()
+        .to_string();
     assert!(err.starts_with("--set agent.lrr=0.1: unknown field `lrr`"), "{err}");
     // tau does not exist for a hard update.
-    let err = Plan::resolve(&maze(), &with(Some(Algo::Dqn), &["agent.target_update.tau=0.1"])).unwrap_err().to_string();
-    assert!(err.contains("--set agent.target_update.tau=0.1") && err.contains("unknown field `tau`"), "{err}");
-    let err = Plan::resolve(&maze(), &with(None, &["agent.lr"])).unwrap_err().to_string();
+    let err = Plan::resolve(&maze(), &with(Some(Algo::Dqn), &["agent.target_update.tau=0.1"]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("--set agent.target_update.tau=0.1") && err.contains("unknown field `tau`"),
+        "{err}"
+    );
+    let err = Plan::resolve(&maze(), &with(None, &["agent.lr"]))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("not key=value"), "{err}");
 }
 
@@ -91,7 +108,10 @@ fn set_on_a_key_that_does_not_exist_names_the_set() {
 fn out_of_range_values_say_where_and_how() {
     let text = "[env]\nname = \"maze\"\n[agent]\nlr = -0.5\n";
     let err = Plan::resolve(&source(text), &with(None, &[])).unwrap_err().to_string();
-    assert!(err.starts_with("test.toml:4:6: agent.lr: the learning rate is -0.5"), "{err}");
+    assert!(
+        err.starts_with("test.toml:4:6: agent.lr: the learning rate is -0.5"),
+        "{err}"
+    );
     assert!(err.contains("help:"), "{err}");
     for (set, needle) in [
         ("agent.target_update.tau=0", "tau is 0"),
@@ -102,8 +122,13 @@ fn out_of_range_values_say_where_and_how() {
         ("convergence.window=5000", "window N is 5000"),
         ("agent.gamma=2", "discount factor is 2"),
     ] {
-        let err = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), &[set])).unwrap_err().to_string();
-        assert!(err.starts_with(&format!("--set {set}: ")) && err.contains(needle), "{set}: {err}");
+        let err = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), &[set]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with(&format!("--set {set}: ")) && err.contains(needle),
+            "{set}: {err}"
+        );
     }
 }
 

@@ -33,7 +33,10 @@ pub fn save_safetensors(net: &QNetwork, params: &[f32], extra: &[(&str, String)]
         .iter()
         .map(|(_, offset, shape)| {
             let n: usize = shape.iter().product();
-            params[*offset..offset + n].iter().flat_map(|v| v.to_le_bytes()).collect()
+            params[*offset..offset + n]
+                .iter()
+                .flat_map(|v| v.to_le_bytes())
+                .collect()
         })
         .collect();
     let tensors = net.tensors();
@@ -59,17 +62,26 @@ pub fn load_safetensors(bytes: &[u8], source: &Path) -> Result<(QNetwork, Vec<f3
     let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
     let metadata = meta.metadata().clone().unwrap_or_default();
     if metadata.get("format").map(String::as_str) != Some(FORMAT) {
-        return Err(bad(format!("not an ipd3qn Q-network (metadata format is not {FORMAT:?})")));
+        return Err(bad(format!(
+            "not an ipd3qn Q-network (metadata format is not {FORMAT:?})"
+        )));
     }
     let field = |k: &str| metadata.get(k).ok_or_else(|| bad(format!("metadata has no {k:?}")));
-    let number = |k: &str| -> Result<usize> { field(k)?.parse().map_err(|_| bad(format!("metadata {k:?} is not a number"))) };
+    let number = |k: &str| -> Result<usize> {
+        field(k)?
+            .parse()
+            .map_err(|_| bad(format!("metadata {k:?} is not a number")))
+    };
     let hidden_text = field("hidden")?;
     let hidden = if hidden_text.is_empty() {
         Vec::new()
     } else {
         hidden_text
             .split(',')
-            .map(|h| h.parse().map_err(|_| bad("metadata \"hidden\" is not a list of numbers".into())))
+            .map(|h| {
+                h.parse()
+                    .map_err(|_| bad("metadata \"hidden\" is not a list of numbers".into()))
+            })
             .collect::<Result<Vec<usize>>>()?
     };
     let spec = NetSpec {
@@ -85,9 +97,15 @@ pub fn load_safetensors(bytes: &[u8], source: &Path) -> Result<(QNetwork, Vec<f3
     let tensors = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("not a valid safetensors file ({e})")))?;
     let mut params = vec![0.0f32; net.num_params()];
     for (name, offset, shape) in net.tensors() {
-        let t = tensors.tensor(&name).map_err(|_| bad(format!("tensor {name:?} is missing")))?;
+        let t = tensors
+            .tensor(&name)
+            .map_err(|_| bad(format!("tensor {name:?} is missing")))?;
         if t.dtype() != Dtype::F32 || t.shape() != shape.as_slice() {
-            return Err(bad(format!("tensor {name:?} has shape {:?} ({:?}), expected {shape:?} (F32)", t.shape(), t.dtype())));
+            return Err(bad(format!(
+                "tensor {name:?} has shape {:?} ({:?}), expected {shape:?} (F32)",
+                t.shape(),
+                t.dtype()
+            )));
         }
         for (p, chunk) in params[offset..].iter_mut().zip(t.data().chunks_exact(4)) {
             *p = f32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]);

@@ -125,7 +125,11 @@ impl QNetwork {
     /// `±1/sqrt(fan_in)`.
     pub fn init_params(&self, rng: &mut impl Rng) -> Vec<f32> {
         let mut params = vec![0.0; self.num_params];
-        let layers = self.trunk.iter().chain(self.value.iter()).chain(std::iter::once(&self.head));
+        let layers = self
+            .trunk
+            .iter()
+            .chain(self.value.iter())
+            .chain(std::iter::once(&self.head));
         for l in layers {
             let bound = 1.0 / (l.input as f32).sqrt();
             for p in &mut params[l.w..l.b + l.output] {
@@ -152,7 +156,11 @@ impl QNetwork {
     /// Q-values of a batch (`x` is `batch` rows of `input` values); returns `batch` rows of
     /// `outputs` values, and keeps the activations in `ws` for [`backward`](Self::backward).
     pub fn forward<'w>(&self, params: &[f32], x: &[f32], batch: usize, ws: &'w mut Workspace) -> &'w [f32] {
-        assert!(batch <= ws.max_batch, "batch {batch} exceeds the workspace's {}", ws.max_batch);
+        assert!(
+            batch <= ws.max_batch,
+            "batch {batch} exceeds the workspace's {}",
+            ws.max_batch
+        );
         assert_eq!(x.len(), batch * self.spec.input, "input size");
         let n = self.spec.outputs;
         for k in 0..self.trunk.len() {
@@ -169,7 +177,14 @@ impl QNetwork {
             None => linear_forward(features, batch, &self.head, params, &mut ws.q[..batch * n], false),
             Some(v) => {
                 linear_forward(features, batch, v, params, &mut ws.value[..batch], false);
-                linear_forward(features, batch, &self.head, params, &mut ws.advantage[..batch * n], false);
+                linear_forward(
+                    features,
+                    batch,
+                    &self.head,
+                    params,
+                    &mut ws.advantage[..batch * n],
+                    false,
+                );
                 // Eq. (10): Q = V + (A - mean(A)).
                 for s in 0..batch {
                     let a = &ws.advantage[s * n..(s + 1) * n];
@@ -186,7 +201,15 @@ impl QNetwork {
 
     /// Adds to `grads` the gradient of the loss whose derivative with respect to the Q-values
     /// of the last [`forward`](Self::forward) on `x` is `d_q` (`batch` rows of `outputs`).
-    pub fn backward(&self, params: &[f32], x: &[f32], batch: usize, d_q: &[f32], ws: &mut Workspace, grads: &mut [f32]) {
+    pub fn backward(
+        &self,
+        params: &[f32],
+        x: &[f32],
+        batch: usize,
+        d_q: &[f32],
+        ws: &mut Workspace,
+        grads: &mut [f32],
+    ) {
         let n = self.spec.outputs;
         let depth = self.trunk.len();
         let (features, d_features): (&[f32], Option<&mut Vec<f32>>) = match depth {
@@ -195,7 +218,16 @@ impl QNetwork {
         };
         let mut d_features = d_features.map(|d| &mut d[..batch * self.head.input]);
         match &self.value {
-            None => linear_backward(features, &d_q[..batch * n], batch, &self.head, params, grads, d_features.as_deref_mut(), false),
+            None => linear_backward(
+                features,
+                &d_q[..batch * n],
+                batch,
+                &self.head,
+                params,
+                grads,
+                d_features.as_deref_mut(),
+                false,
+            ),
             Some(v) => {
                 // Through Eq. (10): dV = sum_a dQ_a, dA_j = dQ_j - mean_a dQ_a.
                 for s in 0..batch {
@@ -207,23 +239,61 @@ impl QNetwork {
                         *da = g - mean;
                     }
                 }
-                linear_backward(features, &ws.d_value[..batch], batch, v, params, grads, d_features.as_deref_mut(), false);
-                linear_backward(features, &ws.d_head[..batch * n], batch, &self.head, params, grads, d_features.as_deref_mut(), true);
+                linear_backward(
+                    features,
+                    &ws.d_value[..batch],
+                    batch,
+                    v,
+                    params,
+                    grads,
+                    d_features.as_deref_mut(),
+                    false,
+                );
+                linear_backward(
+                    features,
+                    &ws.d_head[..batch * n],
+                    batch,
+                    &self.head,
+                    params,
+                    grads,
+                    d_features,
+                    true,
+                );
             }
         }
         for k in (0..depth).rev() {
             let l = self.trunk[k];
             // ReLU: the gradient passes where the unit was active.
-            let (h, dh) = (&ws.hidden[k][..batch * l.output], &mut ws.d_hidden[k][..batch * l.output]);
+            let (h, dh) = (
+                &ws.hidden[k][..batch * l.output],
+                &mut ws.d_hidden[k][..batch * l.output],
+            );
             for (d, &a) in dh.iter_mut().zip(h) {
                 if a <= 0.0 {
                     *d = 0.0;
                 }
             }
             let (d_before, d_rest) = ws.d_hidden.split_at_mut(k);
-            let input: &[f32] = if k == 0 { x } else { &ws.hidden[k - 1][..batch * l.input] };
-            let d_input = if k == 0 { None } else { Some(&mut d_before[k - 1][..batch * l.input]) };
-            linear_backward(input, &d_rest[0][..batch * l.output], batch, &l, params, grads, d_input, false);
+            let input: &[f32] = if k == 0 {
+                x
+            } else {
+                &ws.hidden[k - 1][..batch * l.input]
+            };
+            let d_input = if k == 0 {
+                None
+            } else {
+                Some(&mut d_before[k - 1][..batch * l.input])
+            };
+            linear_backward(
+                input,
+                &d_rest[0][..batch * l.output],
+                batch,
+                &l,
+                params,
+                grads,
+                d_input,
+                false,
+            );
         }
     }
 }

@@ -85,7 +85,13 @@ fn check_gradient(spec: NetSpec, batch: usize, seed: u64) {
 
 #[test]
 fn gradients_match_finite_differences_plain_and_dueling() {
-    let shapes = [(4, vec![20], 2), (2, vec![50], 3), (2, vec![20], 4), (10, vec![16, 8], 4), (3, vec![], 2)];
+    let shapes = [
+        (4, vec![20], 2),
+        (2, vec![50], 3),
+        (2, vec![20], 4),
+        (10, vec![16, 8], 4),
+        (3, vec![], 2),
+    ];
     for (k, (input, hidden, outputs)) in shapes.into_iter().enumerate() {
         for dueling in [false, true] {
             let spec = NetSpec {
@@ -159,7 +165,15 @@ fn rmsprop_follows_keras_semantics() {
     // ms = 0.1 * 0.25 = 0.025; p -= 0.01 * 0.5 / sqrt(0.025 + 1e-7)
     let want = 1.0 - 0.01 * 0.5 / (0.025f32 + 1e-7).sqrt();
     assert!((p[0] - want).abs() < 1e-7, "{} vs {want}", p[0]);
-    let mut adam = Optimizer::new(OptimizerConfig::Adam { beta1: 0.9, beta2: 0.999, eps: 1e-8 }, 0.1, 1);
+    let mut adam = Optimizer::new(
+        OptimizerConfig::Adam {
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+        },
+        0.1,
+        1,
+    );
     let mut q = [0.0f32];
     adam.step(&mut q, &[2.0]);
     // The first bias-corrected Adam step is lr * sign(g).

@@ -135,8 +135,17 @@ impl Replay {
         self.priorities.as_ref().map(|p| &p.tree)
     }
 
-    pub fn push(&mut self, observation: &[f32], action: usize, reward: f64, next_observation: &[f32], terminated: bool) {
-        let slot = self.storage.push(observation, action, reward, next_observation, terminated);
+    pub fn push(
+        &mut self,
+        observation: &[f32],
+        action: usize,
+        reward: f64,
+        next_observation: &[f32],
+        terminated: bool,
+    ) {
+        let slot = self
+            .storage
+            .push(observation, action, reward, next_observation, terminated);
         if let Some(p) = &mut self.priorities {
             p.tree.set(slot, p.max_priority);
         }
@@ -171,7 +180,8 @@ impl Replay {
         }
         let d = self.storage.observation_dim();
         for (i, &index) in batch.indices.iter().enumerate() {
-            batch.observations[i * d..(i + 1) * d].copy_from_slice(&self.storage.observations[index * d..(index + 1) * d]);
+            batch.observations[i * d..(i + 1) * d]
+                .copy_from_slice(&self.storage.observations[index * d..(index + 1) * d]);
             batch.next_observations[i * d..(i + 1) * d]
                 .copy_from_slice(&self.storage.next_observations[index * d..(index + 1) * d]);
             batch.actions[i] = self.storage.actions[index] as usize;

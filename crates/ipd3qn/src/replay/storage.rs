@@ -45,7 +45,14 @@ impl Storage {
     }
 
     /// Stores a transition and returns its slot.
-    pub fn push(&mut self, observation: &[f32], action: usize, reward: f64, next_observation: &[f32], terminated: bool) -> usize {
+    pub fn push(
+        &mut self,
+        observation: &[f32],
+        action: usize,
+        reward: f64,
+        next_observation: &[f32],
+        terminated: bool,
+    ) -> usize {
         let i = self.next;
         let d = self.observation_dim;
         self.observations[i * d..(i + 1) * d].copy_from_slice(observation);

@@ -167,7 +167,13 @@ fn priorities_are_clipped_then_raised_to_alpha() {
 fn uniform_storage_wraps_and_keeps_transitions_whole() {
     let mut replay = Replay::new(3, 2, Sampling::Uniform);
     for k in 0..5 {
-        replay.push(&[k as f32, -(k as f32)], k % 2, k as f64, &[k as f32 + 0.5, 0.0], k == 4);
+        replay.push(
+            &[k as f32, -(k as f32)],
+            k % 2,
+            k as f64,
+            &[k as f32 + 0.5, 0.0],
+            k == 4,
+        );
     }
     assert_eq!(replay.len(), 3);
     let mut rng = ChaCha8Rng::seed_from_u64(5);

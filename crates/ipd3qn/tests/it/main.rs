@@ -1,4 +1,5 @@
 //! The library's integration tests, as one binary.
 
+mod learning;
 mod maze;
 mod parity;

@@ -1,0 +1,185 @@
+//! Every preset must learn tiny envs that any correct agent solves, on fixed seeds.
+
+use std::sync::Arc;
+
+use ipd3qn::agent::Algo;
+use ipd3qn::config::Plan;
+use ipd3qn::env::{Connectivity, Encoding, Env, EnvName, GridMap, Maze, MazeRewards, Step, TimeLimit};
+use ipd3qn::train::Trainer;
+use rand::{Rng, RngCore};
+
+/// SB3's identity env: the observation is a one-hot class, the right action is that class;
+/// reward 1 for it, 0 otherwise, one step an episode.
+struct Identity {
+    classes: usize,
+    class: usize,
+    observation: Vec<f32>,
+    score: f64,
+    rng: rand_chacha::ChaCha8Rng,
+}
+
+impl Identity {
+    fn new(classes: usize, seed: u64) -> Self {
+        use rand::SeedableRng;
+        Identity {
+            classes,
+            class: 0,
+            observation: vec![0.0; classes],
+            score: 0.0,
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    fn show(&mut self, class: usize) {
+        self.class = class;
+        self.observation.fill(0.0);
+        self.observation[class] = 1.0;
+    }
+}
+
+impl Env for Identity {
+    fn observation_dim(&self) -> usize {
+        self.classes
+    }
+    fn num_actions(&self) -> usize {
+        self.classes
+    }
+    fn reset(&mut self, _rng: &mut dyn RngCore) -> &[f32] {
+        let class = self.rng.random_range(0..self.classes);
+        self.show(class);
+        self.score = 0.0;
+        &self.observation
+    }
+    fn step(&mut self, action: usize) -> Step<'_> {
+        let reward = if action == self.class { 1.0 } else { 0.0 };
+        self.score = reward;
+        Step {
+            observation: &self.observation,
+            reward,
+            terminated: true,
+            truncated: false,
+        }
+    }
+    fn observation(&self) -> &[f32] {
+        &self.observation
+    }
+    fn score(&self) -> f64 {
+        self.score
+    }
+    fn state(&self) -> Vec<f64> {
+        vec![self.class as f64]
+    }
+    fn set_state(&mut self, state: &[f64]) -> ipd3qn::Result<()> {
+        self.show(state[0] as usize);
+        Ok(())
+    }
+}
+
+fn small_plan(algo: Algo, episodes: usize, seed: u64) -> Plan {
+    let mut plan = Plan::default_for(EnvName::Maze, algo).unwrap();
+    plan.agent.hidden = vec![16];
+    plan.agent.buffer_capacity = 500;
+    plan.agent.learning_starts = 32;
+    plan.train.episodes = episodes;
+    plan.train.seed = seed;
+    plan.convergence = Some(ipd3qn::metrics::Convergence {
+        window: 10,
+        threshold: 0.9,
+        direction: ipd3qn::metrics::Direction::AtLeast,
+    });
+    plan
+}
+
+#[test]
+fn every_preset_learns_the_identity_env() {
+    for algo in Algo::ALL {
+        let plan = small_plan(algo, 600, 7);
+        let mut trainer = Trainer::with_env(&plan, algo.as_str(), Box::new(Identity::new(3, 1)), None);
+        trainer.run(&mut |_| {}).unwrap();
+        let agent = trainer.agent_mut();
+        for class in 0..3 {
+            let mut observation = [0.0f32; 3];
+            observation[class] = 1.0;
+            assert_eq!(agent.greedy_action(&observation), class, "{algo}: class {class}");
+        }
+    }
+}
+
+#[test]
+fn every_preset_learns_a_3x3_maze() {
+    let map = Arc::new(GridMap::from_rows(&["S..", ".#.", "..G"]).unwrap());
+    for algo in Algo::ALL {
+        let make = || -> Box<dyn Env> {
+            let maze = Maze::new(
+                map.clone(),
+                (0, 0),
+                (2, 2),
+                Connectivity::Four,
+                Encoding::Onehot,
+                MazeRewards::default(),
+            )
+            .unwrap();
+            Box::new(TimeLimit::new(maze, 50))
+        };
+        let plan = small_plan(algo, 400, 3);
+        let mut trainer = Trainer::with_env(&plan, algo.as_str(), make(), None);
+        trainer.run(&mut |_| {}).unwrap();
+        // The greedy policy sails the shortest path: 4 moves.
+        let mut env = make();
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        let mut observation = env.reset(&mut rng).to_vec();
+        let agent = trainer.agent_mut();
+        let mut steps = 0;
+        let reward = loop {
+            let step = env.step(agent.greedy_action(&observation));
+            steps += 1;
+            observation.copy_from_slice(step.observation);
+            if step.terminated || step.truncated {
+                break step.reward;
+            }
+        };
+        assert_eq!((reward, steps), (100.0, 4), "{algo}");
+    }
+}
+
+#[test]
+fn the_same_seed_gives_identical_episodes() {
+    let run = |seed| {
+        let mut plan = Plan::default_for(EnvName::CartPole, Algo::Ipd3qn).unwrap();
+        plan.train.episodes = 30;
+        plan.train.seed = seed;
+        plan.convergence = None;
+        plan.train.eval_every = 10;
+        let mut trainer = Trainer::new(&plan, "repro").unwrap();
+        trainer.run(&mut |_| {}).unwrap();
+        let mut episodes = trainer.episodes.clone();
+        for e in &mut episodes {
+            e.wall_seconds = 0.0;
+        }
+        (
+            episodes,
+            trainer.evals.clone(),
+            trainer.agent().online_params().to_vec(),
+        )
+    };
+    let (a, b) = (run(5), run(5));
+    assert_eq!(a, b);
+    assert!(a.0.iter().any(|e| e.td_loss.is_some()), "the run must have learned");
+    assert_ne!(run(6).0, a.0, "another seed gives another run");
+}
+
+#[test]
+fn a_diverging_run_stops_with_an_error_naming_run_episode_and_step() {
+    let mut plan = Plan::default_for(EnvName::MountainCar, Algo::Dqn).unwrap();
+    plan.agent.lr = 1e30;
+    plan.train.episodes = 50;
+    let mut trainer = Trainer::new(&plan, "mc/dqn/seed-0").unwrap();
+    let err = trainer.run(&mut |_| {}).unwrap_err();
+    assert!(matches!(err, ipd3qn::Error::Divergence { .. }), "{err}");
+    assert!(!err.is_input_error());
+    let text = err.to_string();
+    assert!(
+        text.starts_with("run mc/dqn/seed-0: ") && text.contains("at episode 1, step "),
+        "{text}"
+    );
+}
