@@ -24,6 +24,16 @@ pub enum Command {
     ShortestPath(crate::commands::shortest_path::ShortestPathArgs),
     /// Train one agent on one environment and write its results.
     Train(crate::commands::train::TrainArgs),
+    /// Compare algorithms over many seeds: tables and learning curves.
+    Compare(crate::commands::compare::CompareArgs),
+    /// Sweep one parameter of one algorithm over many seeds.
+    Sweep(crate::commands::sweep::SweepArgs),
+    /// Every experiment of the paper, then REPORT.md.
+    Reproduce(crate::commands::reproduce::ReproduceArgs),
+    /// Redraw every table and figure of an output directory from its CSV files.
+    Plot(crate::commands::plot::PlotArgs),
+    /// Plan a USV's path on a chart and compare it with the shortest path.
+    Plan(crate::commands::plan::PlanArgs),
 }
 
 /// Which environment, and for the maze which chart.

@@ -7,6 +7,7 @@ use clap::Parser;
 
 mod args;
 mod commands;
+mod figures;
 
 fn main() -> ExitCode {
     let cli = match args::Cli::try_parse() {
@@ -26,8 +27,12 @@ fn main() -> ExitCode {
     }
 }
 
-/// 1 when a run itself failed (training diverged), 2 for everything the user can fix.
+/// 130 when a signal stopped an experiment, 1 when a run itself failed (training diverged),
+/// 2 for everything the user can fix.
 fn exit_code(err: &anyhow::Error) -> u8 {
+    if err.downcast_ref::<commands::experiment::Interrupted>().is_some() {
+        return 130;
+    }
     let failed_run = err
         .chain()
         .filter_map(|e| e.downcast_ref::<ipd3qn::Error>())

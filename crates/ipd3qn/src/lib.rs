@@ -24,10 +24,12 @@
 pub mod agent;
 pub mod config;
 pub mod env;
+pub mod experiment;
 pub mod error;
 pub mod metrics;
 pub mod nn;
 pub mod output;
+pub mod path_planning;
 pub mod replay;
 pub mod schedule;
 pub mod train;

@@ -135,3 +135,211 @@ mod tests {
         assert_eq!(r.score_std_after, Some(0.0));
     }
 }
+
+/// A location estimate across seeds with its bootstrap 95% confidence interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    pub n: usize,
+    pub mean: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    pub median: f64,
+    /// Interquartile mean: the mean of the middle 50% (Agarwal et al., 2021), robust to a
+    /// few outlying seeds and less noisy than the median.
+    pub iqm: f64,
+}
+
+pub fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+}
+
+/// The interquartile mean, with fractional weights at the quartile boundaries so that it is
+/// defined for any n (for n < 4 it is a weighted middle).
+pub fn iqm(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len() as f64;
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let (lo, hi) = (0.25 * n, 0.75 * n);
+    let mut sum = 0.0;
+    for (i, x) in v.iter().enumerate() {
+        // The overlap of [i, i+1) with [lo, hi).
+        let w = ((i + 1) as f64).min(hi) - (i as f64).max(lo);
+        if w > 0.0 {
+            sum += w * x;
+        }
+    }
+    sum / (hi - lo)
+}
+
+pub fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+/// Percentile bootstrap of `statistic` over resamples of `values` (deterministic: a fixed
+/// ChaCha8 stream, so reports are reproducible).
+pub fn bootstrap_ci(values: &[f64], resamples: usize, statistic: impl Fn(&[f64]) -> f64) -> (f64, f64) {
+    use rand::{Rng, SeedableRng};
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x1bd3);
+    let mut sample = vec![0.0; values.len()];
+    let mut stats: Vec<f64> = (0..resamples)
+        .map(|_| {
+            for s in sample.iter_mut() {
+                *s = values[rng.random_range(0..values.len())];
+            }
+            statistic(&sample)
+        })
+        .collect();
+    stats.sort_by(f64::total_cmp);
+    let at = |q: f64| stats[((q * (resamples - 1) as f64).round() as usize).min(resamples - 1)];
+    (at(0.025), at(0.975))
+}
+
+pub fn estimate(values: &[f64]) -> Estimate {
+    let (ci_low, ci_high) = bootstrap_ci(values, 2000, mean);
+    Estimate {
+        n: values.len(),
+        mean: mean(values),
+        ci_low,
+        ci_high,
+        median: median(values),
+        iqm: iqm(values),
+    }
+}
+
+/// `100 * (1 - mean(a) / mean(b))`: by how many percent `a`'s mean is lower than `b`'s, with a
+/// bootstrap 95% interval resampling each group independently.
+pub fn percent_lower(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+    use rand::{Rng, SeedableRng};
+    let point = 100.0 * (1.0 - mean(a) / mean(b));
+    if a.is_empty() || b.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5ab1e);
+    let resamples = 2000;
+    let mut stats: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let ma = (0..a.len()).map(|_| a[rng.random_range(0..a.len())]).sum::<f64>() / a.len() as f64;
+            let mb = (0..b.len()).map(|_| b[rng.random_range(0..b.len())]).sum::<f64>() / b.len() as f64;
+            100.0 * (1.0 - ma / mb)
+        })
+        .collect();
+    stats.sort_by(f64::total_cmp);
+    let at = |q: f64| stats[(q * (resamples - 1) as f64).round() as usize];
+    (point, at(0.025), at(0.975))
+}
+
+/// The Mann-Whitney U test of `a` against `b`: `(U_a, two-sided p)`, by the normal
+/// approximation with tie correction and continuity correction. `U_a` counts the pairs where
+/// `a` is larger (ties count one half).
+pub fn mann_whitney_u(a: &[f64], b: &[f64]) -> (f64, f64) {
+    let (n1, n2) = (a.len() as f64, b.len() as f64);
+    if a.is_empty() || b.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut all: Vec<(f64, bool)> = a.iter().map(|&x| (x, true)).chain(b.iter().map(|&x| (x, false))).collect();
+    all.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let n = all.len();
+    let mut ranks = vec![0.0; n];
+    let mut tie_term = 0.0;
+    let mut i = 0;
+    while i < n {
+        let mut j = i;
+        while j + 1 < n && all[j + 1].0 == all[i].0 {
+            j += 1;
+        }
+        let rank = (i + j) as f64 / 2.0 + 1.0;
+        for r in &mut ranks[i..=j] {
+            *r = rank;
+        }
+        let t = (j - i + 1) as f64;
+        tie_term += t * t * t - t;
+        i = j + 1;
+    }
+    let r1: f64 = all.iter().zip(&ranks).filter(|(x, _)| x.1).map(|(_, r)| r).sum();
+    let u1 = r1 - n1 * (n1 + 1.0) / 2.0;
+    let mu = n1 * n2 / 2.0;
+    let nn = n1 + n2;
+    let sigma = (n1 * n2 / 12.0 * ((nn + 1.0) - tie_term / (nn * (nn - 1.0)))).sqrt();
+    if sigma == 0.0 {
+        return (u1, 1.0);
+    }
+    let z = ((u1 - mu).abs() - 0.5).max(0.0) / sigma;
+    (u1, (2.0 * normal_sf(z)).min(1.0))
+}
+
+/// The standard normal survival function `P(Z > z)`, via `erfc` (W. J. Cody's rational
+/// approximation as in Numerical Recipes' `erfcc`, relative error below 1.2e-7).
+pub fn normal_sf(z: f64) -> f64 {
+    0.5 * erfc(z / std::f64::consts::SQRT_2)
+}
+
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07 + t * (-1.135_203_98 + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+#[cfg(test)]
+mod across_seed_tests {
+    use super::*;
+
+    #[test]
+    fn median_and_iqm() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        // IQM of 1..=8: the middle four, 3..=6.
+        assert_eq!(iqm(&[8.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]), 4.5);
+        // One seed: everything is that seed.
+        let e = estimate(&[7.0]);
+        assert_eq!((e.mean, e.median, e.iqm, e.ci_low, e.ci_high), (7.0, 7.0, 7.0, 7.0, 7.0));
+    }
+
+    #[test]
+    fn bootstrap_interval_covers_the_mean_and_shrinks_with_n() {
+        let small: Vec<f64> = (0..10).map(|i| i as f64).collect();
+        let large: Vec<f64> = (0..1000).map(|i| (i % 10) as f64).collect();
+        let (a, b) = bootstrap_ci(&small, 2000, mean);
+        let (c, d) = bootstrap_ci(&large, 2000, mean);
+        assert!(a < 4.5 && 4.5 < b);
+        assert!(c < 4.5 && 4.5 < d);
+        assert!(d - c < (b - a) / 5.0);
+    }
+
+    #[test]
+    fn mann_whitney_against_known_values() {
+        // Fully separated groups of 5: U = 0 or 25; exact two-sided p = 2/252 = 0.0079, the
+        // normal approximation with continuity correction gives about 0.012.
+        let (u, p) = mann_whitney_u(&[1.0, 2.0, 3.0, 4.0, 5.0], &[6.0, 7.0, 8.0, 9.0, 10.0]);
+        assert_eq!(u, 0.0);
+        assert!((p - 0.01219).abs() < 5e-4, "{p}");
+        let (u, p) = mann_whitney_u(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0]);
+        assert_eq!(u, 4.5);
+        assert!(p > 0.99);
+        assert!((normal_sf(1.959964) - 0.025).abs() < 1e-6);
+    }
+
+    #[test]
+    fn percent_lower_is_relative_to_the_baseline() {
+        let (p, lo, hi) = percent_lower(&[1.0, 1.0], &[4.0, 4.0]);
+        assert_eq!((p, lo, hi), (75.0, 75.0, 75.0));
+    }
+}

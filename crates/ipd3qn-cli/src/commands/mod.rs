@@ -2,7 +2,13 @@ use std::process::ExitCode;
 
 use crate::args::{Cli, Command};
 
+pub mod compare;
+pub mod experiment;
+pub mod plan;
+pub mod plot;
+pub mod reproduce;
 pub mod shortest_path;
+pub mod sweep;
 pub mod trace;
 pub mod train;
 
@@ -11,5 +17,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Trace(args) => trace::run(args),
         Command::ShortestPath(args) => shortest_path::run(args),
         Command::Train(args) => train::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
+        Command::Plot(args) => plot::run(args),
+        Command::Plan(args) => plan::run(args),
     }
 }

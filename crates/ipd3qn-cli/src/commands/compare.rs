@@ -1,0 +1,93 @@
+//! `ipd3qn compare`: the six algorithms (or some) over many seeds: the paper's Tables 4-7 and
+//! Figures 2 and 4.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Args;
+use ipd3qn::agent::Algo;
+use ipd3qn::config::Overrides;
+
+use super::experiment::{default_jobs, manifest, run_specs, seed_specs, write_tables_and_figures};
+use super::train::config_source;
+use crate::args::EnvArgs;
+
+/// The order of the paper's tables and claims.
+pub const PAPER_ORDER: [Algo; 6] = [Algo::Dqn, Algo::D3qn, Algo::Pd2qn, Algo::Pdqn, Algo::Pd3qn, Algo::Ipd3qn];
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub env: EnvArgs,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// `all`, or a comma-separated list such as `dqn,ipd3qn`.
+    #[arg(long, default_value = "all")]
+    pub algos: String,
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Worker threads (default: all cores). The results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Episodes of the trailing mean that smooths the learning curves.
+    #[arg(long, default_value_t = 10)]
+    pub smooth: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn parse_algos(s: &str) -> anyhow::Result<Vec<Algo>> {
+    if s == "all" {
+        return Ok(PAPER_ORDER.to_vec());
+    }
+    let mut algos: Vec<Algo> = s
+        .split(',')
+        .map(|a| a.trim().parse::<Algo>().map_err(|e| anyhow::anyhow!("--algos: {e}\n  help: e.g. --algos dqn,ipd3qn or --algos all")))
+        .collect::<anyhow::Result<_>>()?;
+    algos.sort_by_key(|a| PAPER_ORDER.iter().position(|p| p == a));
+    algos.dedup();
+    Ok(algos)
+}
+
+/// The runs of a comparison into `out`, and its manifest (saved).
+pub fn compare_specs(source: &ipd3qn::config::ConfigSource, base: &Overrides, algos: &[Algo], seeds: u64, out: &Path) -> anyhow::Result<Vec<ipd3qn::experiment::RunSpec>> {
+    let seeds: Vec<u64> = (0..seeds).collect();
+    let mut specs = Vec::new();
+    for &algo in algos {
+        let overrides = Overrides {
+            algo: Some(algo),
+            ..base.clone()
+        };
+        specs.extend(seed_specs(source, &overrides, algo.as_str(), &seeds, out)?);
+    }
+    let groups: Vec<(String, String)> = algos.iter().map(|a| (a.as_str().to_string(), a.label().to_string())).collect();
+    let manifest = manifest("compare", &groups, &specs, &seeds, None)?;
+    // Check the chart before any run starts.
+    ipd3qn::env::make(&specs[0].plan.env)?;
+    manifest.save(out)?;
+    Ok(specs)
+}
+
+pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
+    let source = config_source(&args.config, &args.env)?;
+    let algos = parse_algos(&args.algos)?;
+    let mut flags = args.env.overrides();
+    if let Some(e) = args.episodes {
+        flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
+    }
+    let base = Overrides {
+        flags,
+        algo: None,
+        sets: args.sets.clone(),
+    };
+    let specs = compare_specs(&source, &base, &algos, args.seeds, &args.out)?;
+    run_specs("compare", &specs, args.jobs.unwrap_or_else(default_jobs))?;
+    let comparison = write_tables_and_figures(&args.out, args.smooth)?;
+    print!("{}", comparison.to_markdown());
+    println!("\nwritten to {}", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}

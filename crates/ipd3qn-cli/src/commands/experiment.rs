@@ -1,0 +1,128 @@
+//! What compare, sweep and reproduce share: building the runs, running them in parallel with
+//! one progress bar, stopping cleanly on Ctrl-C, and drawing an experiment's tables and figures.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use ipd3qn::config::{ConfigSource, Overrides, Plan};
+use ipd3qn::experiment::{self, Manifest, RunSpec, RunStatus};
+
+use crate::figures::CurveFigure;
+
+/// Set by SIGINT or SIGTERM: runs stop at their next episode boundary.
+pub static STOP: AtomicBool = AtomicBool::new(false);
+
+/// The error for an experiment stopped by a signal (exit code 130).
+#[derive(Debug)]
+pub struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted: finished runs are kept; run the same command again to finish the experiment")
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+pub fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// One plan per seed for `overrides`, into `dir/<group>/seed-<k>`.
+pub fn seed_specs(source: &ConfigSource, overrides: &Overrides, group: &str, seeds: &[u64], dir: &Path) -> anyhow::Result<Vec<RunSpec>> {
+    seeds
+        .iter()
+        .map(|&seed| {
+            let mut o = overrides.clone();
+            o.flags.push(("train.seed".into(), toml::Value::Integer(seed as i64)));
+            let plan = Plan::resolve(source, &o)?;
+            Ok(RunSpec {
+                group: group.to_string(),
+                seed,
+                plan,
+                dir: dir.join(group).join(format!("seed-{seed}")),
+            })
+        })
+        .collect()
+}
+
+/// Runs every spec with a progress bar (runs done of total, elapsed, ETA) and a line per
+/// finished run. Returns an [`Interrupted`] error if a signal stopped it.
+pub fn run_specs(title: &str, specs: &[RunSpec], jobs: usize) -> anyhow::Result<()> {
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst));
+    let bar = ProgressBar::new(specs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} runs, {elapsed} elapsed, ETA {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(title.to_string());
+    let statuses = experiment::run_all(specs, jobs, &STOP, &|spec, status| {
+        let line = match status {
+            RunStatus::Finished(s) | RunStatus::AlreadyDone(s) => {
+                let done = if matches!(status, RunStatus::AlreadyDone(_)) { " (already done)" } else { "" };
+                let conv = s.report.convergence_episode.map_or("did not converge".into(), |e| format!("converged at episode {e}"));
+                format!("{}: {conv}, final mean score {:.2}, {} steps, {:.1} s{done}", spec.name(), s.final_mean_score, s.env_steps, s.wall_seconds)
+            }
+            RunStatus::Failed(e) => format!("{}: FAILED: {e}", spec.name()),
+            RunStatus::Interrupted => format!("{}: interrupted", spec.name()),
+        };
+        if !matches!(status, RunStatus::Interrupted) {
+            bar.inc(1);
+        }
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
+    })?;
+    bar.finish_and_clear();
+    if statuses.iter().any(|s| matches!(s, RunStatus::Interrupted)) {
+        return Err(Interrupted.into());
+    }
+    Ok(())
+}
+
+pub fn score_label(env: &str) -> &'static str {
+    if env.starts_with("cartpole") {
+        "steps balanced"
+    } else if env.starts_with("mountaincar") {
+        "steps to the goal"
+    } else {
+        "return"
+    }
+}
+
+/// Writes `comparison.{json,csv,md}` and `curves.{png,svg}` of the experiment in `dir` from
+/// its runs on disk.
+pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> anyhow::Result<experiment::Comparison> {
+    let comparison = experiment::analyze(dir)?;
+    comparison.write(dir)?;
+    let curves = experiment::curves(dir, smooth)?;
+    let m = &comparison.manifest;
+    let what = if m.kind == "sweep" { format!("IPD3QN, {} swept", m.param.as_deref().unwrap_or("?")) } else { "six algorithms".into() };
+    CurveFigure {
+        title: format!("{}: {what}; mean over {} seeds (smoothed over {smooth}), 95% band", m.env, m.seeds.len()),
+        y_label: score_label(&m.env).to_string(),
+        curves: &curves,
+        threshold: Some(m.convergence.threshold),
+    }
+    .write(&dir.join("curves"))?;
+    Ok(comparison)
+}
+
+/// The manifest for a comparison or sweep of `specs`.
+pub fn manifest(kind: &str, groups: &[(String, String)], specs: &[RunSpec], seeds: &[u64], param: Option<String>) -> anyhow::Result<Manifest> {
+    let plan = &specs.first().ok_or_else(|| anyhow::anyhow!("the experiment has no runs\n  help: give --seeds 1 or more"))?.plan;
+    Ok(Manifest {
+        kind: kind.into(),
+        env: plan.env.name.to_string(),
+        groups: groups.iter().map(|g| g.0.clone()).collect(),
+        labels: groups.iter().map(|g| g.1.clone()).collect(),
+        seeds: seeds.to_vec(),
+        episodes: plan.train.episodes,
+        convergence: plan.convergence(),
+        param,
+    })
+}

@@ -1,0 +1,234 @@
+//! Figures as PNG and SVG (plotters), written atomically. Text is drawn with DejaVu Sans,
+//! embedded, so a figure looks the same on a machine without fonts.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Context, anyhow};
+use ipd3qn::env::{Cell, GridMap};
+use ipd3qn::experiment::Curve;
+use ipd3qn::output::atomic_write;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// A colour per series, colour-blind safe (Okabe-Ito), IPD3QN's always the same.
+pub fn colour(k: usize) -> RGBColor {
+    const OKABE_ITO: [RGBColor; 8] = [
+        RGBColor(230, 159, 0),
+        RGBColor(86, 180, 233),
+        RGBColor(0, 158, 115),
+        RGBColor(204, 121, 167),
+        RGBColor(0, 114, 178),
+        RGBColor(213, 94, 0),
+        RGBColor(0, 0, 0),
+        RGBColor(240, 228, 66),
+    ];
+    OKABE_ITO[k % OKABE_ITO.len()]
+}
+
+/// Renders `draw` to `stem.png` and `stem.svg`.
+fn render(stem: &Path, size: (u32, u32), draw: &dyn Fn(DrawingArea<SVGBackend, Shift>) -> anyhow::Result<()>, draw_png: &dyn Fn(DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>) -> anyhow::Result<()> {
+    register_font();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw(root)?;
+    }
+    atomic_write(&stem.with_extension("svg"), svg.as_bytes())?;
+    let png = stem.with_extension("png");
+    let name = png.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    // The encoder picks the format from the extension, so the temporary name keeps ".png".
+    let tmp = png.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        draw_png(root)?;
+    }
+    std::fs::rename(&tmp, &png).with_context(|| format!("{}: cannot write", png.display()))?;
+    Ok(())
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("drawing failed: {e:?}")
+}
+
+/// A learning-curve figure (the paper's Figures 2-4): one line per curve with its 95% band,
+/// and the convergence threshold M dashed.
+pub struct CurveFigure<'a> {
+    pub title: String,
+    pub y_label: String,
+    pub curves: &'a [Curve],
+    pub threshold: Option<f64>,
+}
+
+impl CurveFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let len = self.curves.iter().map(|c| c.mean.len()).max().unwrap_or(1).max(2);
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for c in self.curves {
+            for (&l, &h) in c.low.iter().zip(&c.high) {
+                lo = lo.min(l);
+                hi = hi.max(h);
+            }
+        }
+        if let Some(m) = self.threshold {
+            lo = lo.min(m);
+            hi = hi.max(m);
+        }
+        if !lo.is_finite() || !hi.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
+        let pad = ((hi - lo) * 0.05).max(1e-9);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(1f64..len as f64, (lo - pad)..(hi + pad))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("episode")
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 16))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(err)?;
+        for (k, c) in self.curves.iter().enumerate() {
+            let colour = colour(k);
+            let mut band: Vec<(f64, f64)> = c.high.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)).collect();
+            band.extend(c.low.iter().enumerate().rev().map(|(e, &v)| ((e + 1) as f64, v)));
+            chart.draw_series(std::iter::once(Polygon::new(band, colour.mix(0.18)))).map_err(err)?;
+        }
+        for (k, c) in self.curves.iter().enumerate() {
+            let colour = colour(k);
+            chart
+                .draw_series(LineSeries::new(c.mean.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)), colour.stroke_width(2)))
+                .map_err(err)?
+                .label(c.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3)));
+        }
+        if let Some(m) = self.threshold {
+            chart
+                .draw_series(DashedLineSeries::new(vec![(1.0, m), (len as f64, m)], 8, 5, BLACK.mix(0.7).stroke_width(1)))
+                .map_err(err)?
+                .label(format!("threshold M = {m}"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.mix(0.7)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+        Ok(())
+    }
+
+    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+        render(stem, (1000, 620), &|r| self.draw(r), &|r| self.draw(r))
+    }
+}
+
+/// The chart with a planned path and the shortest path (the paper's Figure 1): obstacles
+/// black, water white, the goal yellow, the start marked.
+pub struct PathFigure<'a> {
+    pub title: String,
+    pub map: &'a GridMap,
+    pub start: Cell,
+    pub goal: Cell,
+    pub path: &'a [Cell],
+    pub shortest: &'a [Cell],
+}
+
+impl PathFigure<'_> {
+    pub fn size(&self) -> (u32, u32) {
+        let cell = (560 / self.map.width().max(self.map.height()) as u32).clamp(8, 70);
+        (cell * self.map.width() as u32 + 40, cell * self.map.height() as u32 + 130)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let (w, h) = (self.map.width() as i32, self.map.height() as i32);
+        let (width, _) = self.size();
+        let cell = ((width - 40) / w as u32) as i32;
+        let (x0, y0) = (20, 70);
+        for (i, line) in self.title.lines().enumerate() {
+            root.draw(&Text::new(line.to_string(), (x0, 8 + 22 * i as i32), ("sans-serif", 17).into_font().color(&BLACK)))
+                .map_err(err)?;
+        }
+        let centre = |(r, c): Cell| (x0 + c as i32 * cell + cell / 2, y0 + r as i32 * cell + cell / 2);
+        for r in 0..h {
+            for c in 0..w {
+                let at = (r as usize, c as usize);
+                let fill = if self.map.is_blocked(at) {
+                    BLACK
+                } else if at == self.goal {
+                    RGBColor(255, 215, 0)
+                } else {
+                    WHITE
+                };
+                let (x, y) = (x0 + c * cell, y0 + r * cell);
+                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], fill.filled())).map_err(err)?;
+                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], RGBColor(180, 180, 180).stroke_width(1)))
+                    .map_err(err)?;
+            }
+        }
+        let shortest: Vec<(i32, i32)> = self.shortest.iter().map(|&p| centre(p)).collect();
+        // The shortest path dashed, drawn segment by segment.
+        for pair in shortest.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let steps = 8;
+            for k in (0..steps).step_by(2) {
+                let p = |t: i32| (a.0 + (b.0 - a.0) * t / steps, a.1 + (b.1 - a.1) * t / steps);
+                root.draw(&PathElement::new(vec![p(k), p(k + 1)], RGBColor(0, 114, 178).stroke_width(3))).map_err(err)?;
+            }
+        }
+        let learned: Vec<(i32, i32)> = self.path.iter().map(|&p| centre(p)).collect();
+        root.draw(&PathElement::new(learned.clone(), RGBColor(213, 94, 0).stroke_width(4))).map_err(err)?;
+        for &p in &learned {
+            root.draw(&Circle::new(p, (cell / 8).max(2), RGBColor(213, 94, 0).filled())).map_err(err)?;
+        }
+        root.draw(&Circle::new(centre(self.start), (cell / 3).max(3), RGBColor(0, 158, 115).filled())).map_err(err)?;
+        root.draw(&Text::new("S", (centre(self.start).0 - cell / 8, centre(self.start).1 - cell / 5), ("sans-serif", (cell / 2).max(8)).into_font().color(&WHITE)))
+            .map_err(err)?;
+        // Legend under the chart.
+        let ly = y0 + h * cell + 14;
+        let items: [(&str, RGBColor, bool); 4] = [
+            ("learned path", RGBColor(213, 94, 0), false),
+            ("shortest path", RGBColor(0, 114, 178), true),
+            ("start", RGBColor(0, 158, 115), false),
+            ("goal", RGBColor(255, 215, 0), false),
+        ];
+        let mut lx = x0;
+        for (label, colour, dashed) in items {
+            if dashed {
+                root.draw(&PathElement::new(vec![(lx, ly + 8), (lx + 8, ly + 8)], colour.stroke_width(3))).map_err(err)?;
+                root.draw(&PathElement::new(vec![(lx + 14, ly + 8), (lx + 22, ly + 8)], colour.stroke_width(3))).map_err(err)?;
+            } else {
+                root.draw(&Rectangle::new([(lx, ly + 2), (lx + 22, ly + 14)], colour.filled())).map_err(err)?;
+            }
+            root.draw(&Text::new(label, (lx + 28, ly), ("sans-serif", 14).into_font().color(&BLACK))).map_err(err)?;
+            lx += 28 + 9 * label.len() as i32 + 18;
+        }
+        root.present().map_err(err)?;
+        Ok(())
+    }
+
+    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+        render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
+    }
+}

@@ -1,0 +1,90 @@
+//! Planning a USV's path with a trained Q-network: roll out the greedy policy on the chart and
+//! measure the path against the true shortest path.
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::{Cell, Env, Maze, TimeLimit, shortest_path};
+
+/// Why a planned path ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    Goal,
+    Obstacle,
+    StepLimit,
+    /// A cell was visited twice: under a deterministic policy on a deterministic chart the
+    /// vessel would go round forever.
+    Loop,
+}
+
+/// `path.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedPath {
+    /// From the start, including it.
+    pub cells: Vec<Cell>,
+    pub reached_goal: bool,
+    /// Moves (1 straight, sqrt(2) diagonal).
+    pub length: f64,
+    pub shortest_length: f64,
+    pub shortest_path: Vec<Cell>,
+    /// `shortest_length / length`: 1 is optimal; 0 when the goal was not reached.
+    pub optimality: f64,
+    pub end_reason: EndReason,
+}
+
+/// Rolls out `policy` (an observation to an action) from the maze's start.
+pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> usize) -> PlannedPath {
+    // The maze resets to its start; the generator is not read.
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let mut observation = env.reset(&mut rng).to_vec();
+    let mut cells = vec![env.inner().position()];
+    let mut visited = std::collections::HashSet::from([cells[0]]);
+    let mut length = 0.0;
+    let end_reason = loop {
+        let step = env.step(policy(&observation));
+        let (terminated, truncated, reward) = (step.terminated, step.truncated, step.reward);
+        observation.copy_from_slice(step.observation);
+        let here = env.inner().position();
+        let last = *cells.last().expect("non-empty");
+        if here != last {
+            length += if here.0 != last.0 && here.1 != last.1 { std::f64::consts::SQRT_2 } else { 1.0 };
+            cells.push(here);
+        }
+        if terminated {
+            break if here == env.inner().goal() && reward > 0.0 { EndReason::Goal } else { EndReason::Obstacle };
+        }
+        if !visited.insert(here) || here == last {
+            break EndReason::Loop;
+        }
+        if truncated {
+            break EndReason::StepLimit;
+        }
+    };
+    let maze = env.inner();
+    let shortest = shortest_path(maze.map(), maze.start(), maze.goal(), maze.connectivity()).expect("mazes are checked reachable");
+    let reached_goal = end_reason == EndReason::Goal;
+    PlannedPath {
+        cells,
+        reached_goal,
+        length,
+        optimality: if reached_goal { shortest.length / length } else { 0.0 },
+        shortest_length: shortest.length,
+        shortest_path: shortest.cells,
+        end_reason,
+    }
+}
+
+/// The chart as text with the path drawn on it: `#` reef, `.` water, `S` start, `G` goal,
+/// `*` the path.
+pub fn render_text(maze: &Maze, path: &[Cell]) -> String {
+    let map = maze.map();
+    let mut rows: Vec<Vec<char>> = (0..map.height())
+        .map(|r| (0..map.width()).map(|c| if map.is_blocked((r, c)) { '#' } else { '.' }).collect())
+        .collect();
+    for &(r, c) in path {
+        rows[r][c] = if map.is_blocked((r, c)) { 'X' } else { '*' };
+    }
+    rows[maze.start().0][maze.start().1] = 'S';
+    rows[maze.goal().0][maze.goal().1] = 'G';
+    rows.into_iter().map(|r| r.into_iter().collect::<String>() + "\n").collect()
+}
