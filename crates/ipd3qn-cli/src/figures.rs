@@ -36,7 +36,12 @@ pub fn colour(k: usize) -> RGBColor {
 }
 
 /// Renders `draw` to `stem.png` and `stem.svg`.
-fn render(stem: &Path, size: (u32, u32), draw: &dyn Fn(DrawingArea<SVGBackend, Shift>) -> anyhow::Result<()>, draw_png: &dyn Fn(DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>) -> anyhow::Result<()> {
+fn render(
+    stem: &Path,
+    size: (u32, u32),
+    draw: &dyn Fn(DrawingArea<SVGBackend, Shift>) -> anyhow::Result<()>,
+    draw_png: &dyn Fn(DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
     register_font();
     let mut svg = String::new();
     {
@@ -45,7 +50,10 @@ fn render(stem: &Path, size: (u32, u32), draw: &dyn Fn(DrawingArea<SVGBackend, S
     }
     atomic_write(&stem.with_extension("svg"), svg.as_bytes())?;
     let png = stem.with_extension("png");
-    let name = png.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = png
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     // The encoder picks the format from the extension, so the temporary name keeps ".png".
     let tmp = png.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()));
     {
@@ -100,6 +108,14 @@ impl CurveFigure<'_> {
             .configure_mesh()
             .x_desc("episode")
             .y_desc(&self.y_label)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| {
+                if (hi - lo) >= 20.0 {
+                    format!("{y:.0}")
+                } else {
+                    format!("{y:.2}")
+                }
+            })
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 16))
             .light_line_style(WHITE.mix(0.0))
@@ -109,19 +125,29 @@ impl CurveFigure<'_> {
             let colour = colour(k);
             let mut band: Vec<(f64, f64)> = c.high.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)).collect();
             band.extend(c.low.iter().enumerate().rev().map(|(e, &v)| ((e + 1) as f64, v)));
-            chart.draw_series(std::iter::once(Polygon::new(band, colour.mix(0.18)))).map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.18))))
+                .map_err(err)?;
         }
         for (k, c) in self.curves.iter().enumerate() {
             let colour = colour(k);
             chart
-                .draw_series(LineSeries::new(c.mean.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)), colour.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    c.mean.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)),
+                    colour.stroke_width(2),
+                ))
                 .map_err(err)?
                 .label(c.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3)));
         }
         if let Some(m) = self.threshold {
             chart
-                .draw_series(DashedLineSeries::new(vec![(1.0, m), (len as f64, m)], 8, 5, BLACK.mix(0.7).stroke_width(1)))
+                .draw_series(DashedLineSeries::new(
+                    vec![(1.0, m), (len as f64, m)],
+                    8,
+                    5,
+                    BLACK.mix(0.7).stroke_width(1),
+                ))
                 .map_err(err)?
                 .label(format!("threshold M = {m}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.mix(0.7)));
@@ -157,7 +183,10 @@ pub struct PathFigure<'a> {
 impl PathFigure<'_> {
     pub fn size(&self) -> (u32, u32) {
         let cell = (560 / self.map.width().max(self.map.height()) as u32).clamp(8, 70);
-        (cell * self.map.width() as u32 + 40, cell * self.map.height() as u32 + 130)
+        (
+            cell * self.map.width() as u32 + 40,
+            cell * self.map.height() as u32 + 130,
+        )
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
@@ -167,8 +196,12 @@ impl PathFigure<'_> {
         let cell = ((width - 40) / w as u32) as i32;
         let (x0, y0) = (20, 70);
         for (i, line) in self.title.lines().enumerate() {
-            root.draw(&Text::new(line.to_string(), (x0, 8 + 22 * i as i32), ("sans-serif", 17).into_font().color(&BLACK)))
-                .map_err(err)?;
+            root.draw(&Text::new(
+                line.to_string(),
+                (x0, 8 + 22 * i as i32),
+                ("sans-serif", 17).into_font().color(&BLACK),
+            ))
+            .map_err(err)?;
         }
         let centre = |(r, c): Cell| (x0 + c as i32 * cell + cell / 2, y0 + r as i32 * cell + cell / 2);
         for r in 0..h {
@@ -182,9 +215,13 @@ impl PathFigure<'_> {
                     WHITE
                 };
                 let (x, y) = (x0 + c * cell, y0 + r * cell);
-                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], fill.filled())).map_err(err)?;
-                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], RGBColor(180, 180, 180).stroke_width(1)))
+                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], fill.filled()))
                     .map_err(err)?;
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell, y + cell)],
+                    RGBColor(180, 180, 180).stroke_width(1),
+                ))
+                .map_err(err)?;
             }
         }
         let shortest: Vec<(i32, i32)> = self.shortest.iter().map(|&p| centre(p)).collect();
@@ -194,17 +231,32 @@ impl PathFigure<'_> {
             let steps = 8;
             for k in (0..steps).step_by(2) {
                 let p = |t: i32| (a.0 + (b.0 - a.0) * t / steps, a.1 + (b.1 - a.1) * t / steps);
-                root.draw(&PathElement::new(vec![p(k), p(k + 1)], RGBColor(0, 114, 178).stroke_width(3))).map_err(err)?;
+                root.draw(&PathElement::new(
+                    vec![p(k), p(k + 1)],
+                    RGBColor(0, 114, 178).stroke_width(3),
+                ))
+                .map_err(err)?;
             }
         }
         let learned: Vec<(i32, i32)> = self.path.iter().map(|&p| centre(p)).collect();
-        root.draw(&PathElement::new(learned.clone(), RGBColor(213, 94, 0).stroke_width(4))).map_err(err)?;
-        for &p in &learned {
-            root.draw(&Circle::new(p, (cell / 8).max(2), RGBColor(213, 94, 0).filled())).map_err(err)?;
-        }
-        root.draw(&Circle::new(centre(self.start), (cell / 3).max(3), RGBColor(0, 158, 115).filled())).map_err(err)?;
-        root.draw(&Text::new("S", (centre(self.start).0 - cell / 8, centre(self.start).1 - cell / 5), ("sans-serif", (cell / 2).max(8)).into_font().color(&WHITE)))
+        root.draw(&PathElement::new(learned.clone(), RGBColor(213, 94, 0).stroke_width(4)))
             .map_err(err)?;
+        for &p in &learned {
+            root.draw(&Circle::new(p, (cell / 8).max(2), RGBColor(213, 94, 0).filled()))
+                .map_err(err)?;
+        }
+        root.draw(&Circle::new(
+            centre(self.start),
+            (cell / 3).max(3),
+            RGBColor(0, 158, 115).filled(),
+        ))
+        .map_err(err)?;
+        root.draw(&Text::new(
+            "S",
+            (centre(self.start).0 - cell / 8, centre(self.start).1 - cell / 5),
+            ("sans-serif", (cell / 2).max(8)).into_font().color(&WHITE),
+        ))
+        .map_err(err)?;
         // Legend under the chart.
         let ly = y0 + h * cell + 14;
         let items: [(&str, RGBColor, bool); 4] = [
@@ -216,12 +268,26 @@ impl PathFigure<'_> {
         let mut lx = x0;
         for (label, colour, dashed) in items {
             if dashed {
-                root.draw(&PathElement::new(vec![(lx, ly + 8), (lx + 8, ly + 8)], colour.stroke_width(3))).map_err(err)?;
-                root.draw(&PathElement::new(vec![(lx + 14, ly + 8), (lx + 22, ly + 8)], colour.stroke_width(3))).map_err(err)?;
+                root.draw(&PathElement::new(
+                    vec![(lx, ly + 8), (lx + 8, ly + 8)],
+                    colour.stroke_width(3),
+                ))
+                .map_err(err)?;
+                root.draw(&PathElement::new(
+                    vec![(lx + 14, ly + 8), (lx + 22, ly + 8)],
+                    colour.stroke_width(3),
+                ))
+                .map_err(err)?;
             } else {
-                root.draw(&Rectangle::new([(lx, ly + 2), (lx + 22, ly + 14)], colour.filled())).map_err(err)?;
+                root.draw(&Rectangle::new([(lx, ly + 2), (lx + 22, ly + 14)], colour.filled()))
+                    .map_err(err)?;
             }
-            root.draw(&Text::new(label, (lx + 28, ly), ("sans-serif", 14).into_font().color(&BLACK))).map_err(err)?;
+            root.draw(&Text::new(
+                label,
+                (lx + 28, ly),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            ))
+            .map_err(err)?;
             lx += 28 + 9 * label.len() as i32 + 18;
         }
         root.present().map_err(err)?;

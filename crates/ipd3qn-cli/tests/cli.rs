@@ -421,3 +421,185 @@ fn train_bad_input_writes_nothing() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn tiny_compare(out: &Path, jobs: &str) -> Output {
+    ipd3qn(&[
+        "compare",
+        "--env",
+        "maze",
+        "--algos",
+        "dqn,ipd3qn",
+        "--seeds",
+        "2",
+        "--episodes",
+        "60",
+        "--set",
+        "convergence.window=10",
+        "--set",
+        "convergence.threshold=-5",
+        "--jobs",
+        jobs,
+        "--out",
+        &out.display().to_string(),
+    ])
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path)
+        .map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"))
+        .unwrap_or(false)
+}
+
+#[test]
+fn compare_writes_every_file_and_agrees_with_the_runs() {
+    let dir = temp_dir("compare");
+    let out = dir.join("cmp");
+    let o = tiny_compare(&out, "2");
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "experiment.json",
+        "comparison.json",
+        "comparison.csv",
+        "comparison.md",
+        "curves.png",
+        "curves.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    assert!(is_png(&out.join("curves.png")));
+    assert!(
+        std::fs::read_to_string(out.join("curves.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+    let cmp: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
+    let groups = cmp["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0]["group"], "dqn");
+    for g in groups {
+        assert_eq!(g["runs"], 2);
+        for s in g["per_seed"].as_array().unwrap() {
+            let run = out
+                .join(g["group"].as_str().unwrap())
+                .join(format!("seed-{}", s["seed"]));
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+            assert_eq!(s["convergence_episode"], summary["convergence_episode"]);
+            assert_eq!(s["convergence_stability"], summary["convergence_stability"]);
+            assert_eq!(s["env_steps"], summary["env_steps"]);
+        }
+    }
+    assert_eq!(cmp["versus"][0]["baseline"], "dqn");
+    let csv = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    assert!(
+        std::fs::read_to_string(out.join("comparison.md"))
+            .unwrap()
+            .contains("| IPD3QN |")
+    );
+
+    // plot rebuilds the tables and figures from the CSVs, without training.
+    let before = std::fs::metadata(out.join("dqn/seed-0/episodes.csv"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    for f in [
+        "comparison.json",
+        "comparison.csv",
+        "comparison.md",
+        "curves.png",
+        "curves.svg",
+    ] {
+        std::fs::remove_file(out.join(f)).unwrap();
+    }
+    let p = ipd3qn(&["plot", &out.display().to_string()]);
+    assert!(p.status.success(), "{}", stderr(&p));
+    assert!(is_png(&out.join("curves.png")));
+    assert_eq!(std::fs::read_to_string(out.join("comparison.csv")).unwrap(), csv);
+    assert_eq!(
+        std::fs::metadata(out.join("dqn/seed-0/episodes.csv"))
+            .unwrap()
+            .modified()
+            .unwrap(),
+        before
+    );
+
+    // Resume: only the run whose summary is gone is run again.
+    std::fs::remove_file(out.join("ipd3qn/seed-1/summary.json")).unwrap();
+    let r = tiny_compare(&out, "2");
+    assert!(r.status.success(), "{}", stderr(&r));
+    let err = stderr(&r);
+    assert_eq!(err.matches("(already done)").count(), 3, "{err}");
+    assert!(out.join("ipd3qn/seed-1/summary.json").is_file());
+    assert_eq!(std::fs::read_to_string(out.join("comparison.csv")).unwrap(), csv);
+    assert_eq!(
+        std::fs::metadata(out.join("dqn/seed-0/episodes.csv"))
+            .unwrap()
+            .modified()
+            .unwrap(),
+        before
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn parallel_and_sequential_runs_give_the_same_numbers() {
+    let dir = temp_dir("jobs");
+    let (one, two) = (dir.join("one"), dir.join("two"));
+    assert!(tiny_compare(&one, "1").status.success());
+    assert!(tiny_compare(&two, "2").status.success());
+    assert_eq!(
+        std::fs::read_to_string(one.join("comparison.csv")).unwrap(),
+        std::fs::read_to_string(two.join("comparison.csv")).unwrap()
+    );
+    for run in ["dqn/seed-0", "dqn/seed-1", "ipd3qn/seed-0", "ipd3qn/seed-1"] {
+        let a = std::fs::read_to_string(one.join(run).join("episodes.csv")).unwrap();
+        let b = std::fs::read_to_string(two.join(run).join("episodes.csv")).unwrap();
+        assert_eq!(strip_wall_time(&a), strip_wall_time(&b), "{run}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sweep_writes_one_group_per_value() {
+    let dir = temp_dir("sweep");
+    let out = dir.join("sw");
+    let o = ipd3qn(&[
+        "sweep",
+        "--env",
+        "maze",
+        "--algo",
+        "ipd3qn",
+        "--param",
+        "agent.lr=0.005,0.02",
+        "--seeds",
+        "1",
+        "--episodes",
+        "30",
+        "--set",
+        "convergence.window=10",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("lr=0.005/seed-0/summary.json").is_file());
+    let plan = std::fs::read_to_string(out.join("lr=0.02/seed-0/plan.toml")).unwrap();
+    assert!(plan.contains("lr = 0.02"), "{plan}");
+    assert!(is_png(&out.join("curves.png")));
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(md.contains("| lr = 0.005 |") && md.contains("| lr = 0.02 |"), "{md}");
+    assert_bad_input(
+        &ipd3qn(&[
+            "sweep",
+            "--env",
+            "maze",
+            "--param",
+            "agent.lr",
+            "--out",
+            &out.display().to_string(),
+        ]),
+        &["--param", "KEY=V1,V2"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -39,9 +39,13 @@ pub struct Manifest {
 impl Manifest {
     pub fn load(dir: &Path) -> Result<Manifest> {
         let path = dir.join("experiment.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read the experiment manifest", e))?;
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read the experiment manifest", e))?;
         serde_json::from_str(&text).map_err(|e| {
-            Error::invalid(format!("{}: {e}", path.display()), "the directory must be one written by compare, sweep or reproduce")
+            Error::invalid(
+                format!("{}: {e}", path.display()),
+                "the directory must be one written by compare, sweep or reproduce",
+            )
         })
     }
 
@@ -111,7 +115,10 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
                 run: spec.name(),
                 error: e.to_string(),
             };
-            atomic_write(&spec.dir.join("failure.json"), &serde_json::to_vec_pretty(&failure).expect("serializes"))?;
+            atomic_write(
+                &spec.dir.join("failure.json"),
+                &serde_json::to_vec_pretty(&failure).expect("serializes"),
+            )?;
             return Ok(RunStatus::Failed(failure.error));
         }
     }
@@ -190,7 +197,7 @@ pub struct Versus {
 pub struct Comparison {
     pub manifest: Manifest,
     pub groups: Vec<GroupResult>,
-    /// The first group against each other, when the first is IPD3QN.
+    /// IPD3QN against each other group, when IPD3QN is among them.
     pub versus: Vec<Versus>,
 }
 
@@ -205,7 +212,11 @@ pub struct Curve {
 }
 
 /// The seeds' score series of a group (complete runs only), read from their `episodes.csv`.
-fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<(u64, Vec<f64>, RunSummary)>, Vec<String>)> {
+fn group_series(
+    dir: &Path,
+    manifest: &Manifest,
+    group: &str,
+) -> Result<(Vec<(u64, Vec<f64>, RunSummary)>, Vec<String>)> {
     let mut series = Vec::new();
     let mut failed = Vec::new();
     for &seed in &manifest.seeds {
@@ -214,8 +225,13 @@ fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<(u6
             failed.push(failure.error);
             continue;
         }
-        let Some(summary) = read_json::<RunSummary>(&run.join("summary.json")) else { continue };
-        let scores = read_episodes_csv(&run.join("episodes.csv"))?.iter().map(|e| e.score).collect();
+        let Some(summary) = read_json::<RunSummary>(&run.join("summary.json")) else {
+            continue;
+        };
+        let scores = read_episodes_csv(&run.join("episodes.csv"))?
+            .iter()
+            .map(|e| e.score)
+            .collect();
         series.push((seed, scores, summary));
     }
     Ok((series, failed))
@@ -247,7 +263,10 @@ pub fn analyze(dir: &Path) -> Result<Comparison> {
             })
             .collect();
         let never = (manifest.episodes + 1) as f64;
-        let episodes: Vec<f64> = per_seed.iter().map(|s| s.convergence_episode.map_or(never, |e| e as f64)).collect();
+        let episodes: Vec<f64> = per_seed
+            .iter()
+            .map(|s| s.convergence_episode.map_or(never, |e| e as f64))
+            .collect();
         let stability: Vec<f64> = per_seed.iter().filter_map(|s| s.convergence_stability).collect();
         let std_after: Vec<f64> = per_seed.iter().filter_map(|s| s.score_std_after).collect();
         let finals: Vec<f64> = per_seed.iter().map(|s| s.final_mean_score).collect();
@@ -257,7 +276,11 @@ pub fn analyze(dir: &Path) -> Result<Comparison> {
             label: label.clone(),
             runs: per_seed.len(),
             converged: stability.len(),
-            fraction_converged: if per_seed.is_empty() { 0.0 } else { stability.len() as f64 / per_seed.len() as f64 },
+            fraction_converged: if per_seed.is_empty() {
+                0.0
+            } else {
+                stability.len() as f64 / per_seed.len() as f64
+            },
             failed,
             convergence_episode: some(&episodes),
             convergence_stability: some(&stability),
@@ -269,10 +292,11 @@ pub fn analyze(dir: &Path) -> Result<Comparison> {
         stability_by_group.push(stability);
     }
     let mut versus = Vec::new();
-    if manifest.kind == "compare" && manifest.groups.first().map(String::as_str) == Some("ipd3qn") {
-        for k in 1..groups.len() {
-            let (u, p) = metrics::mann_whitney_u(&episodes_by_group[0], &episodes_by_group[k]);
-            let (a, b) = (&stability_by_group[0], &stability_by_group[k]);
+    let reference = manifest.groups.iter().position(|g| g == "ipd3qn");
+    if let (true, Some(r)) = (manifest.kind == "compare", reference) {
+        for k in (0..groups.len()).filter(|&k| k != r) {
+            let (u, p) = metrics::mann_whitney_u(&episodes_by_group[r], &episodes_by_group[k]);
+            let (a, b) = (&stability_by_group[r], &stability_by_group[k]);
             let lower = (!a.is_empty() && !b.is_empty()).then(|| {
                 let (point, lo, hi) = metrics::percent_lower(a, b);
                 [point, lo, hi]
@@ -285,7 +309,11 @@ pub fn analyze(dir: &Path) -> Result<Comparison> {
             });
         }
     }
-    Ok(Comparison { manifest, groups, versus })
+    Ok(Comparison {
+        manifest,
+        groups,
+        versus,
+    })
 }
 
 /// Learning curves: per seed a trailing mean over `smooth` episodes, then across seeds the
@@ -315,7 +343,11 @@ pub fn curves(dir: &Path, smooth: usize) -> Result<Vec<Curve>> {
         for e in 0..len {
             let column: Vec<f64> = smoothed.iter().map(|s| s[e]).collect();
             let m = metrics::mean(&column);
-            let sd = if n > 1.0 { (column.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
+            let sd = if n > 1.0 {
+                (column.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                0.0
+            };
             let half = 1.96 * sd / n.sqrt();
             mean.push(m);
             low.push(m - half);
@@ -418,7 +450,11 @@ impl Comparison {
         s.push_str("| | converged | convergence episode: mean [95% CI] | median | IQM | convergence stability (std): mean [95% CI] | median | std of scores after | final mean score |\n");
         s.push_str("|---|---|---|---|---|---|---|---|---|\n");
         for g in &self.groups {
-            let failed = if g.failed.is_empty() { String::new() } else { format!(" ({} failed)", g.failed.len()) };
+            let failed = if g.failed.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} failed)", g.failed.len())
+            };
             s.push_str(&format!(
                 "| {} | {}/{}{failed} | {} | {} | {} | {} | {} | {} | {} |\n",
                 g.label,
@@ -436,9 +472,18 @@ impl Comparison {
         if !self.versus.is_empty() {
             s.push_str("\n| IPD3QN against | stability std lower by (%) [95% CI] | convergence episodes: Mann-Whitney U | p (two-sided) |\n|---|---|---|---|\n");
             for v in &self.versus {
-                let label = self.groups.iter().find(|g| g.group == v.baseline).map_or(v.baseline.as_str(), |g| g.label.as_str());
-                let lower = v.stability_lower_pct.map_or("n/a".into(), |[p, lo, hi]| format!("{p:.1} [{lo:.1}, {hi:.1}]"));
-                s.push_str(&format!("| {label} | {lower} | {:.1} | {:.4} |\n", v.convergence_u, v.convergence_p));
+                let label = self
+                    .groups
+                    .iter()
+                    .find(|g| g.group == v.baseline)
+                    .map_or(v.baseline.as_str(), |g| g.label.as_str());
+                let lower = v
+                    .stability_lower_pct
+                    .map_or("n/a".into(), |[p, lo, hi]| format!("{p:.1} [{lo:.1}, {hi:.1}]"));
+                s.push_str(&format!(
+                    "| {label} | {lower} | {:.1} | {:.4} |\n",
+                    v.convergence_u, v.convergence_p
+                ));
             }
         }
         s
@@ -446,7 +491,10 @@ impl Comparison {
 
     /// Writes `comparison.json`, `comparison.csv` and `comparison.md` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
-        atomic_write(&dir.join("comparison.json"), &serde_json::to_vec_pretty(self).expect("serializes"))?;
+        atomic_write(
+            &dir.join("comparison.json"),
+            &serde_json::to_vec_pretty(self).expect("serializes"),
+        )?;
         atomic_write(&dir.join("comparison.csv"), self.to_csv().as_bytes())?;
         atomic_write(&dir.join("comparison.md"), self.to_markdown().as_bytes())
     }

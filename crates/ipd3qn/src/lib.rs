@@ -24,8 +24,8 @@
 pub mod agent;
 pub mod config;
 pub mod env;
-pub mod experiment;
 pub mod error;
+pub mod experiment;
 pub mod metrics;
 pub mod nn;
 pub mod output;

@@ -47,11 +47,19 @@ pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> 
         let here = env.inner().position();
         let last = *cells.last().expect("non-empty");
         if here != last {
-            length += if here.0 != last.0 && here.1 != last.1 { std::f64::consts::SQRT_2 } else { 1.0 };
+            length += if here.0 != last.0 && here.1 != last.1 {
+                std::f64::consts::SQRT_2
+            } else {
+                1.0
+            };
             cells.push(here);
         }
         if terminated {
-            break if here == env.inner().goal() && reward > 0.0 { EndReason::Goal } else { EndReason::Obstacle };
+            break if here == env.inner().goal() && reward > 0.0 {
+                EndReason::Goal
+            } else {
+                EndReason::Obstacle
+            };
         }
         if !visited.insert(here) || here == last {
             break EndReason::Loop;
@@ -61,7 +69,8 @@ pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> 
         }
     };
     let maze = env.inner();
-    let shortest = shortest_path(maze.map(), maze.start(), maze.goal(), maze.connectivity()).expect("mazes are checked reachable");
+    let shortest =
+        shortest_path(maze.map(), maze.start(), maze.goal(), maze.connectivity()).expect("mazes are checked reachable");
     let reached_goal = end_reason == EndReason::Goal;
     PlannedPath {
         cells,
@@ -79,12 +88,18 @@ pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> 
 pub fn render_text(maze: &Maze, path: &[Cell]) -> String {
     let map = maze.map();
     let mut rows: Vec<Vec<char>> = (0..map.height())
-        .map(|r| (0..map.width()).map(|c| if map.is_blocked((r, c)) { '#' } else { '.' }).collect())
+        .map(|r| {
+            (0..map.width())
+                .map(|c| if map.is_blocked((r, c)) { '#' } else { '.' })
+                .collect()
+        })
         .collect();
     for &(r, c) in path {
         rows[r][c] = if map.is_blocked((r, c)) { 'X' } else { '*' };
     }
     rows[maze.start().0][maze.start().1] = 'S';
     rows[maze.goal().0][maze.goal().1] = 'G';
-    rows.into_iter().map(|r| r.into_iter().collect::<String>() + "\n").collect()
+    rows.into_iter()
+        .map(|r| r.into_iter().collect::<String>() + "\n")
+        .collect()
 }

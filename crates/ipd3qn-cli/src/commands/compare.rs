@@ -13,7 +13,14 @@ use super::train::config_source;
 use crate::args::EnvArgs;
 
 /// The order of the paper's tables and claims.
-pub const PAPER_ORDER: [Algo; 6] = [Algo::Dqn, Algo::D3qn, Algo::Pd2qn, Algo::Pdqn, Algo::Pd3qn, Algo::Ipd3qn];
+pub const PAPER_ORDER: [Algo; 6] = [
+    Algo::Dqn,
+    Algo::D3qn,
+    Algo::Pd2qn,
+    Algo::Pdqn,
+    Algo::Pd3qn,
+    Algo::Ipd3qn,
+];
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
@@ -46,7 +53,11 @@ pub fn parse_algos(s: &str) -> anyhow::Result<Vec<Algo>> {
     }
     let mut algos: Vec<Algo> = s
         .split(',')
-        .map(|a| a.trim().parse::<Algo>().map_err(|e| anyhow::anyhow!("--algos: {e}\n  help: e.g. --algos dqn,ipd3qn or --algos all")))
+        .map(|a| {
+            a.trim()
+                .parse::<Algo>()
+                .map_err(|e| anyhow::anyhow!("--algos: {e}\n  help: e.g. --algos dqn,ipd3qn or --algos all"))
+        })
         .collect::<anyhow::Result<_>>()?;
     algos.sort_by_key(|a| PAPER_ORDER.iter().position(|p| p == a));
     algos.dedup();
@@ -54,7 +65,13 @@ pub fn parse_algos(s: &str) -> anyhow::Result<Vec<Algo>> {
 }
 
 /// The runs of a comparison into `out`, and its manifest (saved).
-pub fn compare_specs(source: &ipd3qn::config::ConfigSource, base: &Overrides, algos: &[Algo], seeds: u64, out: &Path) -> anyhow::Result<Vec<ipd3qn::experiment::RunSpec>> {
+pub fn compare_specs(
+    source: &ipd3qn::config::ConfigSource,
+    base: &Overrides,
+    algos: &[Algo],
+    seeds: u64,
+    out: &Path,
+) -> anyhow::Result<Vec<ipd3qn::experiment::RunSpec>> {
     let seeds: Vec<u64> = (0..seeds).collect();
     let mut specs = Vec::new();
     for &algo in algos {
@@ -64,7 +81,10 @@ pub fn compare_specs(source: &ipd3qn::config::ConfigSource, base: &Overrides, al
         };
         specs.extend(seed_specs(source, &overrides, algo.as_str(), &seeds, out)?);
     }
-    let groups: Vec<(String, String)> = algos.iter().map(|a| (a.as_str().to_string(), a.label().to_string())).collect();
+    let groups: Vec<(String, String)> = algos
+        .iter()
+        .map(|a| (a.as_str().to_string(), a.label().to_string()))
+        .collect();
     let manifest = manifest("compare", &groups, &specs, &seeds, None)?;
     // Check the chart before any run starts.
     ipd3qn::env::make(&specs[0].plan.env)?;

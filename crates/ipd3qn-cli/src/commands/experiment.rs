@@ -19,7 +19,10 @@ pub struct Interrupted;
 
 impl std::fmt::Display for Interrupted {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "interrupted: finished runs are kept; run the same command again to finish the experiment")
+        write!(
+            f,
+            "interrupted: finished runs are kept; run the same command again to finish the experiment"
+        )
     }
 }
 
@@ -30,7 +33,13 @@ pub fn default_jobs() -> usize {
 }
 
 /// One plan per seed for `overrides`, into `dir/<group>/seed-<k>`.
-pub fn seed_specs(source: &ConfigSource, overrides: &Overrides, group: &str, seeds: &[u64], dir: &Path) -> anyhow::Result<Vec<RunSpec>> {
+pub fn seed_specs(
+    source: &ConfigSource,
+    overrides: &Overrides,
+    group: &str,
+    seeds: &[u64],
+    dir: &Path,
+) -> anyhow::Result<Vec<RunSpec>> {
     seeds
         .iter()
         .map(|&seed| {
@@ -61,9 +70,22 @@ pub fn run_specs(title: &str, specs: &[RunSpec], jobs: usize) -> anyhow::Result<
     let statuses = experiment::run_all(specs, jobs, &STOP, &|spec, status| {
         let line = match status {
             RunStatus::Finished(s) | RunStatus::AlreadyDone(s) => {
-                let done = if matches!(status, RunStatus::AlreadyDone(_)) { " (already done)" } else { "" };
-                let conv = s.report.convergence_episode.map_or("did not converge".into(), |e| format!("converged at episode {e}"));
-                format!("{}: {conv}, final mean score {:.2}, {} steps, {:.1} s{done}", spec.name(), s.final_mean_score, s.env_steps, s.wall_seconds)
+                let done = if matches!(status, RunStatus::AlreadyDone(_)) {
+                    " (already done)"
+                } else {
+                    ""
+                };
+                let conv = s
+                    .report
+                    .convergence_episode
+                    .map_or("did not converge".into(), |e| format!("converged at episode {e}"));
+                format!(
+                    "{}: {conv}, final mean score {:.2}, {} steps, {:.1} s{done}",
+                    spec.name(),
+                    s.final_mean_score,
+                    s.env_steps,
+                    s.wall_seconds
+                )
             }
             RunStatus::Failed(e) => format!("{}: FAILED: {e}", spec.name()),
             RunStatus::Interrupted => format!("{}: interrupted", spec.name()),
@@ -101,9 +123,17 @@ pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> anyhow::Result<exp
     comparison.write(dir)?;
     let curves = experiment::curves(dir, smooth)?;
     let m = &comparison.manifest;
-    let what = if m.kind == "sweep" { format!("IPD3QN, {} swept", m.param.as_deref().unwrap_or("?")) } else { "six algorithms".into() };
+    let what = if m.kind == "sweep" {
+        format!("IPD3QN, {} swept", m.param.as_deref().unwrap_or("?"))
+    } else {
+        "six algorithms".into()
+    };
     CurveFigure {
-        title: format!("{}: {what}; mean over {} seeds (smoothed over {smooth}), 95% band", m.env, m.seeds.len()),
+        title: format!(
+            "{}: {what}; mean over {} seeds (smoothed over {smooth}), 95% band",
+            m.env,
+            m.seeds.len()
+        ),
         y_label: score_label(&m.env).to_string(),
         curves: &curves,
         threshold: Some(m.convergence.threshold),
@@ -113,8 +143,17 @@ pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> anyhow::Result<exp
 }
 
 /// The manifest for a comparison or sweep of `specs`.
-pub fn manifest(kind: &str, groups: &[(String, String)], specs: &[RunSpec], seeds: &[u64], param: Option<String>) -> anyhow::Result<Manifest> {
-    let plan = &specs.first().ok_or_else(|| anyhow::anyhow!("the experiment has no runs\n  help: give --seeds 1 or more"))?.plan;
+pub fn manifest(
+    kind: &str,
+    groups: &[(String, String)],
+    specs: &[RunSpec],
+    seeds: &[u64],
+    param: Option<String>,
+) -> anyhow::Result<Manifest> {
+    let plan = &specs
+        .first()
+        .ok_or_else(|| anyhow::anyhow!("the experiment has no runs\n  help: give --seeds 1 or more"))?
+        .plan;
     Ok(Manifest {
         kind: kind.into(),
         env: plan.env.name.to_string(),

@@ -53,13 +53,29 @@ pub struct PlanArgs {
 }
 
 /// Writes `path.json`, `path.png` and `path.svg` for a greedy rollout of `net` on `env`.
-pub fn write_path_outputs(out: &Path, env: &mut TimeLimit<Maze>, net: &QNetwork, params: &[f32], what: &str) -> anyhow::Result<PlannedPath> {
+pub fn write_path_outputs(
+    out: &Path,
+    env: &mut TimeLimit<Maze>,
+    net: &QNetwork,
+    params: &[f32],
+    what: &str,
+) -> anyhow::Result<PlannedPath> {
     let mut ws = net.workspace(1);
     let planned = greedy_path(env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     atomic_write(&out.join("path.json"), &serde_json::to_vec_pretty(&planned)?)?;
     let maze = env.inner();
-    let verdict = if planned.reached_goal { format!("length {} (shortest {}), optimality {:.3}", planned.length, planned.shortest_length, planned.optimality) } else { format!("goal not reached ({:?}); shortest {}", planned.end_reason, planned.shortest_length) };
+    let verdict = if planned.reached_goal {
+        format!(
+            "length {} (shortest {}), optimality {:.3}",
+            planned.length, planned.shortest_length, planned.optimality
+        )
+    } else {
+        format!(
+            "goal not reached ({:?}); shortest {}",
+            planned.end_reason, planned.shortest_length
+        )
+    };
     PathFigure {
         title: format!("{what}\n{verdict}"),
         map: maze.map(),
@@ -75,7 +91,10 @@ pub fn write_path_outputs(out: &Path, env: &mut TimeLimit<Maze>, net: &QNetwork,
 /// The maze of a plan, checked against a model's shape.
 pub fn maze_for(env: &EnvConfig, net: &QNetwork, model: &Path) -> anyhow::Result<TimeLimit<Maze>> {
     let maze = env.make_maze()?;
-    let (dim, actions) = (ipd3qn::env::Env::observation_dim(&maze), ipd3qn::env::Env::num_actions(&maze));
+    let (dim, actions) = (
+        ipd3qn::env::Env::observation_dim(&maze),
+        ipd3qn::env::Env::num_actions(&maze),
+    );
     let spec = net.spec();
     if spec.input != dim || spec.outputs != actions {
         anyhow::bail!(
@@ -117,30 +136,66 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             flags_only.encoding = args.encoding;
             flags_only.apply(&mut config);
             let env = maze_for(&config, &net, model)?;
-            (env, net, params, format!("{} (model {})", config.map.as_ref().map_or("default 8x8 chart".into(), |m| m.display().to_string()), model.display()))
+            (
+                env,
+                net,
+                params,
+                format!(
+                    "{} (model {})",
+                    config
+                        .map
+                        .as_ref()
+                        .map_or("default 8x8 chart".into(), |m| m.display().to_string()),
+                    model.display()
+                ),
+            )
         }
         None => {
             let source = match &args.config {
                 Some(_) => super::train::config_source(&args.config, &env_args)?,
                 None => {
                     let (text, name) = default_config(EnvName::Maze);
-                    ConfigSource { text: text.into(), name: name.into() }
+                    ConfigSource {
+                        text: text.into(),
+                        name: name.into(),
+                    }
                 }
             };
             let mut flags = env_args.overrides();
             flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes as i64)));
             flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
             if args.episodes < 50 {
-                flags.push(("convergence.window".into(), toml::Value::Integer(args.episodes.max(1) as i64)));
+                flags.push((
+                    "convergence.window".into(),
+                    toml::Value::Integer(args.episodes.max(1) as i64),
+                ));
             }
-            let plan = Plan::resolve(&source, &Overrides { flags, algo: Some(args.algo), sets: args.sets.clone() })?;
+            let plan = Plan::resolve(
+                &source,
+                &Overrides {
+                    flags,
+                    algo: Some(args.algo),
+                    sets: args.sets.clone(),
+                },
+            )?;
             let mut trainer = Trainer::new(&plan, format!("plan/{}/seed-{}", args.algo, args.seed))?;
             trainer.run(&mut |_| {})?;
             ipd3qn::output::write_plan(&args.out, &plan)?;
             ipd3qn::output::write_run(&args.out, &trainer)?;
             let agent = trainer.agent();
             let env = plan.env.make_maze()?;
-            (env, agent.network().clone(), agent.online_params().to_vec(), format!("{} after {} episodes ({:?} encoding, seed {})", args.algo.label(), args.episodes, plan.env.encoding, args.seed))
+            (
+                env,
+                agent.network().clone(),
+                agent.online_params().to_vec(),
+                format!(
+                    "{} after {} episodes ({:?} encoding, seed {})",
+                    args.algo.label(),
+                    args.episodes,
+                    plan.env.encoding,
+                    args.seed
+                ),
+            )
         }
     };
     let planned = write_path_outputs(&args.out, &mut env, &net, &params, &what)?;

@@ -41,11 +41,17 @@ pub fn experiment_dirs(dir: &Path) -> Vec<PathBuf> {
 
 pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
     if !args.dir.is_dir() {
-        anyhow::bail!("{}: no such directory\n  help: give the --out directory of compare, sweep or reproduce", args.dir.display());
+        anyhow::bail!(
+            "{}: no such directory\n  help: give the --out directory of compare, sweep or reproduce",
+            args.dir.display()
+        );
     }
     let dirs = experiment_dirs(&args.dir);
     if dirs.is_empty() {
-        anyhow::bail!("{}: no experiment.json in it or below it\n  help: give the --out directory of compare, sweep or reproduce", args.dir.display());
+        anyhow::bail!(
+            "{}: no experiment.json in it or below it\n  help: give the --out directory of compare, sweep or reproduce",
+            args.dir.display()
+        );
     }
     for d in &dirs {
         write_tables_and_figures(d, args.smooth)?;

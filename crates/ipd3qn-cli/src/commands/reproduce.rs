@@ -43,7 +43,11 @@ const CLAIMS: [(&str, [f64; 5]); 3] = [
 
 /// The sweeps of the paper's Figure 3 (its values are not given; ours bracket the defaults).
 fn sweeps(env: &str) -> Vec<(&'static str, Vec<&'static str>)> {
-    let lr = if env == "mountaincar" { vec!["0.0005", "0.001", "0.005", "0.01"] } else { vec!["0.001", "0.005", "0.01", "0.05"] };
+    let lr = if env == "mountaincar" {
+        vec!["0.0005", "0.001", "0.005", "0.01"]
+    } else {
+        vec!["0.001", "0.005", "0.01", "0.05"]
+    };
     vec![
         ("agent.lr", lr),
         ("agent.gamma", vec!["0.8", "0.9", "0.95", "0.99"]),
@@ -98,7 +102,15 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
             let short = key.rsplit('.').next().unwrap_or(key);
             let dir = out.join("sweeps").join(format!("{env}-{short}"));
             let values: Vec<String> = values.iter().map(|v| v.to_string()).collect();
-            specs.extend(sweep_specs(&source(env), &none, Algo::Ipd3qn, key, &values, seeds, &dir)?);
+            specs.extend(sweep_specs(
+                &source(env),
+                &none,
+                Algo::Ipd3qn,
+                key,
+                &values,
+                seeds,
+                &dir,
+            )?);
             dirs.push(dir);
         }
     }
@@ -125,7 +137,13 @@ fn path_figure(out: &Path) -> anyhow::Result<()> {
     let plan_text = std::fs::read_to_string(run.join("plan.toml"))?;
     let plan: ipd3qn::config::Plan = toml::from_str(&plan_text)?;
     let mut env = super::plan::maze_for(&plan.env, &net, &model)?;
-    super::plan::write_path_outputs(&out.join("maze-path"), &mut env, &net, &params, "IPD3QN on the default 8x8 chart (paper's coords encoding, seed 0)")?;
+    super::plan::write_path_outputs(
+        &out.join("maze-path"),
+        &mut env,
+        &net,
+        &params,
+        "IPD3QN on the default 8x8 chart (paper's coords encoding, seed 0)",
+    )?;
     Ok(())
 }
 
@@ -135,13 +153,25 @@ fn load(out: &Path, sub: &str) -> Option<Comparison> {
 
 /// The verdict on "IPD3QN converges faster than B".
 fn faster_verdict(c: &Comparison, baseline: &str) -> (String, &'static str) {
-    let median = |g: &str| c.groups.iter().find(|x| x.group == g).and_then(|x| x.convergence_episode.map(|e| e.median));
+    let median = |g: &str| {
+        c.groups
+            .iter()
+            .find(|x| x.group == g)
+            .and_then(|x| x.convergence_episode.map(|e| e.median))
+    };
     let converged = |g: &str| c.groups.iter().find(|x| x.group == g).map_or(0, |x| x.converged);
     let v = c.versus.iter().find(|v| v.baseline == baseline);
     let (Some(a), Some(b), Some(v)) = (median("ipd3qn"), median(baseline), v) else {
         return ("no data".into(), "not confirmed");
     };
-    let text = format!("median {a:.0} vs {b:.0} (converged {}/{} vs {}/{}), Mann-Whitney p = {:.3}", converged("ipd3qn"), c.manifest.seeds.len(), converged(baseline), c.manifest.seeds.len(), v.convergence_p);
+    let text = format!(
+        "median {a:.0} vs {b:.0} (converged {}/{} vs {}/{}), Mann-Whitney p = {:.3}",
+        converged("ipd3qn"),
+        c.manifest.seeds.len(),
+        converged(baseline),
+        c.manifest.seeds.len(),
+        v.convergence_p
+    );
     let verdict = if a < b && v.convergence_p < 0.05 {
         "confirmed"
     } else if a < b {
@@ -153,10 +183,19 @@ fn faster_verdict(c: &Comparison, baseline: &str) -> (String, &'static str) {
 }
 
 fn stability_verdict(c: &Comparison, baseline: &str, claimed: f64) -> (String, &'static str) {
-    let Some([p, lo, hi]) = c.versus.iter().find(|v| v.baseline == baseline).and_then(|v| v.stability_lower_pct) else {
+    let Some([p, lo, hi]) = c
+        .versus
+        .iter()
+        .find(|v| v.baseline == baseline)
+        .and_then(|v| v.stability_lower_pct)
+    else {
         return ("n/a (a group never converged)".into(), "not confirmed");
     };
-    let inside = if lo <= claimed && claimed <= hi { "the paper's figure is inside our interval" } else { "the paper's figure is outside our interval" };
+    let inside = if lo <= claimed && claimed <= hi {
+        "the paper's figure is inside our interval"
+    } else {
+        "the paper's figure is outside our interval"
+    };
     let text = format!("{p:.1}% [{lo:.1}, {hi:.1}]; {inside}");
     let verdict = if lo > 0.0 {
         "confirmed"
@@ -170,7 +209,9 @@ fn stability_verdict(c: &Comparison, baseline: &str, claimed: f64) -> (String, &
 
 /// `REPORT.md`, from the experiments on disk.
 pub fn write_report(out: &Path) -> anyhow::Result<()> {
-    let info: Option<ReproduceInfo> = std::fs::read_to_string(out.join("reproduce.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let info: Option<ReproduceInfo> = std::fs::read_to_string(out.join("reproduce.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
     let mut r = String::new();
     writeln!(r, "# IPD3QN reproduction report\n")?;
     if let Some(i) = &info {
@@ -180,7 +221,8 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
             i.command,
             i.seeds,
             i.jobs,
-            i.wall_seconds.map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
+            i.wall_seconds
+                .map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
         )?;
     }
     writeln!(
@@ -191,7 +233,12 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
     let groups = ["dqn", "d3qn", "pd2qn", "pdqn", "pd3qn"];
     for (env, claimed) in CLAIMS {
         let Some(c) = load(out, env) else { continue };
-        writeln!(r, "## {env}: the six algorithms (the paper's Tables {} and Figure {})\n", if env == "maze" { "6-7" } else { "4-5" }, if env == "maze" { 4 } else { 2 })?;
+        writeln!(
+            r,
+            "## {env}: the six algorithms (the paper's Tables {} and Figure {})\n",
+            if env == "maze" { "6-7" } else { "4-5" },
+            if env == "maze" { 4 } else { 2 }
+        )?;
         writeln!(r, "![learning curves]({env}/curves.png)\n")?;
         r.push_str(&c.to_markdown());
         writeln!(r, "\n| claim | measured | verdict |\n|---|---|---|")?;
@@ -201,12 +248,19 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
         }
         for k in 0..5 {
             let (text, verdict) = stability_verdict(&c, groups[k], claimed[k]);
-            writeln!(r, "| IPD3QN's stability std is {}% lower than {}'s | {text} | {verdict} |", claimed[k], names[k])?;
+            writeln!(
+                r,
+                "| IPD3QN's stability std is {}% lower than {}'s | {text} | {verdict} |",
+                claimed[k], names[k]
+            )?;
         }
         writeln!(r)?;
     }
     writeln!(r, "## Hyperparameter sensitivity of IPD3QN (the paper's Figure 3)\n")?;
-    writeln!(r, "The paper's values are not in its text; ours bracket the defaults. Its qualitative claims: a lower learning rate is more stable; a larger discount factor converges faster; a smaller soft-update coefficient is more stable.\n")?;
+    writeln!(
+        r,
+        "The paper's values are not in its text; ours bracket the defaults. Its qualitative claims: a lower learning rate is more stable; a larger discount factor converges faster; a smaller soft-update coefficient is more stable.\n"
+    )?;
     for env in ["cartpole", "mountaincar"] {
         for short in ["lr", "gamma", "tau"] {
             let sub = format!("sweeps/{env}-{short}");
@@ -217,21 +271,56 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
             if let (Some(a), Some(b)) = (first, last) {
                 let (claim, holds) = match short {
                     "gamma" => {
-                        let (x, y) = (a.convergence_episode.map(|e| e.median), b.convergence_episode.map(|e| e.median));
-                        (format!("larger gamma converges faster: median convergence episode {} at {} vs {} at {}", fmt(x), a.label, fmt(y), b.label), matches!((x, y), (Some(x), Some(y)) if y < x))
+                        let (x, y) = (
+                            a.convergence_episode.map(|e| e.median),
+                            b.convergence_episode.map(|e| e.median),
+                        );
+                        (
+                            format!(
+                                "larger gamma converges faster: median convergence episode {} at {} vs {} at {}",
+                                fmt(x),
+                                a.label,
+                                fmt(y),
+                                b.label
+                            ),
+                            matches!((x, y), (Some(x), Some(y)) if y < x),
+                        )
                     }
                     _ => {
-                        let (x, y) = (a.convergence_stability.map(|e| e.mean), b.convergence_stability.map(|e| e.mean));
-                        (format!("smaller {short} is more stable: stability std {} at {} vs {} at {}", fmt(x), a.label, fmt(y), b.label), matches!((x, y), (Some(x), Some(y)) if x < y))
+                        let (x, y) = (
+                            a.convergence_stability.map(|e| e.mean),
+                            b.convergence_stability.map(|e| e.mean),
+                        );
+                        (
+                            format!(
+                                "smaller {short} is more stable: stability std {} at {} vs {} at {}",
+                                fmt(x),
+                                a.label,
+                                fmt(y),
+                                b.label
+                            ),
+                            matches!((x, y), (Some(x), Some(y)) if x < y),
+                        )
                     }
                 };
-                writeln!(r, "\nClaim: {claim}. Verdict: {}.\n", if holds { "holds between the extreme values (not a significance test)" } else { "not confirmed" })?;
+                writeln!(
+                    r,
+                    "\nClaim: {claim}. Verdict: {}.\n",
+                    if holds {
+                        "holds between the extreme values (not a significance test)"
+                    } else {
+                        "not confirmed"
+                    }
+                )?;
             }
         }
     }
     if let Ok(text) = std::fs::read_to_string(out.join("maze-path").join("path.json")) {
         let p: ipd3qn::path_planning::PlannedPath = serde_json::from_str(&text)?;
-        writeln!(r, "## USV path planning (the paper's Figure 1)\n\n![planned path](maze-path/path.png)\n")?;
+        writeln!(
+            r,
+            "## USV path planning (the paper's Figure 1)\n\n![planned path](maze-path/path.png)\n"
+        )?;
         writeln!(
             r,
             "IPD3QN's greedy path on the default chart (seed 0): reached the goal: {}; length {} against the shortest {}; optimality {:.3}; end: {:?}. The paper claims the USV plans the optimal path: {}.\n",
@@ -240,7 +329,11 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
             p.shortest_length,
             p.optimality,
             p.end_reason,
-            if p.optimality == 1.0 { "confirmed for this seed" } else { "not confirmed for this seed" }
+            if p.optimality == 1.0 {
+                "confirmed for this seed"
+            } else {
+                "not confirmed for this seed"
+            }
         )?;
     }
     atomic_write(&out.join("REPORT.md"), r.as_bytes())?;

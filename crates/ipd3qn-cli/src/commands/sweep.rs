@@ -39,8 +39,14 @@ pub struct SweepArgs {
 /// `key=v1,v2,...` into the key and its values.
 pub fn parse_param(s: &str) -> anyhow::Result<(String, Vec<String>)> {
     let help = "write --param KEY=V1,V2,..., e.g. --param agent.lr=0.001,0.01";
-    let (key, values) = s.split_once('=').ok_or_else(|| anyhow::anyhow!("--param {s:?} is not KEY=V1,V2,...\n  help: {help}"))?;
-    let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect();
+    let (key, values) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow::anyhow!("--param {s:?} is not KEY=V1,V2,...\n  help: {help}"))?;
+    let values: Vec<String> = values
+        .split(',')
+        .map(|v| v.trim().to_string())
+        .filter(|v| !v.is_empty())
+        .collect();
     if values.is_empty() {
         anyhow::bail!("--param {s:?} has no values\n  help: {help}");
     }
