@@ -211,12 +211,12 @@ pub struct Curve {
     pub high: Vec<f64>,
 }
 
-/// The seeds' score series of a group (complete runs only), read from their `episodes.csv`.
-fn group_series(
-    dir: &Path,
-    manifest: &Manifest,
-    group: &str,
-) -> Result<(Vec<(u64, Vec<f64>, RunSummary)>, Vec<String>)> {
+/// A complete run's seed, its score series and its summary.
+type SeedSeries = (u64, Vec<f64>, RunSummary);
+
+/// The seeds' score series of a group (complete runs only), read from their `episodes.csv`,
+/// and the errors of the runs that failed.
+fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<SeedSeries>, Vec<String>)> {
     let mut series = Vec::new();
     let mut failed = Vec::new();
     for &seed in &manifest.seeds {
