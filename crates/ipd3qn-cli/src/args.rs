@@ -34,6 +34,8 @@ pub enum Command {
     Plot(crate::commands::plot::PlotArgs),
     /// Plan a USV's path on a chart and compare it with the shortest path.
     Plan(crate::commands::plan::PlanArgs),
+    /// End-to-end training throughput on one thread, per preset.
+    Bench(crate::commands::bench::BenchArgs),
 }
 
 /// Which environment, and for the maze which chart.

@@ -2,6 +2,7 @@ use std::process::ExitCode;
 
 use crate::args::{Cli, Command};
 
+pub mod bench;
 pub mod compare;
 pub mod experiment;
 pub mod plan;
@@ -22,5 +23,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Reproduce(args) => reproduce::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }

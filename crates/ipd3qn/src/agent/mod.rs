@@ -234,7 +234,6 @@ impl Agent {
         self.grads.fill(0.0);
         self.net.backward(
             &self.online,
-            &self.batch.observations,
             b,
             &self.d_q,
             &mut self.ws_online,

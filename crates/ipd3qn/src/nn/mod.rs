@@ -141,57 +141,56 @@ impl QNetwork {
 
     /// A workspace for batches of up to `max_batch` observations.
     pub fn workspace(&self, max_batch: usize) -> Workspace {
+        let n = self.spec.outputs;
         Workspace {
             max_batch,
+            input: vec![0.0; max_batch * self.spec.input],
             hidden: self.trunk.iter().map(|l| vec![0.0; max_batch * l.output]).collect(),
             d_hidden: self.trunk.iter().map(|l| vec![0.0; max_batch * l.output]).collect(),
             value: vec![0.0; max_batch],
             d_value: vec![0.0; max_batch],
-            advantage: vec![0.0; max_batch * self.spec.outputs],
-            d_head: vec![0.0; max_batch * self.spec.outputs],
-            q: vec![0.0; max_batch * self.spec.outputs],
+            advantage: vec![0.0; max_batch * n],
+            d_head: vec![0.0; max_batch * n],
+            q: vec![0.0; max_batch * n],
         }
     }
 
     /// Q-values of a batch (`x` is `batch` rows of `input` values); returns `batch` rows of
     /// `outputs` values, and keeps the activations in `ws` for [`backward`](Self::backward).
+    ///
+    /// Inside, activations are feature-major (`[unit][sample]`), so every inner loop runs
+    /// over the batch: contiguous, as long as the batch, whatever the layer's width (a head
+    /// of 2 or 3 outputs vectorizes as well as a hidden layer).
     pub fn forward<'w>(&self, params: &[f32], x: &[f32], batch: usize, ws: &'w mut Workspace) -> &'w [f32] {
-        assert!(
-            batch <= ws.max_batch,
-            "batch {batch} exceeds the workspace's {}",
-            ws.max_batch
-        );
-        assert_eq!(x.len(), batch * self.spec.input, "input size");
-        let n = self.spec.outputs;
+        assert!(batch <= ws.max_batch, "batch {batch} exceeds the workspace's {}", ws.max_batch);
+        let (d, n) = (self.spec.input, self.spec.outputs);
+        assert_eq!(x.len(), batch * d, "input size");
+        transpose(x, batch, d, &mut ws.input[..batch * d]);
         for k in 0..self.trunk.len() {
             let l = self.trunk[k];
             let (before, rest) = ws.hidden.split_at_mut(k);
-            let input: &[f32] = if k == 0 { x } else { &before[k - 1][..batch * l.input] };
+            let input: &[f32] = if k == 0 { &ws.input[..batch * d] } else { &before[k - 1][..batch * l.input] };
             linear_forward(input, batch, &l, params, &mut rest[0][..batch * l.output], true);
         }
         let features: &[f32] = match ws.hidden.last() {
             Some(h) => &h[..batch * self.head.input],
-            None => x,
+            None => &ws.input[..batch * d],
         };
+        linear_forward(features, batch, &self.head, params, &mut ws.advantage[..batch * n], false);
         match &self.value {
-            None => linear_forward(features, batch, &self.head, params, &mut ws.q[..batch * n], false),
+            None => transpose(&ws.advantage[..batch * n], n, batch, &mut ws.q[..batch * n]),
             Some(v) => {
                 linear_forward(features, batch, v, params, &mut ws.value[..batch], false);
-                linear_forward(
-                    features,
-                    batch,
-                    &self.head,
-                    params,
-                    &mut ws.advantage[..batch * n],
-                    false,
-                );
                 // Eq. (10): Q = V + (A - mean(A)).
                 for s in 0..batch {
-                    let a = &ws.advantage[s * n..(s + 1) * n];
-                    let mean = a.iter().sum::<f32>() / n as f32;
-                    let v = ws.value[s];
-                    for (q, &a) in ws.q[s * n..(s + 1) * n].iter_mut().zip(a) {
-                        *q = v + (a - mean);
+                    let mut sum = 0.0;
+                    for a in 0..n {
+                        sum += ws.advantage[a * batch + s];
+                    }
+                    let mean = sum / n as f32;
+                    let value = ws.value[s];
+                    for a in 0..n {
+                        ws.q[s * n + a] = value + (ws.advantage[a * batch + s] - mean);
                     }
                 }
             }
@@ -200,130 +199,85 @@ impl QNetwork {
     }
 
     /// Adds to `grads` the gradient of the loss whose derivative with respect to the Q-values
-    /// of the last [`forward`](Self::forward) on `x` is `d_q` (`batch` rows of `outputs`).
-    pub fn backward(
-        &self,
-        params: &[f32],
-        x: &[f32],
-        batch: usize,
-        d_q: &[f32],
-        ws: &mut Workspace,
-        grads: &mut [f32],
-    ) {
-        let n = self.spec.outputs;
+    /// of the last [`forward`](Self::forward) is `d_q` (`batch` rows of `outputs`).
+    pub fn backward(&self, params: &[f32], batch: usize, d_q: &[f32], ws: &mut Workspace, grads: &mut [f32]) {
+        let (d, n) = (self.spec.input, self.spec.outputs);
         let depth = self.trunk.len();
-        let (features, d_features): (&[f32], Option<&mut Vec<f32>>) = match depth {
-            0 => (x, None),
-            _ => (&ws.hidden[depth - 1][..], Some(&mut ws.d_hidden[depth - 1])),
-        };
-        let mut d_features = d_features.map(|d| &mut d[..batch * self.head.input]);
         match &self.value {
-            None => linear_backward(
-                features,
-                &d_q[..batch * n],
-                batch,
-                &self.head,
-                params,
-                grads,
-                d_features.as_deref_mut(),
-                false,
-            ),
-            Some(v) => {
+            None => transpose(&d_q[..batch * n], batch, n, &mut ws.d_head[..batch * n]),
+            Some(_) => {
                 // Through Eq. (10): dV = sum_a dQ_a, dA_j = dQ_j - mean_a dQ_a.
                 for s in 0..batch {
                     let dq = &d_q[s * n..(s + 1) * n];
                     let sum: f32 = dq.iter().sum();
                     ws.d_value[s] = sum;
                     let mean = sum / n as f32;
-                    for (da, &g) in ws.d_head[s * n..(s + 1) * n].iter_mut().zip(dq) {
-                        *da = g - mean;
+                    for (a, &g) in dq.iter().enumerate() {
+                        ws.d_head[a * batch + s] = g - mean;
                     }
                 }
-                linear_backward(
-                    features,
-                    &ws.d_value[..batch],
-                    batch,
-                    v,
-                    params,
-                    grads,
-                    d_features.as_deref_mut(),
-                    false,
-                );
-                linear_backward(
-                    features,
-                    &ws.d_head[..batch * n],
-                    batch,
-                    &self.head,
-                    params,
-                    grads,
-                    d_features,
-                    true,
-                );
+            }
+        }
+        {
+            let features: &[f32] = if depth == 0 { &ws.input[..batch * d] } else { &ws.hidden[depth - 1][..batch * self.head.input] };
+            let mut d_features = if depth == 0 { None } else { Some(&mut ws.d_hidden[depth - 1][..batch * self.head.input]) };
+            linear_backward(features, &ws.d_head[..batch * n], batch, &self.head, params, grads, d_features.as_deref_mut(), false);
+            if let Some(v) = &self.value {
+                linear_backward(features, &ws.d_value[..batch], batch, v, params, grads, d_features, true);
             }
         }
         for k in (0..depth).rev() {
             let l = self.trunk[k];
             // ReLU: the gradient passes where the unit was active.
-            let (h, dh) = (
-                &ws.hidden[k][..batch * l.output],
-                &mut ws.d_hidden[k][..batch * l.output],
-            );
-            for (d, &a) in dh.iter_mut().zip(h) {
-                if a <= 0.0 {
-                    *d = 0.0;
-                }
+            let (h, dh) = (&ws.hidden[k][..batch * l.output], &mut ws.d_hidden[k][..batch * l.output]);
+            for (g, &a) in dh.iter_mut().zip(h) {
+                *g = if a > 0.0 { *g } else { 0.0 };
             }
             let (d_before, d_rest) = ws.d_hidden.split_at_mut(k);
-            let input: &[f32] = if k == 0 {
-                x
-            } else {
-                &ws.hidden[k - 1][..batch * l.input]
-            };
-            let d_input = if k == 0 {
-                None
-            } else {
-                Some(&mut d_before[k - 1][..batch * l.input])
-            };
-            linear_backward(
-                input,
-                &d_rest[0][..batch * l.output],
-                batch,
-                &l,
-                params,
-                grads,
-                d_input,
-                false,
-            );
+            let input: &[f32] = if k == 0 { &ws.input[..batch * d] } else { &ws.hidden[k - 1][..batch * l.input] };
+            let d_input = if k == 0 { None } else { Some(&mut d_before[k - 1][..batch * l.input]) };
+            linear_backward(input, &d_rest[0][..batch * l.output], batch, &l, params, grads, d_input, false);
         }
     }
 }
 
-/// Preallocated activations and their gradients for one network and a maximum batch.
+/// Preallocated activations and their gradients for one network and a maximum batch, all
+/// feature-major (`[unit * batch + sample]`).
 #[derive(Debug, Clone)]
 pub struct Workspace {
     max_batch: usize,
+    input: Vec<f32>,
     hidden: Vec<Vec<f32>>,
     d_hidden: Vec<Vec<f32>>,
     value: Vec<f32>,
     d_value: Vec<f32>,
     advantage: Vec<f32>,
     d_head: Vec<f32>,
+    /// Sample-major, as returned.
     q: Vec<f32>,
 }
 
-/// `y = x W + b`, optionally followed by ReLU.
+/// `out[c][r] = x[r][c]` for `x` of `rows` x `cols`.
+fn transpose(x: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
+    for r in 0..rows {
+        for c in 0..cols {
+            out[c * rows + r] = x[r * cols + c];
+        }
+    }
+}
+
+/// `y = x W + b` on feature-major activations, optionally followed by ReLU. Each output's sum
+/// runs over the inputs in order, as `b + x_0 w_0 + x_1 w_1 + ...`.
 fn linear_forward(x: &[f32], batch: usize, l: &Layer, params: &[f32], y: &mut [f32], relu: bool) {
     let (w, b) = (l.weights(params), l.bias(params));
     let (n_in, n_out) = (l.input, l.output);
-    for s in 0..batch {
-        let row = &mut y[s * n_out..(s + 1) * n_out];
-        row.copy_from_slice(b);
-        for (i, &xi) in x[s * n_in..(s + 1) * n_in].iter().enumerate() {
-            // One-hot and ReLU inputs are mostly zeros.
-            if xi != 0.0 {
-                for (r, &wi) in row.iter_mut().zip(&w[i * n_out..(i + 1) * n_out]) {
-                    *r += xi * wi;
-                }
+    for o in 0..n_out {
+        let row = &mut y[o * batch..(o + 1) * batch];
+        row.fill(b[o]);
+        for i in 0..n_in {
+            let wi = w[i * n_out + o];
+            for (r, &xi) in row.iter_mut().zip(&x[i * batch..(i + 1) * batch]) {
+                *r += xi * wi;
             }
         }
         if relu {
@@ -334,8 +288,26 @@ fn linear_forward(x: &[f32], batch: usize, l: &Layer, params: &[f32], y: &mut [f
     }
 }
 
+/// A dot product with eight partial sums, so that it vectorizes (a fixed order: the result
+/// is the same on every run and thread count).
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for j in 0..8 {
+            acc[j] += x[j] * y[j];
+        }
+    }
+    let mut sum = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        sum += x * y;
+    }
+    sum
+}
+
 /// Accumulates `dW += x^T dy`, `db += sum dy`, and writes (or adds, with `accumulate`)
-/// `dx = dy W^T`.
+/// `dx = dy W^T`, all feature-major.
 #[allow(clippy::too_many_arguments)]
 fn linear_backward(
     x: &[f32],
@@ -349,33 +321,27 @@ fn linear_backward(
 ) {
     let (n_in, n_out) = (l.input, l.output);
     {
-        let (dw_all, db_all) = grads[l.w..l.b + n_out].split_at_mut(n_in * n_out);
-        for s in 0..batch {
-            let dys = &dy[s * n_out..(s + 1) * n_out];
-            for (d, &g) in db_all.iter_mut().zip(dys) {
-                *d += g;
-            }
-            for (i, &xi) in x[s * n_in..(s + 1) * n_in].iter().enumerate() {
-                if xi != 0.0 {
-                    for (d, &g) in dw_all[i * n_out..(i + 1) * n_out].iter_mut().zip(dys) {
-                        *d += xi * g;
-                    }
-                }
+        let (dw, db) = grads[l.w..l.b + n_out].split_at_mut(n_in * n_out);
+        for o in 0..n_out {
+            let dyo = &dy[o * batch..(o + 1) * batch];
+            db[o] += dyo.iter().sum::<f32>();
+            for i in 0..n_in {
+                dw[i * n_out + o] += dot(&x[i * batch..(i + 1) * batch], dyo);
             }
         }
     }
     if let Some(dx) = dx {
         let w = l.weights(params);
-        for s in 0..batch {
-            let dys = &dy[s * n_out..(s + 1) * n_out];
-            for i in 0..n_in {
-                let wi = &w[i * n_out..(i + 1) * n_out];
-                let mut acc = 0.0;
-                for (&a, &b) in wi.iter().zip(dys) {
-                    acc += a * b;
+        for i in 0..n_in {
+            let row = &mut dx[i * batch..(i + 1) * batch];
+            if !accumulate {
+                row.fill(0.0);
+            }
+            for o in 0..n_out {
+                let wio = w[i * n_out + o];
+                for (r, &g) in row.iter_mut().zip(&dy[o * batch..(o + 1) * batch]) {
+                    *r += wio * g;
                 }
-                let slot = &mut dx[s * n_in + i];
-                *slot = if accumulate { *slot + acc } else { acc };
             }
         }
     }

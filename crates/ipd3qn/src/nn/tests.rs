@@ -46,7 +46,7 @@ fn check_gradient(spec: NetSpec, batch: usize, seed: u64) {
     let mut ws = net.workspace(batch);
     let mut grads = vec![0.0f32; net.num_params()];
     let _ = net.forward(&params, &x, batch, &mut ws);
-    net.backward(&params, &x, batch, &d_q, &mut ws, &mut grads);
+    net.backward(&params, batch, &d_q, &mut ws, &mut grads);
 
     let x64: Vec<f64> = x.iter().map(|&v| f64::from(v)).collect();
     let loss = |p: &[f64]| -> f64 {
