@@ -39,6 +39,8 @@ pub struct Batch {
     pub terminated: Vec<bool>,
     /// Importance-sampling weights (all 1 for uniform sampling).
     pub weights: Vec<f32>,
+    /// Scratch for the stratified draws.
+    masses: Vec<f64>,
 }
 
 impl Batch {
@@ -51,6 +53,7 @@ impl Batch {
             rewards: vec![0.0; batch_size],
             terminated: vec![false; batch_size],
             weights: vec![1.0; batch_size],
+            masses: vec![0.0; batch_size],
         }
     }
 
@@ -74,6 +77,9 @@ struct Priorities {
     /// The largest priority given so far (already raised to alpha): new transitions get it,
     /// so that each is replayed at least once with high probability.
     max_priority: f64,
+    /// Scratch for a batch of new priorities.
+    #[serde(skip)]
+    scratch: Vec<f64>,
 }
 
 /// The replay buffer.
@@ -101,6 +107,7 @@ impl Replay {
                 eps,
                 clip,
                 max_priority: 1.0,
+                scratch: Vec::new(),
             }),
         };
         Replay {
@@ -168,12 +175,15 @@ impl Replay {
                 let total = p.tree.total();
                 let segment = total / n as f64;
                 let min = p.tree.min();
-                for i in 0..n {
-                    let mass = segment * (i as f64 + rng.random::<f64>());
-                    let index = p.tree.find(mass.min(total));
-                    batch.indices[i] = index;
+                for (i, mass) in batch.masses.iter_mut().enumerate() {
+                    *mass = (segment * (i as f64 + rng.random::<f64>())).min(total);
+                }
+                p.tree.find_many(&mut batch.masses, &mut batch.indices);
+                for (w, &index) in batch.weights.iter_mut().zip(&batch.indices) {
                     // Eq. (13): w_i = (P_i / P_min)^-beta = (N P_i)^-beta / max_j (N P_j)^-beta.
-                    batch.weights[i] = (p.tree.get(index) / min).powf(-p.beta) as f32;
+                    // In f32: the weight scales an f32 loss, and f32 `powf` is several times
+                    // cheaper than f64 `pow` on this hot path.
+                    *w = ((p.tree.get(index) / min) as f32).powf(-p.beta as f32);
                 }
                 p.beta = (p.beta + p.beta_increment).min(1.0);
             }
@@ -194,17 +204,23 @@ impl Replay {
     /// uniform sampling.
     pub fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
         if let Some(p) = &mut self.priorities {
-            for (&index, &delta) in indices.iter().zip(td_errors) {
-                let mut error = f64::from(delta.abs());
+            p.scratch.clear();
+            for &delta in td_errors {
+                let mut error = delta.abs();
                 if let Some(clip) = p.clip {
-                    error = error.min(clip);
+                    error = error.min(clip as f32);
                 }
-                let priority = (error + p.eps).powf(p.alpha);
-                if priority.is_finite() {
-                    p.max_priority = p.max_priority.max(priority);
-                    p.tree.set(index, priority);
-                }
+                let priority = f64::from((error + p.eps as f32).powf(p.alpha as f32));
+                // A non-finite TD error keeps the leaf's old priority (the run stops on it).
+                p.scratch.push(if priority.is_finite() { priority } else { f64::NAN });
             }
+            for (k, &index) in indices.iter().enumerate() {
+                if p.scratch[k].is_nan() {
+                    p.scratch[k] = p.tree.get(index);
+                }
+                p.max_priority = p.max_priority.max(p.scratch[k]);
+            }
+            p.tree.set_many(indices, &p.scratch);
         }
     }
 }

@@ -50,10 +50,16 @@ impl SumTree {
         let mut k = self.size + index;
         self.sum[k] = priority;
         self.min[k] = priority;
+        let mut min_changing = true;
         while k > 1 {
             k /= 2;
             self.sum[k] = self.sum[2 * k] + self.sum[2 * k + 1];
-            self.min[k] = self.min[2 * k].min(self.min[2 * k + 1]);
+            if min_changing {
+                let m = self.min[2 * k].min(self.min[2 * k + 1]);
+                // Once a node's minimum is unchanged, so are its ancestors'.
+                min_changing = m != self.min[k];
+                self.min[k] = m;
+            }
         }
     }
 
@@ -63,14 +69,51 @@ impl SumTree {
         while k < self.size {
             let left = 2 * k;
             // Go right only if the right subtree has mass: rounding can leave `mass` just at
-            // or above the left sum when the right side is empty.
-            if mass >= self.sum[left] && self.sum[left + 1] > 0.0 {
-                mass -= self.sum[left];
-                k = left + 1;
-            } else {
-                k = left;
-            }
+            // or above the left sum when the right side is empty. Branch-free: the direction
+            // is a coin flip for the branch predictor.
+            let right = (mass >= self.sum[left]) & (self.sum[left + 1] > 0.0);
+            mass -= if right { self.sum[left] } else { 0.0 };
+            k = left + usize::from(right);
         }
         k - self.size
+    }
+
+    /// [`set`](Self::set) for many leaves at once, level by level: the parent updates of
+    /// different leaves are independent, so the processor overlaps them instead of waiting
+    /// on one chain of loads at a time. The tree ends up exactly as after the single sets.
+    pub fn set_many(&mut self, indices: &[usize], priorities: &[f64]) {
+        for (&index, &p) in indices.iter().zip(priorities) {
+            assert!(index < self.capacity, "leaf {index} out of range");
+            self.sum[self.size + index] = p;
+            self.min[self.size + index] = p;
+        }
+        let mut shift = 1;
+        while (self.size >> shift) >= 1 {
+            for &index in indices {
+                let k = (self.size + index) >> shift;
+                self.sum[k] = self.sum[2 * k] + self.sum[2 * k + 1];
+                self.min[k] = self.min[2 * k].min(self.min[2 * k + 1]);
+            }
+            if self.size >> shift == 1 {
+                break;
+            }
+            shift += 1;
+        }
+    }
+
+    /// [`find`](Self::find) for many masses at once, level by level (see [`set_many`](Self::set_many)).
+    pub fn find_many(&self, masses: &mut [f64], out: &mut [usize]) {
+        out.fill(1);
+        while out[0] < self.size {
+            for (k, mass) in out.iter_mut().zip(masses.iter_mut()) {
+                let left = 2 * *k;
+                let right = (*mass >= self.sum[left]) & (self.sum[left + 1] > 0.0);
+                *mass -= if right { self.sum[left] } else { 0.0 };
+                *k = left + usize::from(right);
+            }
+        }
+        for k in out.iter_mut() {
+            *k -= self.size;
+        }
     }
 }

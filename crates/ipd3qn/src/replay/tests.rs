@@ -37,6 +37,23 @@ proptest! {
     }
 
     #[test]
+    fn batched_set_and_find_equal_the_single_ones(capacity in 1usize..200, updates in prop::collection::vec((0usize..200, 0.0f64..10.0), 1..40), masses in prop::collection::vec(0.0f64..1.0, 1..40)) {
+        let mut one = SumTree::new(capacity);
+        let mut many = SumTree::new(capacity);
+        let (indices, priorities): (Vec<usize>, Vec<f64>) = updates.iter().map(|&(i, p)| (i % capacity, p)).unzip();
+        for (&i, &p) in indices.iter().zip(&priorities) {
+            one.set(i, p);
+        }
+        many.set_many(&indices, &priorities);
+        prop_assert_eq!(&one, &many);
+        let mut scaled: Vec<f64> = masses.iter().map(|m| m * one.total()).collect();
+        let single: Vec<usize> = scaled.iter().map(|&m| one.find(m)).collect();
+        let mut out = vec![0; scaled.len()];
+        many.find_many(&mut scaled, &mut out);
+        prop_assert_eq!(single, out);
+    }
+
+    #[test]
     fn find_never_returns_an_empty_leaf(filled in 1usize..64, mass in 0.0f64..1.0) {
         let mut tree = SumTree::new(64);
         for i in 0..filled {
@@ -152,7 +169,8 @@ fn priorities_are_clipped_then_raised_to_alpha() {
     replay.push(&[1.0], 0, 0.0, &[0.0], false);
     replay.update_priorities(&[0, 1], &[5.0, -0.5]);
     let tree = replay.tree().unwrap();
-    assert!((tree.get(0) - 1.01f64.powf(0.6)).abs() < 1e-12);
+    // Priorities are computed in f32.
+    assert!((tree.get(0) - 1.01f64.powf(0.6)).abs() < 1e-6);
     assert!((tree.get(1) - 0.51f64.powf(0.6)).abs() < 1e-7);
     // beta anneals per sampled batch and stops at 1.
     let mut rng = ChaCha8Rng::seed_from_u64(4);
