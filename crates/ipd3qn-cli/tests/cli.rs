@@ -603,3 +603,121 @@ fn sweep_writes_one_group_per_value() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert!(
+        b.starts_with(b"\x89PNG\r\n\x1a\n") && &b[12..16] == b"IHDR",
+        "not a PNG"
+    );
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn plan_trains_plans_and_replans_from_the_saved_model() {
+    let dir = temp_dir("plan");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let o = ipd3qn(&[
+        "plan",
+        "--map",
+        "maps/default-8x8.txt",
+        "--episodes",
+        "300",
+        "--seed",
+        "1",
+        "--out",
+        &a.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(
+        text.lines().take(8).filter(|l| l.len() == 8).count(),
+        8,
+        "the chart is printed: {text}"
+    );
+    for f in ["path.json", "path.png", "path.svg", "model.safetensors", "plan.toml"] {
+        assert!(a.join(f).is_file(), "{f} missing");
+    }
+    let path: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(a.join("path.json")).unwrap()).unwrap();
+    assert_eq!(path["shortest_length"], 14.0);
+    for key in [
+        "cells",
+        "reached_goal",
+        "length",
+        "optimality",
+        "end_reason",
+        "shortest_path",
+    ] {
+        assert!(!path[key].is_null(), "{key}");
+    }
+    let model = a.join("model.safetensors").display().to_string();
+    let o = ipd3qn(&[
+        "plan",
+        "--map",
+        "maps/default-8x8.txt",
+        "--model",
+        &model,
+        "--out",
+        &b.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("path.json")).unwrap()).unwrap();
+    assert_eq!(again, path, "the saved model plans the same path");
+    // The figure has the chart's aspect: a 8x8 chart gives a square drawing area.
+    let (w, h) = png_size(&b.join("path.png"));
+    assert_eq!(w - 40, h - 130);
+    assert!(std::fs::read_to_string(b.join("path.svg")).unwrap().contains("<svg"));
+
+    // A model of another shape: a clear error, exit 2, nothing written.
+    let c = dir.join("c");
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--map",
+            "maps/default-8x8.txt",
+            "--model",
+            &model,
+            "--encoding",
+            "onehot",
+            "--out",
+            &c.display().to_string(),
+        ]),
+        &["model takes 10 inputs", "needs 64 inputs"],
+    );
+    assert!(!c.exists());
+    let junk = write_map(&dir, "junk.safetensors", "not a model");
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--map",
+            "maps/default-8x8.txt",
+            "--model",
+            &junk,
+            "--out",
+            &c.display().to_string(),
+        ]),
+        &["junk.safetensors", "not a safetensors file"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn path_figures_keep_a_wide_charts_aspect() {
+    let dir = temp_dir("wide");
+    let map = write_map(&dir, "wide.txt", "S.......\n........\n.......G\n");
+    let o = ipd3qn(&[
+        "plan",
+        "--map",
+        &map,
+        "--episodes",
+        "20",
+        "--out",
+        &dir.join("p").display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (w, h) = png_size(&dir.join("p/path.png"));
+    assert_eq!((w - 40) * 3, (h - 130) * 8);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

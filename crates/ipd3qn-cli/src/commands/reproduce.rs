@@ -114,9 +114,22 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
             dirs.push(dir);
         }
     }
+    // A swept value equal to the default makes the same plan as the comparison's IPD3QN run:
+    // run it once and copy it.
+    let mut unique: Vec<RunSpec> = Vec::new();
+    let mut copies: Vec<(PathBuf, RunSpec)> = Vec::new();
+    for spec in specs {
+        match unique.iter().find(|u| u.plan == spec.plan) {
+            Some(original) => copies.push((original.dir.clone(), spec)),
+            None => unique.push(spec),
+        }
+    }
     // The longest runs first, so that no core idles at the end waiting for one.
-    specs.sort_by_key(|s| std::cmp::Reverse(s.plan.train.episodes * s.plan.env.max_steps() as usize));
-    run_specs("reproduce", &specs, jobs)?;
+    unique.sort_by_key(|s| std::cmp::Reverse(s.plan.train.episodes * s.plan.env.max_steps() as usize));
+    run_specs("reproduce", &unique, jobs)?;
+    for (from, spec) in &copies {
+        copy_run(from, spec)?;
+    }
     for dir in &dirs {
         write_tables_and_figures(dir, 10)?;
     }
@@ -126,6 +139,24 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
     write_report(out)?;
     println!("{}", out.join("REPORT.md").display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// Copies a finished run into the directory of an identical one, `summary.json` last.
+fn copy_run(from: &Path, spec: &RunSpec) -> anyhow::Result<()> {
+    if spec.dir.join("summary.json").is_file() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(&spec.dir)?;
+    for file in ["plan.toml", "episodes.csv", "evals.csv", "model.safetensors"] {
+        if from.join(file).is_file() {
+            atomic_write(&spec.dir.join(file), &std::fs::read(from.join(file))?)?;
+        }
+    }
+    let mut summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(from.join("summary.json"))?)?;
+    summary["run"] = serde_json::Value::String(spec.name());
+    summary["copied_from"] = serde_json::Value::String(from.display().to_string());
+    atomic_write(&spec.dir.join("summary.json"), &serde_json::to_vec_pretty(&summary)?)?;
+    Ok(())
 }
 
 /// The USV path figure from IPD3QN's seed-0 maze model.

@@ -232,13 +232,8 @@ impl Agent {
             self.d_q[i * n + a] = grad * scale;
         }
         self.grads.fill(0.0);
-        self.net.backward(
-            &self.online,
-            b,
-            &self.d_q,
-            &mut self.ws_online,
-            &mut self.grads,
-        );
+        self.net
+            .backward(&self.online, b, &self.d_q, &mut self.ws_online, &mut self.grads);
         if let Some(max_norm) = self.config.grad_clip {
             nn::clip_grad_norm(&mut self.grads, max_norm as f32);
         }

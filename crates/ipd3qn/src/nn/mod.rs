@@ -162,21 +162,36 @@ impl QNetwork {
     /// over the batch: contiguous, as long as the batch, whatever the layer's width (a head
     /// of 2 or 3 outputs vectorizes as well as a hidden layer).
     pub fn forward<'w>(&self, params: &[f32], x: &[f32], batch: usize, ws: &'w mut Workspace) -> &'w [f32] {
-        assert!(batch <= ws.max_batch, "batch {batch} exceeds the workspace's {}", ws.max_batch);
+        assert!(
+            batch <= ws.max_batch,
+            "batch {batch} exceeds the workspace's {}",
+            ws.max_batch
+        );
         let (d, n) = (self.spec.input, self.spec.outputs);
         assert_eq!(x.len(), batch * d, "input size");
         transpose(x, batch, d, &mut ws.input[..batch * d]);
         for k in 0..self.trunk.len() {
             let l = self.trunk[k];
             let (before, rest) = ws.hidden.split_at_mut(k);
-            let input: &[f32] = if k == 0 { &ws.input[..batch * d] } else { &before[k - 1][..batch * l.input] };
+            let input: &[f32] = if k == 0 {
+                &ws.input[..batch * d]
+            } else {
+                &before[k - 1][..batch * l.input]
+            };
             linear_forward(input, batch, &l, params, &mut rest[0][..batch * l.output], true);
         }
         let features: &[f32] = match ws.hidden.last() {
             Some(h) => &h[..batch * self.head.input],
             None => &ws.input[..batch * d],
         };
-        linear_forward(features, batch, &self.head, params, &mut ws.advantage[..batch * n], false);
+        linear_forward(
+            features,
+            batch,
+            &self.head,
+            params,
+            &mut ws.advantage[..batch * n],
+            false,
+        );
         match &self.value {
             None => transpose(&ws.advantage[..batch * n], n, batch, &mut ws.q[..batch * n]),
             Some(v) => {
@@ -219,24 +234,70 @@ impl QNetwork {
             }
         }
         {
-            let features: &[f32] = if depth == 0 { &ws.input[..batch * d] } else { &ws.hidden[depth - 1][..batch * self.head.input] };
-            let mut d_features = if depth == 0 { None } else { Some(&mut ws.d_hidden[depth - 1][..batch * self.head.input]) };
-            linear_backward(features, &ws.d_head[..batch * n], batch, &self.head, params, grads, d_features.as_deref_mut(), false);
+            let features: &[f32] = if depth == 0 {
+                &ws.input[..batch * d]
+            } else {
+                &ws.hidden[depth - 1][..batch * self.head.input]
+            };
+            let mut d_features = if depth == 0 {
+                None
+            } else {
+                Some(&mut ws.d_hidden[depth - 1][..batch * self.head.input])
+            };
+            linear_backward(
+                features,
+                &ws.d_head[..batch * n],
+                batch,
+                &self.head,
+                params,
+                grads,
+                d_features.as_deref_mut(),
+                false,
+            );
             if let Some(v) = &self.value {
-                linear_backward(features, &ws.d_value[..batch], batch, v, params, grads, d_features, true);
+                linear_backward(
+                    features,
+                    &ws.d_value[..batch],
+                    batch,
+                    v,
+                    params,
+                    grads,
+                    d_features,
+                    true,
+                );
             }
         }
         for k in (0..depth).rev() {
             let l = self.trunk[k];
             // ReLU: the gradient passes where the unit was active.
-            let (h, dh) = (&ws.hidden[k][..batch * l.output], &mut ws.d_hidden[k][..batch * l.output]);
+            let (h, dh) = (
+                &ws.hidden[k][..batch * l.output],
+                &mut ws.d_hidden[k][..batch * l.output],
+            );
             for (g, &a) in dh.iter_mut().zip(h) {
                 *g = if a > 0.0 { *g } else { 0.0 };
             }
             let (d_before, d_rest) = ws.d_hidden.split_at_mut(k);
-            let input: &[f32] = if k == 0 { &ws.input[..batch * d] } else { &ws.hidden[k - 1][..batch * l.input] };
-            let d_input = if k == 0 { None } else { Some(&mut d_before[k - 1][..batch * l.input]) };
-            linear_backward(input, &d_rest[0][..batch * l.output], batch, &l, params, grads, d_input, false);
+            let input: &[f32] = if k == 0 {
+                &ws.input[..batch * d]
+            } else {
+                &ws.hidden[k - 1][..batch * l.input]
+            };
+            let d_input = if k == 0 {
+                None
+            } else {
+                Some(&mut d_before[k - 1][..batch * l.input])
+            };
+            linear_backward(
+                input,
+                &d_rest[0][..batch * l.output],
+                batch,
+                &l,
+                params,
+                grads,
+                d_input,
+                false,
+            );
         }
     }
 }

@@ -3,3 +3,4 @@
 mod learning;
 mod maze;
 mod parity;
+mod planning;
