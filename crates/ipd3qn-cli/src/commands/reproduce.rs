@@ -324,13 +324,14 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
                         );
                         (
                             format!(
-                                "smaller {short} is more stable: stability std {} at {} vs {} at {}",
+                                "smaller {short} is more stable: stability std {} at {} vs {} at {} (n/a: never converged)",
                                 fmt(x),
                                 a.label,
                                 fmt(y),
                                 b.label
                             ),
-                            matches!((x, y), (Some(x), Some(y)) if x < y),
+                            // Only the smaller value converging agrees with the claim too.
+                            matches!((x, y), (Some(x), Some(y)) if x < y) || matches!((x, y), (Some(_), None)),
                         )
                     }
                 };
