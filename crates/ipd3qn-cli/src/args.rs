@@ -36,6 +36,8 @@ pub enum Command {
     Plan(crate::commands::plan::PlanArgs),
     /// End-to-end training throughput on one thread, per preset.
     Bench(crate::commands::bench::BenchArgs),
+    /// Path quality over charts, algorithms and seeds.
+    PathBench(crate::commands::path_bench::PathBenchArgs),
 }
 
 /// Which environment, and for the maze which chart.

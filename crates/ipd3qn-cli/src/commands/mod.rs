@@ -5,6 +5,7 @@ use crate::args::{Cli, Command};
 pub mod bench;
 pub mod compare;
 pub mod experiment;
+pub mod path_bench;
 pub mod plan;
 pub mod plot;
 pub mod reproduce;
@@ -24,5 +25,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plot(args) => plot::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::PathBench(args) => path_bench::run(args),
     }
 }

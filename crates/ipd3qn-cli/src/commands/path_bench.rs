@@ -1,0 +1,300 @@
+//! `ipd3qn path-bench`: path quality over charts, algorithms and seeds: success rate, mean
+//! optimality, and episodes to the first optimal greedy path.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
+use ipd3qn::env::{Connectivity, EnvName, GridMap, shortest_path};
+use ipd3qn::nn;
+use ipd3qn::output::atomic_write;
+use ipd3qn::path_planning::greedy_path;
+use ipd3qn::train::Trainer;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::compare::parse_algos;
+use super::experiment::default_jobs;
+use crate::args::{parse_connectivity, parse_encoding};
+
+#[derive(Debug, Args)]
+pub struct PathBenchArgs {
+    /// Chart files, or directories of them (`.txt` and `.map`), comma-separated.
+    #[arg(long, default_value = "")]
+    pub maps: String,
+    /// Also generate this many random charts (seeded, reachable, start top-left, goal
+    /// bottom-right).
+    #[arg(long, default_value_t = 0)]
+    pub random_maps: usize,
+    #[arg(long, default_value_t = 8)]
+    pub random_size: usize,
+    #[arg(long, default_value_t = 0.28)]
+    pub reef_fraction: f64,
+    /// With a Moving AI `.map`: the scenario file giving start and goal.
+    #[arg(long)]
+    pub scen: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    pub scen_index: usize,
+    #[arg(long, default_value = "ipd3qn")]
+    pub algos: String,
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: usize,
+    /// Default `local` (see README).
+    #[arg(long, value_parser = parse_encoding)]
+    pub encoding: Option<ipd3qn::env::Encoding>,
+    #[arg(long, value_parser = parse_connectivity)]
+    pub connectivity: Option<Connectivity>,
+    /// Check the greedy path every this many episodes for "episodes to the first optimal path".
+    #[arg(long, default_value_t = 10)]
+    pub check_every: usize,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct RunRow {
+    map: String,
+    algo: String,
+    seed: u64,
+    reached_goal: bool,
+    optimal: bool,
+    optimality: f64,
+    length: f64,
+    shortest_length: f64,
+    first_optimal_episode: Option<usize>,
+    end_reason: String,
+}
+
+/// A random chart: reefs with probability `fraction`, start top-left, goal bottom-right,
+/// redrawn until the goal is reachable.
+fn random_chart(size: usize, fraction: f64, seed: u64) -> String {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    loop {
+        let mut rows: Vec<Vec<char>> = (0..size)
+            .map(|_| {
+                (0..size)
+                    .map(|_| if rng.random::<f64>() < fraction { '#' } else { '.' })
+                    .collect()
+            })
+            .collect();
+        rows[0][0] = 'S';
+        rows[size - 1][size - 1] = 'G';
+        let text: String = rows.iter().map(|r| r.iter().collect::<String>() + "\n").collect();
+        let map = GridMap::parse(&text, "random").expect("a generated chart parses");
+        if shortest_path(&map, (0, 0), (size - 1, size - 1), Connectivity::Four).is_some() {
+            return text;
+        }
+    }
+}
+
+fn chart_files(list: &str) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let p = PathBuf::from(item);
+        if p.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(&p)?
+                .flatten()
+                .map(|e| e.path())
+                .filter(|f| matches!(f.extension().and_then(|e| e.to_str()), Some("txt" | "map")))
+                .collect();
+            files.sort();
+            out.extend(files);
+        } else if p.is_file() {
+            out.push(p);
+        } else {
+            anyhow::bail!("--maps: {item}: no such file or directory\n  help: give chart files or directories of them");
+        }
+    }
+    Ok(out)
+}
+
+pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
+    let mut maps = chart_files(&args.maps)?;
+    if args.random_maps > 0 {
+        let dir = args.out.join("maps");
+        std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        for k in 0..args.random_maps {
+            let path = dir.join(format!("random-{}x{}-{k}.txt", args.random_size, args.random_size));
+            atomic_write(
+                &path,
+                random_chart(args.random_size, args.reef_fraction, k as u64).as_bytes(),
+            )?;
+            maps.push(path);
+        }
+    }
+    if maps.is_empty() {
+        anyhow::bail!("no charts: give --maps FILES_OR_DIRS or --random-maps N");
+    }
+    let algos = parse_algos(&args.algos)?;
+    let (text, name) = default_config(EnvName::Maze);
+    let source = ConfigSource {
+        text: text.into(),
+        name: name.into(),
+    };
+    let mut jobs_list = Vec::new();
+    for map in &maps {
+        for &algo in &algos {
+            for seed in 0..args.seeds {
+                let mut flags = vec![
+                    ("env.map".to_string(), toml::Value::String(map.display().to_string())),
+                    (
+                        "env.encoding".to_string(),
+                        toml::Value::String(
+                            format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase(),
+                        ),
+                    ),
+                    ("train.episodes".to_string(), toml::Value::Integer(args.episodes as i64)),
+                    ("train.seed".to_string(), toml::Value::Integer(seed as i64)),
+                    (
+                        "convergence.window".to_string(),
+                        toml::Value::Integer(args.episodes.min(50) as i64),
+                    ),
+                ];
+                if let Some(c) = args.connectivity {
+                    flags.push(("env.connectivity".into(), toml::Value::Integer(i64::from(u8::from(c)))));
+                }
+                if let Some(scen) = &args.scen
+                    && map.extension().and_then(|e| e.to_str()) == Some("map")
+                {
+                    flags.push(("env.scen".into(), toml::Value::String(scen.display().to_string())));
+                    flags.push(("env.scen_index".into(), toml::Value::Integer(args.scen_index as i64)));
+                }
+                let plan = Plan::resolve(
+                    &source,
+                    &Overrides {
+                        flags,
+                        algo: Some(algo),
+                        sets: args.sets.clone(),
+                    },
+                )?;
+                plan.env.make_maze()?;
+                jobs_list.push((map.clone(), algo, seed, plan));
+            }
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or_else(default_jobs))
+        .build()?;
+    let check_every = args.check_every.max(1);
+    let rows: Vec<RunRow> = pool.install(|| {
+        jobs_list
+            .par_iter()
+            .map(|(map, algo, seed, plan)| -> anyhow::Result<RunRow> {
+                let stem = map
+                    .file_stem()
+                    .map_or("map".into(), |s| s.to_string_lossy().into_owned());
+                let mut trainer = Trainer::new(plan, format!("{stem}/{algo}/seed-{seed}"))?;
+                let mut probe = plan.env.make_maze()?;
+                let mut first_optimal = None;
+                let mut ws = trainer.agent().network().workspace(1);
+                while !trainer.is_done() {
+                    trainer.run_episode()?;
+                    let e = trainer.episodes.len();
+                    if first_optimal.is_none() && e % check_every == 0 {
+                        let agent = trainer.agent();
+                        let (net, params) = (agent.network(), agent.online_params());
+                        let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+                        if p.optimality == 1.0 {
+                            first_optimal = Some(e);
+                        }
+                    }
+                }
+                let agent = trainer.agent();
+                let (net, params) = (agent.network(), agent.online_params());
+                let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+                let row = RunRow {
+                    map: stem,
+                    algo: algo.to_string(),
+                    seed: *seed,
+                    reached_goal: p.reached_goal,
+                    optimal: p.optimality == 1.0,
+                    optimality: p.optimality,
+                    length: p.length,
+                    shortest_length: p.shortest_length,
+                    first_optimal_episode: first_optimal,
+                    end_reason: format!("{:?}", p.end_reason).to_lowercase(),
+                };
+                eprintln!(
+                    "{}/{}/seed-{}: reached {} optimality {:.3} first optimal {:?}",
+                    row.map, row.algo, row.seed, row.reached_goal, row.optimality, row.first_optimal_episode
+                );
+                Ok(row)
+            })
+            .collect::<anyhow::Result<Vec<_>>>()
+    })?;
+    std::fs::create_dir_all(&args.out)?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in &rows {
+        w.serialize(r)?;
+    }
+    atomic_write(&args.out.join("path_bench_runs.csv"), &w.into_inner()?)?;
+    let mut summary = csv::Writer::from_writer(Vec::new());
+    summary.write_record([
+        "map",
+        "algo",
+        "encoding",
+        "seeds",
+        "success_rate",
+        "optimal_rate",
+        "mean_optimality",
+        "median_first_optimal_episode",
+    ])?;
+    let encoding = format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase();
+    let mut md = format!(
+        "Encoding `{encoding}`, {} episodes, {} seeds per chart and algorithm.\n\n| chart | algorithm | success rate | optimal rate | mean optimality | median episodes to the first optimal path |\n|---|---|---|---|---|---|\n",
+        args.episodes, args.seeds
+    );
+    let mut keys: Vec<(String, String)> = rows.iter().map(|r| (r.map.clone(), r.algo.clone())).collect();
+    keys.dedup();
+    for (map, algo) in keys {
+        let group: Vec<&RunRow> = rows.iter().filter(|r| r.map == map && r.algo == algo).collect();
+        let n = group.len() as f64;
+        let success = group.iter().filter(|r| r.reached_goal).count() as f64 / n;
+        let optimal = group.iter().filter(|r| r.optimal).count() as f64 / n;
+        let mean_opt = group.iter().map(|r| r.optimality).sum::<f64>() / n;
+        let firsts: Vec<f64> = group
+            .iter()
+            .filter_map(|r| r.first_optimal_episode.map(|e| e as f64))
+            .collect();
+        let median = if firsts.is_empty() {
+            None
+        } else {
+            Some(ipd3qn::metrics::median(&firsts))
+        };
+        summary.write_record([
+            map.clone(),
+            algo.clone(),
+            encoding.clone(),
+            group.len().to_string(),
+            success.to_string(),
+            optimal.to_string(),
+            mean_opt.to_string(),
+            median.map(|m| m.to_string()).unwrap_or_default(),
+        ])?;
+        md.push_str(&format!(
+            "| {map} | {algo} | {}/{} | {}/{} | {mean_opt:.3} | {} |\n",
+            group.iter().filter(|r| r.reached_goal).count(),
+            group.len(),
+            group.iter().filter(|r| r.optimal).count(),
+            group.len(),
+            median.map_or("never".into(), |m| format!(
+                "{m:.0} ({} of {} seeds)",
+                firsts.len(),
+                group.len()
+            ))
+        ));
+    }
+    atomic_write(&args.out.join("path_bench.csv"), &summary.into_inner()?)?;
+    atomic_write(&args.out.join("path_bench.md"), md.as_bytes())?;
+    print!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
