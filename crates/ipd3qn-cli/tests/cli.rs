@@ -721,3 +721,186 @@ fn path_figures_keep_a_wide_charts_aspect() {
     assert_eq!((w - 40) * 3, (h - 130) * 8);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn interrupt_when(mut child: std::process::Child, ready: impl Fn() -> bool) -> Output {
+    let started = std::time::Instant::now();
+    while !ready() {
+        assert!(started.elapsed().as_secs() < 120, "never became ready");
+        if child.try_wait().unwrap().is_some() {
+            panic!("finished before it could be interrupted");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
+
+fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_ipd3qn"))
+        .args(args)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn sigint_keeps_finished_runs_and_the_rerun_equals_an_uninterrupted_experiment() {
+    let dir = temp_dir("sigint");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "compare",
+            "--env",
+            "mountaincar",
+            "--algos",
+            "dqn,ipd3qn",
+            "--seeds",
+            "3",
+            "--episodes",
+            "60",
+            "--jobs",
+            "2",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = ipd3qn(&args(&a).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let b_args = args(&b);
+    let b_refs: Vec<&str> = b_args.iter().map(String::as_str).collect();
+    let first_done = b.join("dqn/seed-0/summary.json");
+    let out = interrupt_when(spawn(&b_refs), || first_done.is_file());
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert!(first_done.is_file(), "a finished run is kept");
+    assert!(
+        !b.join("comparison.json").exists(),
+        "no tables from a partial experiment"
+    );
+    let rerun = ipd3qn(&b_refs);
+    assert!(rerun.status.success(), "{}", stderr(&rerun));
+    assert!(stderr(&rerun).contains("(already done)"));
+    assert_eq!(
+        std::fs::read_to_string(a.join("comparison.csv")).unwrap(),
+        std::fs::read_to_string(b.join("comparison.csv")).unwrap()
+    );
+    for run in ["dqn/seed-0", "dqn/seed-2", "ipd3qn/seed-1", "ipd3qn/seed-2"] {
+        let x = std::fs::read_to_string(a.join(run).join("episodes.csv")).unwrap();
+        let y = std::fs::read_to_string(b.join(run).join("episodes.csv")).unwrap();
+        assert_eq!(strip_wall_time(&x), strip_wall_time(&y), "{run}");
+        assert!(!b.join(run).join("checkpoint.json").exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_stops_on_sigint_with_a_checkpoint_and_resumes_to_the_same_result() {
+    let dir = temp_dir("resume");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "train",
+            "--env",
+            "mountaincar",
+            "--algo",
+            "ipd3qn",
+            "--episodes",
+            "50",
+            "--seed",
+            "2",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = ipd3qn(&args(&a).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let b_args = args(&b);
+    let plan = b.join("plan.toml");
+    let out = interrupt_when(spawn(&b_args.iter().map(String::as_str).collect::<Vec<_>>()), || {
+        plan.is_file()
+    });
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(b.join("checkpoint.json").is_file());
+    assert!(!b.join("summary.json").exists());
+    let resumed = ipd3qn(&["train", "--resume", &b.display().to_string()]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(!b.join("checkpoint.json").exists());
+    let x = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let y = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(strip_wall_time(&x), strip_wall_time(&y));
+    assert_eq!(
+        std::fs::read(a.join("model.safetensors")).unwrap(),
+        std::fs::read(b.join("model.safetensors")).unwrap()
+    );
+    assert_bad_input(
+        &ipd3qn(&["train", "--resume", &a.display().to_string()]),
+        &["no checkpoint.json"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_unwritable_output_directory_is_a_clear_error() {
+    let dir = temp_dir("unwritable");
+    let file = write_map(&dir, "a-file", "x");
+    let out = format!("{file}/out");
+    assert_bad_input(
+        &ipd3qn(&[
+            "train",
+            "--env",
+            "maze",
+            "--algo",
+            "dqn",
+            "--episodes",
+            "60",
+            "--out",
+            &out,
+        ]),
+        &["a-file/out", "cannot create the output directory"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_diverging_run_is_reported_and_the_experiment_goes_on() {
+    let dir = temp_dir("diverge");
+    let out = dir.join("d");
+    let o = ipd3qn(&[
+        "compare",
+        "--env",
+        "mountaincar",
+        "--algos",
+        "dqn",
+        "--seeds",
+        "2",
+        "--episodes",
+        "50",
+        "--set",
+        "agent.lr=1e30",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("FAILED: run mountaincar/dqn/seed-0: the TD loss became"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(out.join("dqn/seed-0/failure.json").is_file());
+    let cmp: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
+    assert_eq!(cmp["groups"][0]["failed"].as_array().unwrap().len(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -101,10 +101,19 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
     if let Some(failure) = read_json::<Failure>(&spec.dir.join("failure.json")) {
         return Ok(RunStatus::Failed(failure.error));
     }
-    output::write_plan(&spec.dir, &spec.plan)?;
-    let mut trainer = Trainer::new(&spec.plan, spec.name())?;
+    let mut trainer = match output::read_checkpoint(&spec.dir)? {
+        Some(c) if c.plan == spec.plan => Trainer::resume(c)?,
+        _ => {
+            output::write_plan(&spec.dir, &spec.plan)?;
+            Trainer::new(&spec.plan, spec.name())?
+        }
+    };
     while !trainer.is_done() {
         if stop.load(Ordering::Relaxed) {
+            // Stopped at an episode boundary: keep the progress for the next invocation.
+            if !trainer.episodes.is_empty() {
+                output::write_checkpoint(&spec.dir, &trainer)?;
+            }
             return Ok(RunStatus::Interrupted);
         }
         if let Err(e) = trainer.run_episode() {
@@ -122,7 +131,9 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
             return Ok(RunStatus::Failed(failure.error));
         }
     }
-    Ok(RunStatus::Finished(output::write_run(&spec.dir, &trainer)?))
+    let summary = output::write_run(&spec.dir, &trainer)?;
+    let _ = std::fs::remove_file(spec.dir.join("checkpoint.json"));
+    Ok(RunStatus::Finished(summary))
 }
 
 /// Runs every spec on `jobs` worker threads. Each run is independent and seeded by its plan,

@@ -191,3 +191,26 @@ pub fn write_plan(dir: &Path, plan: &crate::config::Plan) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the output directory", e))?;
     atomic_write(&dir.join("plan.toml"), plan.to_toml().as_bytes())
 }
+
+/// Writes `checkpoint.json` into `dir` (atomically: an interrupted write leaves the old one).
+pub fn write_checkpoint(dir: &Path, trainer: &crate::train::Trainer) -> Result<()> {
+    let json = serde_json::to_vec(&trainer.checkpoint())
+        .map_err(|e| Error::invalid(format!("cannot format the checkpoint: {e}"), "report this as a bug"))?;
+    atomic_write(&dir.join("checkpoint.json"), &json)
+}
+
+/// Reads `checkpoint.json` from `dir`, or `None` if there is none.
+pub fn read_checkpoint(dir: &Path) -> Result<Option<crate::train::Checkpoint>> {
+    let path = dir.join("checkpoint.json");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(Error::io(&path, "cannot read the checkpoint", e)),
+    };
+    serde_json::from_str(&text).map(Some).map_err(|e| {
+        Error::invalid(
+            format!("{}: not a valid checkpoint ({e})", path.display()),
+            "delete it to start the run afresh",
+        )
+    })
+}

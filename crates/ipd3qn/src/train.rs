@@ -69,6 +69,25 @@ pub struct RunSummary {
     pub best_mean_score: Option<f64>,
 }
 
+/// Everything a run needs to continue exactly where it stopped, at an episode boundary:
+/// the model, optimizer state, replay buffer, schedule clocks and RNG states. (The env needs
+/// nothing: every episode starts with a reset drawn from `env_rng`.)
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint {
+    pub plan: Plan,
+    pub run: String,
+    pub agent: crate::agent::AgentState,
+    pub replay: crate::replay::Replay,
+    env_rng: ChaCha8Rng,
+    agent_rng: ChaCha8Rng,
+    eval_rng: ChaCha8Rng,
+    clock: Clock,
+    env_steps: u64,
+    wall_seconds: f64,
+    pub episodes: Vec<EpisodeRecord>,
+    pub evals: Vec<EvalRecord>,
+}
+
 /// A training run in progress. The loop is re-entrant at episode boundaries, which is where
 /// checkpoints are taken.
 pub struct Trainer {
@@ -141,6 +160,48 @@ impl Trainer {
 
     pub fn plan(&self) -> &Plan {
         &self.plan
+    }
+
+    /// The run's state at this episode boundary.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            plan: self.plan.clone(),
+            run: self.run.clone(),
+            agent: self.agent.state(),
+            replay: self.agent.replay().clone(),
+            env_rng: self.env_rng.clone(),
+            agent_rng: self.agent_rng.clone(),
+            eval_rng: self.eval_rng.clone(),
+            clock: self.clock,
+            env_steps: self.env_steps,
+            wall_seconds: self.wall_seconds(),
+            episodes: self.episodes.clone(),
+            evals: self.evals.clone(),
+        }
+    }
+
+    /// Continues a run from its checkpoint; it then goes on exactly as if never stopped.
+    pub fn resume(checkpoint: Checkpoint) -> Result<Self> {
+        let mut trainer = Trainer::new(&checkpoint.plan, checkpoint.run.clone())?;
+        if checkpoint.agent.online.len() != trainer.agent.network().num_params() {
+            return Err(Error::invalid(
+                format!(
+                    "the checkpoint of {} holds a network of another shape than its plan",
+                    checkpoint.run
+                ),
+                "resume from the checkpoint's own directory; do not edit its plan",
+            ));
+        }
+        trainer.agent.restore(checkpoint.agent, checkpoint.replay);
+        trainer.env_rng = checkpoint.env_rng;
+        trainer.agent_rng = checkpoint.agent_rng;
+        trainer.eval_rng = checkpoint.eval_rng;
+        trainer.clock = checkpoint.clock;
+        trainer.env_steps = checkpoint.env_steps;
+        trainer.wall_offset = checkpoint.wall_seconds;
+        trainer.episodes = checkpoint.episodes;
+        trainer.evals = checkpoint.evals;
+        Ok(trainer)
     }
 
     pub fn agent(&self) -> &Agent {

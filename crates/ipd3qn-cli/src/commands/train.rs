@@ -11,6 +11,9 @@ use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
 use ipd3qn::output;
 use ipd3qn::train::Trainer;
 
+use std::sync::atomic::Ordering;
+
+use super::experiment::{Interrupted, STOP};
 use crate::args::EnvArgs;
 
 #[derive(Debug, Args)]
@@ -31,9 +34,16 @@ pub struct TrainArgs {
     /// Override a config key: --set agent.lr=0.005 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// The output directory.
-    #[arg(long)]
-    pub out: PathBuf,
+    /// The output directory (required unless --resume).
+    #[arg(long, required_unless_present = "resume")]
+    pub out: Option<PathBuf>,
+    /// Write `checkpoint.json` (model, optimizer, replay buffer, clocks, RNG states) every K
+    /// episodes; Ctrl-C also writes one before exiting with code 130.
+    #[arg(long, value_name = "K")]
+    pub checkpoint_every: Option<usize>,
+    /// Continue the run in DIR from its `checkpoint.json`; it ends exactly as if never stopped.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "algo", "seed", "episodes", "sets"])]
+    pub resume: Option<PathBuf>,
 }
 
 /// The config text a command starts from: --config, or the embedded default of --env.
@@ -63,32 +73,51 @@ pub fn config_source(config: &Option<PathBuf>, env: &EnvArgs) -> anyhow::Result<
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
-    let source = config_source(&args.config, &args.env)?;
-    let mut flags = args.env.overrides();
-    if let Some(seed) = args.seed {
-        flags.push(("train.seed".into(), toml::Value::Integer(seed as i64)));
-    }
-    if let Some(episodes) = args.episodes {
-        flags.push(("train.episodes".into(), toml::Value::Integer(episodes as i64)));
-    }
-    let plan = Plan::resolve(
-        &source,
-        &Overrides {
-            flags,
-            algo: args.algo,
-            sets: args.sets.clone(),
-        },
-    )?;
-    // Build the env (and check the chart) before anything is written.
+    let (mut trainer, out) = match &args.resume {
+        Some(dir) => {
+            let checkpoint = output::read_checkpoint(dir)?.ok_or_else(|| {
+                anyhow::anyhow!("{}: no checkpoint.json to resume from\n  help: train with --checkpoint-every K (or stop it with Ctrl-C) to leave one", dir.display())
+            })?;
+            (Trainer::resume(checkpoint)?, dir.clone())
+        }
+        None => {
+            let out = args.out.clone().expect("clap requires --out without --resume");
+            let source = config_source(&args.config, &args.env)?;
+            let mut flags = args.env.overrides();
+            if let Some(seed) = args.seed {
+                flags.push(("train.seed".into(), toml::Value::Integer(seed as i64)));
+            }
+            if let Some(episodes) = args.episodes {
+                flags.push(("train.episodes".into(), toml::Value::Integer(episodes as i64)));
+            }
+            let plan = Plan::resolve(
+                &source,
+                &Overrides {
+                    flags,
+                    algo: args.algo,
+                    sets: args.sets.clone(),
+                },
+            )?;
+            let run_name = format!(
+                "{}/{}/seed-{}",
+                plan.env.name,
+                plan.algo.map_or("custom".to_string(), |a| a.to_string()),
+                plan.train.seed
+            );
+            // Build the env (and check the chart) before anything is written.
+            let trainer = Trainer::new(&plan, &run_name)?;
+            output::write_plan(&out, &plan)?;
+            (trainer, out)
+        }
+    };
+    let plan = trainer.plan().clone();
     let run_name = format!(
         "{}/{}/seed-{}",
         plan.env.name,
         plan.algo.map_or("custom".to_string(), |a| a.to_string()),
         plan.train.seed
     );
-    let mut trainer = Trainer::new(&plan, &run_name)?;
-    output::write_plan(&args.out, &plan)?;
-
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst));
     let bar = ProgressBar::new(plan.train.episodes as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes {elapsed}<{eta} {msg}")
@@ -96,15 +125,35 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             .progress_chars("=> "),
     );
     bar.set_prefix(run_name.clone());
-    trainer.run(&mut |record| {
-        bar.set_position(record.episode as u64);
-        if record.episode % 10 == 0 {
+    bar.set_position(trainer.episodes.len() as u64);
+    while !trainer.is_done() {
+        if STOP.load(Ordering::SeqCst) {
+            bar.finish_and_clear();
+            output::write_checkpoint(&out, &trainer)?;
+            eprintln!(
+                "{run_name}: stopped after episode {}; resume with: ipd3qn train --resume {}",
+                trainer.episodes.len(),
+                out.display()
+            );
+            return Err(Interrupted.into());
+        }
+        let record = trainer.run_episode()?;
+        let episode = record.episode;
+        bar.set_position(episode as u64);
+        if episode % 10 == 0 {
             bar.set_message(format!("score {}", record.score));
         }
-    })?;
+        if let Some(k) = args.checkpoint_every
+            && k > 0
+            && episode % k == 0
+            && !trainer.is_done()
+        {
+            output::write_checkpoint(&out, &trainer)?;
+        }
+    }
     bar.finish_and_clear();
-    let summary =
-        output::write_run(&args.out, &trainer).with_context(|| format!("writing the results of {run_name}"))?;
+    let summary = output::write_run(&out, &trainer).with_context(|| format!("writing the results of {run_name}"))?;
+    let _ = std::fs::remove_file(out.join("checkpoint.json"));
     let converged = match summary.report.convergence_episode {
         Some(e) => format!(
             "converged at episode {e}, stability {:.3}",
@@ -118,7 +167,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         summary.env_steps,
         summary.wall_seconds,
         summary.final_mean_score,
-        args.out.display()
+        out.display()
     );
     Ok(ExitCode::SUCCESS)
 }

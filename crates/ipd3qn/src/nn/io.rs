@@ -1,10 +1,10 @@
 //! Q-network weights as safetensors, with the shape in the metadata so that a trained model
 //! can be loaded (and checked against a map) to plan paths.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use safetensors::tensor::{Dtype, SafeTensors};
 
 use super::{NetSpec, QNetwork};
 use crate::error::{Error, Result};
@@ -12,9 +12,15 @@ use crate::error::{Error, Result};
 const FORMAT: &str = "ipd3qn-qnetwork-1";
 
 /// Serializes `params` of `net` with `extra` metadata (e.g. the env and encoding).
+///
+/// The header is written here rather than by `safetensors::serialize`, whose metadata is a
+/// `HashMap` and so comes out in a different order in every process: a model file must be
+/// bit-identical for the same plan and seed. The layout is the safetensors format (an 8-byte
+/// little-endian header length, a JSON header padded with spaces to a multiple of 8, then the
+/// tensors' bytes), and [`load_safetensors`] reads it back through the `safetensors` crate.
 pub fn save_safetensors(net: &QNetwork, params: &[f32], extra: &[(&str, String)]) -> Result<Vec<u8>> {
     let spec = net.spec();
-    let mut metadata: HashMap<String, String> = HashMap::from([
+    let mut metadata: BTreeMap<String, String> = BTreeMap::from([
         ("format".into(), FORMAT.into()),
         ("input".into(), spec.input.to_string()),
         (
@@ -28,26 +34,34 @@ pub fn save_safetensors(net: &QNetwork, params: &[f32], extra: &[(&str, String)]
     for (k, v) in extra {
         metadata.insert((*k).to_string(), v.clone());
     }
-    let bytes: Vec<Vec<u8>> = net
-        .tensors()
-        .iter()
-        .map(|(_, offset, shape)| {
-            let n: usize = shape.iter().product();
-            params[*offset..offset + n]
-                .iter()
-                .flat_map(|v| v.to_le_bytes())
-                .collect()
-        })
-        .collect();
-    let tensors = net.tensors();
-    let views: Vec<(String, TensorView<'_>)> = tensors
-        .iter()
-        .zip(&bytes)
-        .map(|((name, _, shape), data)| Ok((name.clone(), TensorView::new(Dtype::F32, shape.clone(), data)?)))
-        .collect::<Result<_, safetensors::SafeTensorError>>()
-        .map_err(|e| Error::invalid(format!("cannot serialize the model: {e}"), "report this as a bug"))?;
-    safetensors::serialize(views, &Some(metadata))
-        .map_err(|e| Error::invalid(format!("cannot serialize the model: {e}"), "report this as a bug"))
+    let mut tensors = net.tensors();
+    tensors.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut header = serde_json::Map::new();
+    header.insert(
+        "__metadata__".into(),
+        serde_json::to_value(&metadata).expect("strings serialize"),
+    );
+    let mut data = Vec::with_capacity(params.len() * 4);
+    for (name, offset, shape) in &tensors {
+        let n: usize = shape.iter().product();
+        let start = data.len();
+        for v in &params[*offset..offset + n] {
+            data.extend_from_slice(&v.to_le_bytes());
+        }
+        header.insert(
+            name.clone(),
+            serde_json::json!({ "dtype": "F32", "shape": shape, "data_offsets": [start, data.len()] }),
+        );
+    }
+    let mut json = serde_json::to_vec(&serde_json::Value::Object(header)).expect("a header serializes");
+    while json.len() % 8 != 0 {
+        json.push(b' ');
+    }
+    let mut out = Vec::with_capacity(8 + json.len() + data.len());
+    out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&data);
+    Ok(out)
 }
 
 /// Reads a model written by [`save_safetensors`]: the network, its parameters and the

@@ -141,6 +141,8 @@ fn save_then_load_gives_identical_q_values() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let params = net.init_params(&mut rng);
         let bytes = save_safetensors(&net, &params, &[("env", "maze".into())]).unwrap();
+        // Deterministic bytes: the same model saves to the same file.
+        assert!(bytes == save_safetensors(&net, &params, &[("env", "maze".into())]).unwrap());
         let (loaded, loaded_params, meta) = load_safetensors(&bytes, "m.safetensors".as_ref()).unwrap();
         assert_eq!(loaded.spec(), &spec);
         assert_eq!(meta["env"], "maze");

@@ -6,6 +6,7 @@
 /// tree: the minimum is over the filled leaves only (counting empty leaves as priority 0 is
 /// the well-known bug that breaks the weights before the buffer is full).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(into = "Leaves", from = "Leaves")]
 pub struct SumTree {
     capacity: usize,
     /// Leaves start at `size` (a power of two >= capacity); node k has children 2k, 2k+1.
@@ -115,5 +116,42 @@ impl SumTree {
         for k in out.iter_mut() {
             *k -= self.size;
         }
+    }
+}
+
+/// A sum tree as stored in checkpoints: its leaves only (`None` for an empty one, whose
+/// +inf in the min tree JSON cannot hold); the inner nodes are rebuilt on loading.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Leaves {
+    capacity: usize,
+    leaves: Vec<Option<f64>>,
+}
+
+impl From<SumTree> for Leaves {
+    fn from(t: SumTree) -> Leaves {
+        let leaves = (0..t.capacity)
+            .map(|i| (t.min[t.size + i].is_finite()).then(|| t.sum[t.size + i]))
+            .collect();
+        Leaves {
+            capacity: t.capacity,
+            leaves,
+        }
+    }
+}
+
+impl From<Leaves> for SumTree {
+    fn from(l: Leaves) -> SumTree {
+        let mut tree = SumTree::new(l.capacity.max(1));
+        let (indices, priorities): (Vec<usize>, Vec<f64>) = l
+            .leaves
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.map(|p| (i, p)))
+            .take(tree.capacity)
+            .unzip();
+        if !indices.is_empty() {
+            tree.set_many(&indices, &priorities);
+        }
+        tree
     }
 }

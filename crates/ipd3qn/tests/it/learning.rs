@@ -183,3 +183,31 @@ fn a_diverging_run_stops_with_an_error_naming_run_episode_and_step() {
         "{text}"
     );
 }
+
+#[test]
+fn a_resumed_run_ends_exactly_as_one_never_stopped() {
+    for algo in [Algo::Ipd3qn, Algo::Dqn] {
+        let mut plan = Plan::default_for(EnvName::CartPole, algo).unwrap();
+        plan.train.episodes = 40;
+        plan.train.eval_every = 10;
+        plan.convergence = None;
+        let strip = |t: &Trainer| {
+            let mut e = t.episodes.clone();
+            e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
+            (e, t.evals.clone(), t.agent().online_params().to_vec())
+        };
+        let mut whole = Trainer::new(&plan, "whole").unwrap();
+        whole.run(&mut |_| {}).unwrap();
+
+        let mut first = Trainer::new(&plan, "parts").unwrap();
+        for _ in 0..17 {
+            first.run_episode().unwrap();
+        }
+        let json = serde_json::to_string(&first.checkpoint()).unwrap();
+        drop(first);
+        let mut second = Trainer::resume(serde_json::from_str(&json).unwrap()).unwrap();
+        assert_eq!(second.episodes.len(), 17);
+        second.run(&mut |_| {}).unwrap();
+        assert_eq!(strip(&second), strip(&whole), "{algo}");
+    }
+}

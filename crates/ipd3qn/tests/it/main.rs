@@ -3,4 +3,5 @@
 mod learning;
 mod maze;
 mod parity;
+mod parsers;
 mod planning;
