@@ -54,7 +54,7 @@ pub fn save_safetensors(net: &QNetwork, params: &[f32], extra: &[(&str, String)]
         );
     }
     let mut json = serde_json::to_vec(&serde_json::Value::Object(header)).expect("a header serializes");
-    while json.len() % 8 != 0 {
+    while !json.len().is_multiple_of(8) {
         json.push(b' ');
     }
     let mut out = Vec::with_capacity(8 + json.len() + data.len());
