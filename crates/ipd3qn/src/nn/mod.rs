@@ -332,6 +332,23 @@ fn transpose(x: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
 fn linear_forward(x: &[f32], batch: usize, l: &Layer, params: &[f32], y: &mut [f32], relu: bool) {
     let (w, b) = (l.weights(params), l.bias(params));
     let (n_in, n_out) = (l.input, l.output);
+    if batch == 1 {
+        // One observation (acting): run over the contiguous outputs instead. Each output
+        // still sums `b + x_0 w_0 + x_1 w_1 + ...` in the same order, so the values are the
+        // same bits as in a batch.
+        y.copy_from_slice(b);
+        for (i, &xi) in x.iter().enumerate() {
+            for (r, &wi) in y.iter_mut().zip(&w[i * n_out..(i + 1) * n_out]) {
+                *r += xi * wi;
+            }
+        }
+        if relu {
+            for r in y.iter_mut() {
+                *r = r.max(0.0);
+            }
+        }
+        return;
+    }
     for o in 0..n_out {
         let row = &mut y[o * batch..(o + 1) * batch];
         row.fill(b[o]);

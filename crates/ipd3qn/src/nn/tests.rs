@@ -191,3 +191,23 @@ fn gradient_clipping_bounds_the_norm() {
     clip_grad_norm(&mut small, 1.0);
     assert_eq!(small, [0.1]);
 }
+
+#[test]
+fn one_observation_gives_the_same_bits_as_in_a_batch() {
+    let spec = NetSpec {
+        input: 6,
+        hidden: vec![16, 8],
+        outputs: 3,
+        dueling: true,
+    };
+    let net = QNetwork::new(spec);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let params = net.init_params(&mut rng);
+    let x: Vec<f32> = (0..24).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut ws = net.workspace(4);
+    let batch = net.forward(&params, &x, 4, &mut ws).to_vec();
+    for s in 0..4 {
+        let one = net.forward(&params, &x[s * 6..(s + 1) * 6], 1, &mut ws).to_vec();
+        assert_eq!(one, batch[s * 3..(s + 1) * 3].to_vec(), "sample {s}");
+    }
+}
