@@ -904,3 +904,79 @@ fn a_diverging_run_is_reported_and_the_experiment_goes_on() {
     assert_eq!(cmp["groups"][0]["failed"].as_array().unwrap().len(), 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn experiment_commands_reject_bad_input_before_writing() {
+    let dir = temp_dir("exp-bad");
+    let out = dir.join("out");
+    let o = out.display().to_string();
+    let walled = write_map(&dir, "walled.txt", "S#.\n##.\n..G\n");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["compare", "--env", "maze", "--algos", "dqn,rainbow"],
+            vec!["unknown algorithm \"rainbow\""],
+        ),
+        (
+            vec!["compare", "--env", "maze", "--set", "agent.sampling.alpha=2"],
+            vec!["alpha is 2"],
+        ),
+        (
+            vec!["compare", "--env", "maze", "--map", &walled],
+            vec!["cannot be reached"],
+        ),
+        (
+            vec!["sweep", "--env", "maze", "--param", "agent.nope=1,2"],
+            vec!["--set agent.nope=1", "unknown field `nope`"],
+        ),
+        (
+            vec!["sweep", "--env", "maze", "--param", "agent.lr=-1,0.1"],
+            vec!["learning rate is -1"],
+        ),
+        (vec!["compare", "--env", "maze", "--frobnicate"], vec!["--frobnicate"]),
+        (
+            vec!["path-bench", "--maps", "no/such/chart.txt"],
+            vec!["no/such/chart.txt: no such file"],
+        ),
+    ];
+    for (args, needles) in &cases {
+        let mut all = args.clone();
+        all.extend(["--out", &o]);
+        assert_bad_input(&ipd3qn(&all), needles);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+    assert_bad_input(&ipd3qn(&["plot", &dir.display().to_string()]), &["no experiment.json"]);
+    // A truncated model file.
+    let trained = dir.join("t");
+    assert!(
+        ipd3qn(&[
+            "train",
+            "--env",
+            "maze",
+            "--algo",
+            "dqn",
+            "--episodes",
+            "50",
+            "--out",
+            &trained.display().to_string()
+        ])
+        .status
+        .success()
+    );
+    let bytes = std::fs::read(trained.join("model.safetensors")).unwrap();
+    let cut = dir.join("cut.safetensors");
+    std::fs::write(&cut, &bytes[..bytes.len() - 100]).unwrap();
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--map",
+            "maps/default-8x8.txt",
+            "--model",
+            &cut.display().to_string(),
+            "--out",
+            &o,
+        ]),
+        &["cut.safetensors"],
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
