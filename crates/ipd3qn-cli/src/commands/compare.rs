@@ -1,16 +1,14 @@
 //! `ipd3qn compare`: the six algorithms (or some) over many seeds: the paper's Tables 4-7 and
 //! Figures 2 and 4.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::Overrides;
 
-use super::experiment::{default_jobs, manifest, run_specs, seed_specs, write_tables_and_figures};
-use super::train::config_source;
-use crate::args::EnvArgs;
+use super::experiment::{ExperimentArgs, manifest, run_specs, seed_specs, write_tables_and_figures};
 
 /// The order of the paper's tables and claims.
 pub const PAPER_ORDER: [Algo; 6] = [
@@ -25,26 +23,10 @@ pub const PAPER_ORDER: [Algo; 6] = [
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     #[command(flatten)]
-    pub env: EnvArgs,
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    pub common: ExperimentArgs,
     /// `all`, or a comma-separated list such as `dqn,ipd3qn`.
     #[arg(long, default_value = "all")]
     pub algos: String,
-    #[arg(long, default_value_t = 10)]
-    pub seeds: u64,
-    /// Worker threads (default: all cores). The results do not depend on it.
-    #[arg(long)]
-    pub jobs: Option<usize>,
-    #[arg(long)]
-    pub episodes: Option<usize>,
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-    /// Episodes of the trailing mean that smooths the learning curves.
-    #[arg(long, default_value_t = 10)]
-    pub smooth: usize,
-    #[arg(long)]
-    pub out: PathBuf,
 }
 
 pub fn parse_algos(s: &str) -> anyhow::Result<Vec<Algo>> {
@@ -93,21 +75,13 @@ pub fn compare_specs(
 }
 
 pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
-    let source = config_source(&args.config, &args.env)?;
     let algos = parse_algos(&args.algos)?;
-    let mut flags = args.env.overrides();
-    if let Some(e) = args.episodes {
-        flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
-    }
-    let base = Overrides {
-        flags,
-        algo: None,
-        sets: args.sets.clone(),
-    };
-    let specs = compare_specs(&source, &base, &algos, args.seeds, &args.out)?;
-    run_specs("compare", &specs, args.jobs.unwrap_or_else(default_jobs))?;
-    let comparison = write_tables_and_figures(&args.out, args.smooth)?;
+    let c = &args.common;
+    let (source, base) = c.resolve()?;
+    let specs = compare_specs(&source, &base, &algos, c.seeds, &c.out)?;
+    run_specs("compare", &specs, c.jobs())?;
+    let comparison = write_tables_and_figures(&c.out, c.smooth)?;
     print!("{}", comparison.to_markdown());
-    println!("\nwritten to {}", args.out.display());
+    println!("\nwritten to {}", c.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -4,11 +4,62 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use std::path::PathBuf;
+
+use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use ipd3qn::config::{ConfigSource, Overrides, Plan};
 use ipd3qn::experiment::{self, Manifest, RunSpec, RunStatus};
 
 use crate::figures::CurveFigure;
+
+/// The flags compare and sweep share.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub env: crate::args::EnvArgs,
+    /// A TOML config (see configs/); the embedded default of --env when absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Worker threads (default: all cores). The results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Override a config key: --set agent.lr=0.005 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Episodes of the trailing mean that smooths the learning curves.
+    #[arg(long, default_value_t = 10)]
+    pub smooth: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+impl ExperimentArgs {
+    /// The config source and the overrides of these flags (no preset yet).
+    pub fn resolve(&self) -> anyhow::Result<(ConfigSource, Overrides)> {
+        let source = super::train::config_source(&self.config, &self.env)?;
+        let mut flags = self.env.overrides();
+        if let Some(e) = self.episodes {
+            flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
+        }
+        Ok((
+            source,
+            Overrides {
+                flags,
+                algo: None,
+                sets: self.sets.clone(),
+            },
+        ))
+    }
+
+    pub fn jobs(&self) -> usize {
+        self.jobs.unwrap_or_else(default_jobs)
+    }
+}
 
 /// Set by SIGINT or SIGTERM: runs stop at their next episode boundary.
 pub static STOP: AtomicBool = AtomicBool::new(false);

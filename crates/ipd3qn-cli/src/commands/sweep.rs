@@ -1,39 +1,23 @@
 //! `ipd3qn sweep`: one algorithm, one parameter at several values (the paper's Figure 3).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides};
 
-use super::experiment::{default_jobs, manifest, run_specs, seed_specs, write_tables_and_figures};
-use super::train::config_source;
-use crate::args::EnvArgs;
+use super::experiment::{ExperimentArgs, manifest, run_specs, seed_specs, write_tables_and_figures};
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     #[command(flatten)]
-    pub env: EnvArgs,
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    pub common: ExperimentArgs,
     #[arg(long, default_value = "ipd3qn", value_parser = |s: &str| s.parse::<Algo>())]
     pub algo: Algo,
     /// The config key and its values: `agent.lr=0.001,0.01,0.1`.
     #[arg(long)]
     pub param: String,
-    #[arg(long, default_value_t = 10)]
-    pub seeds: u64,
-    #[arg(long)]
-    pub jobs: Option<usize>,
-    #[arg(long)]
-    pub episodes: Option<usize>,
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-    #[arg(long, default_value_t = 10)]
-    pub smooth: usize,
-    #[arg(long)]
-    pub out: PathBuf,
 }
 
 /// `key=v1,v2,...` into the key and its values.
@@ -84,22 +68,13 @@ pub fn sweep_specs(
 }
 
 pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
-    let source = config_source(&args.config, &args.env)?;
     let (key, values) = parse_param(&args.param)?;
-    let mut flags = args.env.overrides();
-    if let Some(e) = args.episodes {
-        flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
-    }
-    let base = Overrides {
-        flags,
-        algo: None,
-        sets: args.sets.clone(),
-    };
-    let jobs = args.jobs.unwrap_or_else(default_jobs);
-    let specs = sweep_specs(&source, &base, args.algo, &key, &values, args.seeds, &args.out)?;
-    run_specs("sweep", &specs, jobs)?;
-    let comparison = write_tables_and_figures(&args.out, args.smooth)?;
+    let c = &args.common;
+    let (source, base) = c.resolve()?;
+    let specs = sweep_specs(&source, &base, args.algo, &key, &values, c.seeds, &c.out)?;
+    run_specs("sweep", &specs, c.jobs())?;
+    let comparison = write_tables_and_figures(&c.out, c.smooth)?;
     print!("{}", comparison.to_markdown());
-    println!("\nwritten to {}", args.out.display());
+    println!("\nwritten to {}", c.out.display());
     Ok(ExitCode::SUCCESS)
 }
