@@ -72,8 +72,9 @@ impl SumTree {
             // Go right only if the right subtree has mass: rounding can leave `mass` just at
             // or above the left sum when the right side is empty. Branch-free: the direction
             // is a coin flip for the branch predictor.
-            let right = (mass >= self.sum[left]) & (self.sum[left + 1] > 0.0);
-            mass -= if right { self.sum[left] } else { 0.0 };
+            let (l, r) = (self.sum[left], self.sum[left + 1]);
+            let right = (mass >= l) & (r > 0.0);
+            mass -= f64::from(u8::from(right)) * l;
             k = left + usize::from(right);
         }
         k - self.size
@@ -108,8 +109,10 @@ impl SumTree {
         while out[0] < self.size {
             for (k, mass) in out.iter_mut().zip(masses.iter_mut()) {
                 let left = 2 * *k;
-                let right = (*mass >= self.sum[left]) & (self.sum[left + 1] > 0.0);
-                *mass -= if right { self.sum[left] } else { 0.0 };
+                let (l, r) = (self.sum[left], self.sum[left + 1]);
+                let right = (*mass >= l) & (r > 0.0);
+                // Arithmetic, not a branch: the direction is a coin flip for the predictor.
+                *mass -= f64::from(u8::from(right)) * l;
                 *k = left + usize::from(right);
             }
         }
