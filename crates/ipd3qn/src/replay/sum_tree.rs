@@ -91,8 +91,15 @@ impl SumTree {
         }
         let mut shift = 1;
         while (self.size >> shift) >= 1 {
+            let mut previous = 0;
             for &index in indices {
                 let k = (self.size + index) >> shift;
+                // Stratified draws come sorted, so near the root most share a parent: each
+                // node once is enough (recomputing it twice would give the same value).
+                if k == previous {
+                    continue;
+                }
+                previous = k;
                 self.sum[k] = self.sum[2 * k] + self.sum[2 * k + 1];
                 self.min[k] = self.min[2 * k].min(self.min[2 * k + 1]);
             }
