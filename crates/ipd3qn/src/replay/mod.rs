@@ -205,20 +205,13 @@ impl Replay {
     pub fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
         if let Some(p) = &mut self.priorities {
             p.scratch.clear();
-            for &delta in td_errors {
-                let mut error = delta.abs();
-                if let Some(clip) = p.clip {
-                    error = error.min(clip as f32);
-                }
-                let priority = f64::from((error + p.eps as f32).powf(p.alpha as f32));
+            let (clip, eps, alpha) = (p.clip.map_or(f32::INFINITY, |c| c as f32), p.eps as f32, p.alpha as f32);
+            for (&index, &delta) in indices.iter().zip(td_errors) {
+                let priority = f64::from((delta.abs().min(clip) + eps).powf(alpha));
                 // A non-finite TD error keeps the leaf's old priority (the run stops on it).
-                p.scratch.push(if priority.is_finite() { priority } else { f64::NAN });
-            }
-            for (k, &index) in indices.iter().enumerate() {
-                if p.scratch[k].is_nan() {
-                    p.scratch[k] = p.tree.get(index);
-                }
-                p.max_priority = p.max_priority.max(p.scratch[k]);
+                let priority = if priority.is_finite() { priority } else { p.tree.get(index) };
+                p.max_priority = p.max_priority.max(priority);
+                p.scratch.push(priority);
             }
             p.tree.set_many(indices, &p.scratch);
         }
