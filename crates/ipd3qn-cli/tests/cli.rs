@@ -980,3 +980,44 @@ fn experiment_commands_reject_bad_input_before_writing() {
     assert!(!out.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn checkpoint_every_writes_checkpoints_that_resume_to_the_same_result() {
+    let dir = temp_dir("ckpt-every");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let base = [
+        "train",
+        "--env",
+        "mountaincar",
+        "--algo",
+        "pd3qn",
+        "--episodes",
+        "50",
+        "--seed",
+        "5",
+        "--checkpoint-every",
+        "2",
+        "--out",
+    ];
+    let mut args_a: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    args_a.push(a.display().to_string());
+    let whole = ipd3qn(&args_a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    assert!(
+        !a.join("checkpoint.json").exists(),
+        "a finished run leaves no stale checkpoint"
+    );
+    let mut args_b: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    args_b.push(b.display().to_string());
+    let checkpoint = b.join("checkpoint.json");
+    let out = interrupt_when(spawn(&args_b.iter().map(String::as_str).collect::<Vec<_>>()), || {
+        checkpoint.is_file()
+    });
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let resumed = ipd3qn(&["train", "--resume", &b.display().to_string()]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let x = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let y = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(strip_wall_time(&x), strip_wall_time(&y));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -209,7 +209,11 @@ impl Replay {
             for (&index, &delta) in indices.iter().zip(td_errors) {
                 let priority = f64::from((delta.abs().min(clip) + eps).powf(alpha));
                 // A non-finite TD error keeps the leaf's old priority (the run stops on it).
-                let priority = if priority.is_finite() { priority } else { p.tree.get(index) };
+                let priority = if priority.is_finite() {
+                    priority
+                } else {
+                    p.tree.get(index)
+                };
                 p.max_priority = p.max_priority.max(priority);
                 p.scratch.push(priority);
             }
