@@ -324,11 +324,16 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
                         );
                         (
                             format!(
-                                "smaller {short} is more stable: stability std {} at {} vs {} at {} (n/a: never converged)",
+                                "smaller {short} is more stable: stability std {} at {} vs {} at {}{}",
                                 fmt(x),
                                 a.label,
                                 fmt(y),
-                                b.label
+                                b.label,
+                                if x.is_none() || y.is_none() {
+                                    " (n/a: never converged)"
+                                } else {
+                                    ""
+                                }
                             ),
                             // Only the smaller value converging agrees with the claim too.
                             matches!((x, y), (Some(x), Some(y)) if x < y) || matches!((x, y), (Some(_), None)),
