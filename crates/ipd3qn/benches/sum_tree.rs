@@ -27,13 +27,13 @@ fn bench(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("update_batch_32", capacity), |b| {
             b.iter(|| tree.set_many(&indices, &priorities))
         });
-        let mut masses = vec![0.0; 32];
+        let mut masses = vec![0.0f32; 32];
         let mut out = vec![0; 32];
         group.bench_function(BenchmarkId::new("sample_batch_32", capacity), |b| {
             b.iter(|| {
                 let total = tree.total();
                 for (k, m) in masses.iter_mut().enumerate() {
-                    *m = (k as f64 + rng.random::<f64>()) * total / 32.0;
+                    *m = ((k as f64 + rng.random::<f64>()) * total / 32.0) as f32;
                 }
                 tree.find_many(&mut masses, &mut out);
             })

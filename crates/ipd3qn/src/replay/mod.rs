@@ -40,7 +40,7 @@ pub struct Batch {
     /// Importance-sampling weights (all 1 for uniform sampling).
     pub weights: Vec<f32>,
     /// Scratch for the stratified draws.
-    masses: Vec<f64>,
+    masses: Vec<f32>,
 }
 
 impl Batch {
@@ -176,7 +176,7 @@ impl Replay {
                 let segment = total / n as f64;
                 let min = p.tree.min();
                 for (i, mass) in batch.masses.iter_mut().enumerate() {
-                    *mass = (segment * (i as f64 + rng.random::<f64>())).min(total);
+                    *mass = (segment * (i as f64 + rng.random::<f64>())).min(total) as f32;
                 }
                 p.tree.find_many(&mut batch.masses, &mut batch.indices);
                 for (w, &index) in batch.weights.iter_mut().zip(&batch.indices) {

@@ -11,8 +11,10 @@ pub struct SumTree {
     capacity: usize,
     /// Leaves start at `size` (a power of two >= capacity); node k has children 2k, 2k+1.
     size: usize,
-    sum: Vec<f64>,
-    min: Vec<f64>,
+    /// f32: half the cache footprint of f64, and f32 sums over even a million leaves of
+    /// priorities in (0, 2] are far finer than anything sampling can tell apart.
+    sum: Vec<f32>,
+    min: Vec<f32>,
 }
 
 impl SumTree {
@@ -23,7 +25,7 @@ impl SumTree {
             capacity,
             size,
             sum: vec![0.0; 2 * size],
-            min: vec![f64::INFINITY; 2 * size],
+            min: vec![f32::INFINITY; 2 * size],
         }
     }
 
@@ -33,22 +35,23 @@ impl SumTree {
 
     /// The sum of all leaves.
     pub fn total(&self) -> f64 {
-        self.sum[1]
+        f64::from(self.sum[1])
     }
 
     /// The smallest filled leaf (+inf when none is filled).
     pub fn min(&self) -> f64 {
-        self.min[1]
+        f64::from(self.min[1])
     }
 
     pub fn get(&self, index: usize) -> f64 {
-        self.sum[self.size + index]
+        f64::from(self.sum[self.size + index])
     }
 
     pub fn set(&mut self, index: usize, priority: f64) {
         assert!(index < self.capacity, "leaf {index} out of range");
         debug_assert!(priority >= 0.0 && priority.is_finite());
         let mut k = self.size + index;
+        let priority = priority as f32;
         self.sum[k] = priority;
         self.min[k] = priority;
         let mut min_changing = true;
@@ -65,7 +68,8 @@ impl SumTree {
     }
 
     /// The leaf whose cumulative range contains `mass` (in `[0, total)`); never an empty leaf.
-    pub fn find(&self, mut mass: f64) -> usize {
+    pub fn find(&self, mass: f64) -> usize {
+        let mut mass = mass as f32;
         let mut k = 1;
         while k < self.size {
             let left = 2 * k;
@@ -74,7 +78,7 @@ impl SumTree {
             // is a coin flip for the branch predictor.
             let (l, r) = (self.sum[left], self.sum[left + 1]);
             let right = (mass >= l) & (r > 0.0);
-            mass -= f64::from(u8::from(right)) * l;
+            mass -= f32::from(u8::from(right)) * l;
             k = left + usize::from(right);
         }
         k - self.size
@@ -86,8 +90,8 @@ impl SumTree {
     pub fn set_many(&mut self, indices: &[usize], priorities: &[f64]) {
         for (&index, &p) in indices.iter().zip(priorities) {
             assert!(index < self.capacity, "leaf {index} out of range");
-            self.sum[self.size + index] = p;
-            self.min[self.size + index] = p;
+            self.sum[self.size + index] = p as f32;
+            self.min[self.size + index] = p as f32;
         }
         let mut shift = 1;
         while (self.size >> shift) >= 1 {
@@ -110,8 +114,11 @@ impl SumTree {
         }
     }
 
-    /// [`find`](Self::find) for many masses at once, level by level (see [`set_many`](Self::set_many)).
-    pub fn find_many(&self, masses: &mut [f64], out: &mut [usize]) {
+    /// [`find`](Self::find) for many masses (in f32, as the tree) at once, level by level (see [`set_many`](Self::set_many)).
+    pub fn find_many(&self, masses: &mut [f32], out: &mut [usize]) {
+        if out.is_empty() {
+            return;
+        }
         out.fill(1);
         while out[0] < self.size {
             for (k, mass) in out.iter_mut().zip(masses.iter_mut()) {
@@ -119,7 +126,7 @@ impl SumTree {
                 let (l, r) = (self.sum[left], self.sum[left + 1]);
                 let right = (*mass >= l) & (r > 0.0);
                 // Arithmetic, not a branch: the direction is a coin flip for the predictor.
-                *mass -= f64::from(u8::from(right)) * l;
+                *mass -= f32::from(u8::from(right)) * l;
                 *k = left + usize::from(right);
             }
         }
@@ -140,7 +147,7 @@ struct Leaves {
 impl From<SumTree> for Leaves {
     fn from(t: SumTree) -> Leaves {
         let leaves = (0..t.capacity)
-            .map(|i| (t.min[t.size + i].is_finite()).then(|| t.sum[t.size + i]))
+            .map(|i| t.min[t.size + i].is_finite().then(|| f64::from(t.sum[t.size + i])))
             .collect();
         Leaves {
             capacity: t.capacity,

@@ -22,14 +22,20 @@ proptest! {
         for (i, p) in updates {
             let i = i % capacity;
             tree.set(i, p);
-            leaves[i] = p;
+            // The tree stores f32.
+            leaves[i] = f64::from(p as f32);
         }
         let sum: f64 = leaves.iter().sum();
-        prop_assert!((tree.total() - sum).abs() <= 1e-9 * sum.max(1.0));
-        // Every leaf is reachable by its own cumulative mass.
+        // f32 sums: a rounding error of 2^-24 at each of at most 9 levels.
+        prop_assert!((tree.total() - sum).abs() <= 1e-6 * sum.max(1.0));
+        for (i, &p) in leaves.iter().enumerate() {
+            prop_assert_eq!(tree.get(i), p);
+        }
+        // Every leaf not lost in the f32 rounding of the total is reachable by its own
+        // cumulative mass.
         let mut cumulative = 0.0;
         for (i, &p) in leaves.iter().enumerate() {
-            if p > 1e-9 {
+            if p > 1e-4 * sum {
                 prop_assert_eq!(tree.find(cumulative + p / 2.0), i);
             }
             cumulative += p;
@@ -46,8 +52,8 @@ proptest! {
         }
         many.set_many(&indices, &priorities);
         prop_assert_eq!(&one, &many);
-        let mut scaled: Vec<f64> = masses.iter().map(|m| m * one.total()).collect();
-        let single: Vec<usize> = scaled.iter().map(|&m| one.find(m)).collect();
+        let mut scaled: Vec<f32> = masses.iter().map(|m| (m * one.total()) as f32).collect();
+        let single: Vec<usize> = scaled.iter().map(|&m| one.find(f64::from(m))).collect();
         let mut out = vec![0; scaled.len()];
         many.find_many(&mut scaled, &mut out);
         prop_assert_eq!(single, out);
