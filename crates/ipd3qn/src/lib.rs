@@ -8,6 +8,33 @@
 //! - [`env`]: the [`Env`](env::Env) trait and the paper's three environments: Gymnasium-exact
 //!   [`CartPole`](env::CartPole) and [`MountainCar`](env::MountainCar), and the grid
 //!   [`Maze`](env::Maze) on text or Moving AI charts, with [`shortest_path`](env::shortest_path).
+//! - [`config`]: TOML and overrides resolved into a validated [`Plan`](config::Plan).
+//! - [`agent`]: the one [`Agent`](agent::Agent) with its switches ([`AgentConfig`](agent::AgentConfig));
+//!   the six algorithms are [`Algo`](agent::Algo) presets. It holds a [`nn::QNetwork`] and a
+//!   [`replay::Replay`] (uniform or prioritized over a [`replay::SumTree`]); exploration
+//!   follows a [`schedule::Schedule`] (the paper's dynamic epsilon, Eq. 16).
+//! - [`train`]: the loop, [`Trainer`](train::Trainer), with checkpoints.
+//! - [`metrics`]: the paper's Definition 1 and across-seed statistics; [`experiment`]: many
+//!   runs in parallel, resumable, and their analysis; [`path_planning`]: greedy paths
+//!   against the shortest path; [`output`]: atomic result files.
+//!
+//! Training IPD3QN on the default maze for a few episodes:
+//!
+//! ```
+//! use ipd3qn::agent::Algo;
+//! use ipd3qn::config::Plan;
+//! use ipd3qn::env::EnvName;
+//! use ipd3qn::train::Trainer;
+//!
+//! let mut plan = Plan::default_for(EnvName::Maze, Algo::Ipd3qn).unwrap();
+//! plan.train.episodes = 60;
+//! let mut trainer = Trainer::new(&plan, "doc").unwrap();
+//! trainer.run(&mut |_| {}).unwrap();
+//! assert_eq!(trainer.episodes.len(), 60);
+//! assert!(trainer.agent().learn_steps() > 0);
+//! ```
+//!
+//! One environment step:
 //!
 //! ```
 //! use ipd3qn::env::{self, Env, EnvConfig, EnvName};
