@@ -5,7 +5,7 @@
 //! Surface Vehicles" (IPD3QN).
 //!
 //! The pieces, in the order a training run uses them:
-//! - [`env`]: the [`Env`](env::Env) trait and the paper's three environments: Gymnasium-exact
+//! - [`env`](mod@env): the [`Env`](env::Env) trait and the paper's three environments: Gymnasium-exact
 //!   [`CartPole`](env::CartPole) and [`MountainCar`](env::MountainCar), and the grid
 //!   [`Maze`](env::Maze) on text or Moving AI charts, with [`shortest_path`](env::shortest_path).
 //! - [`config`]: TOML and overrides resolved into a validated [`Plan`](config::Plan).
