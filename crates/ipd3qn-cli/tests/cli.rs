@@ -1021,3 +1021,71 @@ fn checkpoint_every_writes_checkpoints_that_resume_to_the_same_result() {
     assert_eq!(strip_wall_time(&x), strip_wall_time(&y));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn trace_reset_bounds_are_gymnasiums_reset_options() {
+    // A zero-width interval pins the reset: the same as setting that state by hand.
+    let pinned = ipd3qn(&[
+        "trace",
+        "--env",
+        "mountaincar-v0",
+        "--seed",
+        "1",
+        "--reset-low=-0.5",
+        "--reset-high=-0.5",
+        "--actions",
+        "2,2",
+    ]);
+    let by_hand = ipd3qn(&["trace", "--env", "mountaincar-v0", "--init=-0.5,0", "--actions", "2,2"]);
+    assert!(pinned.status.success(), "{}", stderr(&pinned));
+    assert_eq!(pinned.stdout, by_hand.stdout);
+    // Gymnasium's own bounds given explicitly change nothing.
+    let explicit = ipd3qn(&[
+        "trace",
+        "--env",
+        "cartpole-v1",
+        "--seed",
+        "7",
+        "--reset-low=-0.05",
+        "--reset-high",
+        "0.05",
+        "--actions",
+        "0,1",
+    ]);
+    let default = ipd3qn(&["trace", "--env", "cartpole-v1", "--seed", "7", "--actions", "0,1"]);
+    assert_eq!(explicit.stdout, default.stdout);
+    // Other bounds give another start.
+    let wide = ipd3qn(&[
+        "trace",
+        "--env",
+        "cartpole-v1",
+        "--seed",
+        "7",
+        "--reset-low=-0.2",
+        "--reset-high",
+        "0.2",
+        "--actions",
+        "0,1",
+    ]);
+    assert_ne!(wide.stdout, default.stdout);
+    assert_bad_input(
+        &ipd3qn(&["trace", "--env", "maze", "--reset-low", "0", "--actions", "0"]),
+        &["reset_bounds is for CartPole and MountainCar"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "trace",
+            "--env",
+            "cartpole-v1",
+            "--seed",
+            "1",
+            "--reset-low",
+            "1",
+            "--reset-high",
+            "0",
+            "--actions",
+            "0",
+        ]),
+        &["not an interval"],
+    );
+}

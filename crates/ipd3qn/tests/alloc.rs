@@ -19,7 +19,7 @@ fn the_training_step_does_not_allocate() {
         let mut agent = Agent::new(plan.agent.clone(), env.observation_dim(), env.num_actions(), &mut rng);
         let mut observation = env.reset(&mut rng).to_vec();
         let mut run = |steps: usize, agent: &mut Agent| {
-            for t in 0..steps {
+            for _ in 0..steps {
                 let action = agent.act(&observation, 0.3, &mut rng);
                 let step = env.step(action);
                 agent.remember(&observation, action, step.reward, step.observation, step.terminated);
@@ -31,7 +31,6 @@ fn the_training_step_does_not_allocate() {
                 if done {
                     observation.copy_from_slice(env.reset(&mut rng));
                 }
-                let _ = t;
             }
         };
         run(500, &mut agent); // warm up: the buffer fills, scratch space reaches its size

@@ -46,38 +46,16 @@ struct TraceLine<'a> {
 }
 
 pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
-    let config = args.env.to_config()?;
-    let mut env = match (config.name, args.reset_low, args.reset_high) {
-        (_, None, None) => env::make(&config)?,
-        (EnvName::Maze, _, _) => {
-            bail!("--reset-low and --reset-high are for CartPole and MountainCar\n  help: remove them")
-        }
-        (name, low, high) => {
-            let (dlow, dhigh) = if matches!(name, EnvName::MountainCar | EnvName::MountainCarV0) {
-                (-0.6, -0.4)
-            } else {
-                (-0.05, 0.05)
-            };
-            let (low, high) = (low.unwrap_or(dlow), high.unwrap_or(dhigh));
-            let scheme = if matches!(name, EnvName::CartPole | EnvName::MountainCar) {
-                env::RewardScheme::Paper
-            } else {
-                env::RewardScheme::Gymnasium
-            };
-            let limit = config.max_steps();
-            if matches!(name, EnvName::MountainCar | EnvName::MountainCarV0) {
-                Box::new(env::TimeLimit::new(
-                    env::MountainCar::new(scheme).with_reset_bounds(low, high),
-                    limit,
-                )) as Box<dyn Env>
-            } else {
-                Box::new(env::TimeLimit::new(
-                    env::CartPole::new(scheme).with_reset_bounds(low, high),
-                    limit,
-                ))
-            }
-        }
-    };
+    let mut config = args.env.to_config()?;
+    if args.reset_low.is_some() || args.reset_high.is_some() {
+        // Gymnasium's defaults for the bound that was not given.
+        let (low, high) = match config.name {
+            EnvName::MountainCar | EnvName::MountainCarV0 => (-0.6, -0.4),
+            _ => (-0.05, 0.05),
+        };
+        config.reset_bounds = Some([args.reset_low.unwrap_or(low), args.reset_high.unwrap_or(high)]);
+    }
+    let mut env = env::make(&config)?;
     let actions =
         parse_list(&args.actions, "an action (a whole number)", |v| v.parse::<usize>().ok()).map_err(|e| {
             anyhow::anyhow!(

@@ -122,6 +122,10 @@ pub struct EnvConfig {
     /// The step limit; the variant's own when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u32>,
+    /// Gymnasium's reset options `[low, high]` (CartPole and MountainCar); the env's own
+    /// bounds when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reset_bounds: Option<[f64; 2]>,
     #[serde(default)]
     pub rewards: MazeRewards,
 }
@@ -138,6 +142,7 @@ impl EnvConfig {
             encoding: Encoding::default(),
             connectivity: Connectivity::default(),
             max_steps: None,
+            reset_bounds: None,
             rewards: MazeRewards::default(),
         }
     }
@@ -214,13 +219,39 @@ pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
     if limit == 0 {
         return Err(Error::invalid("env.max_steps is 0", "give a step limit of at least 1"));
     }
+    if let Some([low, high]) = config.reset_bounds
+        && !(low.is_finite() && high.is_finite() && low <= high)
+    {
+        return Err(Error::invalid(
+            format!("env.reset_bounds [{low}, {high}] is not an interval"),
+            "give two finite numbers, low <= high",
+        ));
+    }
+    let scheme = match config.name {
+        EnvName::CartPole | EnvName::MountainCar => RewardScheme::Paper,
+        _ => RewardScheme::Gymnasium,
+    };
     Ok(match config.name {
-        EnvName::CartPoleV0 | EnvName::CartPoleV1 => {
-            Box::new(TimeLimit::new(CartPole::new(RewardScheme::Gymnasium), limit))
+        EnvName::CartPoleV0 | EnvName::CartPoleV1 | EnvName::CartPole => {
+            let mut env = CartPole::new(scheme);
+            if let Some([low, high]) = config.reset_bounds {
+                env = env.with_reset_bounds(low, high);
+            }
+            Box::new(TimeLimit::new(env, limit))
         }
-        EnvName::CartPole => Box::new(TimeLimit::new(CartPole::new(RewardScheme::Paper), limit)),
-        EnvName::MountainCarV0 => Box::new(TimeLimit::new(MountainCar::new(RewardScheme::Gymnasium), limit)),
-        EnvName::MountainCar => Box::new(TimeLimit::new(MountainCar::new(RewardScheme::Paper), limit)),
+        EnvName::MountainCarV0 | EnvName::MountainCar => {
+            let mut env = MountainCar::new(scheme);
+            if let Some([low, high]) = config.reset_bounds {
+                env = env.with_reset_bounds(low, high);
+            }
+            Box::new(TimeLimit::new(env, limit))
+        }
+        EnvName::Maze if config.reset_bounds.is_some() => {
+            return Err(Error::invalid(
+                "env.reset_bounds is for CartPole and MountainCar; the maze always starts at its start cell",
+                "remove reset_bounds (or --reset-low/--reset-high)",
+            ));
+        }
         EnvName::Maze => Box::new(config.make_maze()?),
     })
 }
