@@ -80,13 +80,18 @@ pub struct CurveFigure<'a> {
 impl CurveFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
         root.fill(&WHITE).map_err(err)?;
-        let len = self.curves.iter().map(|c| c.mean.len()).max().unwrap_or(1).max(2);
+        let len = self
+            .curves
+            .iter()
+            .filter_map(|c| c.x.last().copied())
+            .fold(2.0, f64::max);
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
         for c in self.curves {
-            for (&l, &h) in c.low.iter().zip(&c.high) {
-                lo = lo.min(l);
-                hi = hi.max(h);
+            // The band when there is one (5 seeds or more), else the mean.
+            for v in c.low.iter().chain(&c.high).chain(&c.mean) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
             }
         }
         if let Some(m) = self.threshold {
@@ -102,11 +107,11 @@ impl CurveFigure<'_> {
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(65)
-            .build_cartesian_2d(1f64..len as f64, (lo - pad)..(hi + pad))
+            .build_cartesian_2d(1f64..len, (lo - pad)..(hi + pad))
             .map_err(err)?;
         chart
             .configure_mesh()
-            .x_desc("episode")
+            .x_desc("training episode")
             .y_desc(&self.y_label)
             .x_label_formatter(&|x| format!("{x:.0}"))
             .y_label_formatter(&|y| {
@@ -122,9 +127,12 @@ impl CurveFigure<'_> {
             .draw()
             .map_err(err)?;
         for (k, c) in self.curves.iter().enumerate() {
+            if c.low.is_empty() {
+                continue;
+            }
             let colour = colour(k);
-            let mut band: Vec<(f64, f64)> = c.high.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)).collect();
-            band.extend(c.low.iter().enumerate().rev().map(|(e, &v)| ((e + 1) as f64, v)));
+            let mut band: Vec<(f64, f64)> = c.x.iter().copied().zip(c.high.iter().copied()).collect();
+            band.extend(c.x.iter().copied().zip(c.low.iter().copied()).rev());
             chart
                 .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.18))))
                 .map_err(err)?;
@@ -133,7 +141,7 @@ impl CurveFigure<'_> {
             let colour = colour(k);
             chart
                 .draw_series(LineSeries::new(
-                    c.mean.iter().enumerate().map(|(e, &v)| ((e + 1) as f64, v)),
+                    c.x.iter().copied().zip(c.mean.iter().copied()),
                     colour.stroke_width(2),
                 ))
                 .map_err(err)?
@@ -143,7 +151,7 @@ impl CurveFigure<'_> {
         if let Some(m) = self.threshold {
             chart
                 .draw_series(DashedLineSeries::new(
-                    vec![(1.0, m), (len as f64, m)],
+                    vec![(1.0, m), (len, m)],
                     8,
                     5,
                     BLACK.mix(0.7).stroke_width(1),

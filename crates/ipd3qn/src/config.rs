@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{AgentConfig, Algo, PresetParams, TargetUpdate};
+use crate::agent::{AgentConfig, Algo, Keep, PresetParams, TargetUpdate};
 use crate::env::{EnvConfig, EnvName};
 use crate::error::{Error, ParseError, Result};
 use crate::metrics::{Convergence, Direction};
@@ -41,8 +41,9 @@ impl Default for TrainConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Plan {
-    /// The preset the agent's switches came from, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// The preset the agent's switches came from; `None` ("custom" in TOML) when the
+    /// switches are used as `[agent]` writes them.
+    #[serde(default, with = "algo_or_custom")]
     pub algo: Option<Algo>,
     pub env: EnvConfig,
     #[serde(default)]
@@ -56,6 +57,8 @@ pub struct Plan {
     pub convergence: Option<Convergence>,
 }
 
+const MOUNTAINCAR: &str = include_str!("../../../configs/mountaincar.toml");
+
 /// The embedded default config of an env (the paper's setup), and the name it is known by.
 pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
     match env {
@@ -63,9 +66,12 @@ pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
             include_str!("../../../configs/cartpole.toml"),
             "configs/cartpole.toml (embedded)",
         ),
-        EnvName::MountainCar | EnvName::MountainCarV0 => (
-            include_str!("../../../configs/mountaincar.toml"),
-            "configs/mountaincar.toml (embedded)",
+        EnvName::MountainCar => (MOUNTAINCAR, "configs/mountaincar.toml (embedded)"),
+        // The paper's M = 320 steps cannot fail under Gymnasium's 200-step limit: v0 keeps the
+        // paper's agent and takes Gymnasium's own criterion (see `default_convergence`).
+        EnvName::MountainCarV0 => (
+            MOUNTAINCAR.split("\n[convergence]").next().unwrap_or(MOUNTAINCAR),
+            "configs/mountaincar.toml (embedded, without its [convergence])",
         ),
         EnvName::Maze => (
             include_str!("../../../configs/maze.toml"),
@@ -82,9 +88,16 @@ pub fn default_convergence(env: EnvName) -> Convergence {
             threshold: 195.0,
             direction: Direction::AtLeast,
         },
-        EnvName::MountainCar | EnvName::MountainCarV0 => Convergence {
+        EnvName::MountainCar => Convergence {
             window: 45,
             threshold: 320.0,
+            direction: Direction::AtMost,
+        },
+        // Gymnasium's `reward_threshold` of MountainCar-v0 is -110 over 100 episodes: at most
+        // 110 steps to the goal.
+        EnvName::MountainCarV0 => Convergence {
+            window: 100,
+            threshold: 110.0,
             direction: Direction::AtMost,
         },
         EnvName::Maze => Convergence {
@@ -195,13 +208,32 @@ impl Plan {
             .text
             .parse()
             .map_err(|e: toml::de::Error| toml_error(source, &e))?;
+        let file_algo = algo_key(&table).map_err(|e| at_key(source, "algo", e))?;
+        check_file_switches(source, &table, file_algo, overrides.algo.is_some())?;
+        let written = |section: &str| {
+            let in_file = table
+                .get("agent")
+                .and_then(|a| a.as_table())
+                .is_some_and(|a| a.contains_key(section));
+            let prefix = format!("agent.{section}");
+            in_file || overrides.sets.iter().any(|s| s.trim_start().starts_with(&prefix))
+        };
+        let keep = Keep {
+            sampling: written("sampling"),
+            target_update: written("target_update"),
+            exploration: written("exploration"),
+        };
         for (key, value) in &overrides.flags {
             set_path(&mut table, key, value.clone()).map_err(|e| Error::invalid(e, "check the flag"))?;
         }
         // Every key present (defaults filled in), so that a --set can change a nested value
         // the file left out, such as agent.target_update.tau.
-        let complete = Plan::deserialize(toml::Value::Table(table))
+        let mut complete = Plan::deserialize(toml::Value::Table(table))
             .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the flags"))?;
+        // The env's own criterion when the file gives none, so that --set can change one key.
+        complete
+            .convergence
+            .get_or_insert_with(|| default_convergence(complete.env.name));
         let toml::Value::Table(mut table) = to_value(&complete) else {
             unreachable!("a plan is a table")
         };
@@ -222,18 +254,42 @@ impl Plan {
             Ok(())
         };
         apply_sets(&mut table)?;
-        if let Some(algo) = overrides.algo {
+        // The preset: --algo, else the config's `algo` (as --set may have changed it), else
+        // IPD3QN; always with the config's own [presets]. "custom" uses [agent] as written.
+        let set_algo = match sets.iter().rev().find(|(_, k, _)| k == "algo") {
+            Some((raw, _, value)) => {
+                let mut t = toml::Table::new();
+                t.insert("algo".into(), value.clone());
+                algo_key(&t).map_err(|e| Error::invalid(format!("--set {raw}: {e}"), ALGO_HELP))?
+            }
+            None => None,
+        };
+        let algo = match (overrides.algo, set_algo, file_algo) {
+            (Some(a), _, _) => Some(a),
+            (None, Some(choice), _) | (None, None, Some(choice)) => choice,
+            (None, None, None) => Some(Algo::Ipd3qn),
+        };
+        if let Some(algo) = algo {
             let plan = Plan::deserialize(toml::Value::Table(table.clone()))
                 .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
             let mut agent = plan.agent.clone();
-            algo.apply(&mut agent, &plan.presets);
+            algo.apply_keeping(&mut agent, &plan.presets, keep);
             set_path(&mut table, "algo", toml::Value::String(algo.to_string())).expect("top level");
             let agent_value = to_value(&agent);
             table.insert("agent".into(), agent_value);
             apply_sets(&mut table)?;
+        } else {
+            set_path(&mut table, "algo", toml::Value::String("custom".into())).expect("top level");
         }
         let mut plan = Plan::deserialize(toml::Value::Table(table))
             .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
+        // A --set that changed a switch after the preset leaves a combination no preset has:
+        // say so in the plan rather than label it with the preset's name.
+        if let Some(a) = plan.algo
+            && !a.differing_switches(&plan.agent).is_empty()
+        {
+            plan.algo = None;
+        }
         if plan.convergence.is_none() {
             plan.convergence = Some(default_convergence(plan.env.name));
         }
@@ -316,6 +372,16 @@ impl Plan {
                     a.batch_size, a.buffer_capacity
                 ),
                 "lower agent.batch_size or raise agent.buffer_capacity",
+            );
+        }
+        if a.learning_starts > a.buffer_capacity as u64 {
+            return fail(
+                "agent.learning_starts",
+                format!(
+                    "learning starts after {} stored steps but the buffer holds only {}, so training would never start",
+                    a.learning_starts, a.buffer_capacity
+                ),
+                "lower agent.learning_starts or raise agent.buffer_capacity",
             );
         }
         if a.train_every == 0 {
@@ -484,10 +550,130 @@ impl Plan {
                 "give a number",
             );
         }
+        let (low, high) = self.env.score_range();
+        let what = match self.env.name {
+            crate::env::EnvName::Maze => "return",
+            n if n.as_str().starts_with("cartpole") => "steps balanced",
+            _ => "steps to the goal",
+        };
+        let range = format!(
+            "an episode's score ({what}) lies in [{low}, {high}] here (step limit {})",
+            self.env.max_steps()
+        );
+        let (never, always) = match c.direction {
+            Direction::AtLeast => (c.threshold > high, c.threshold <= low),
+            Direction::AtMost => (c.threshold < low, c.threshold >= high),
+        };
+        let op = match c.direction {
+            Direction::AtLeast => ">=",
+            Direction::AtMost => "<=",
+        };
+        if always {
+            return fail(
+                "convergence.threshold",
+                format!(
+                    "the criterion (mean score {op} {}) cannot fail: {range}, so every run would converge at episode N",
+                    c.threshold
+                ),
+                "give a threshold M inside that range (or raise env.max_steps)",
+            );
+        }
+        if never {
+            return fail(
+                "convergence.threshold",
+                format!("the criterion (mean score {op} {}) cannot be met: {range}", c.threshold),
+                "give a threshold M inside that range",
+            );
+        }
         if self.env.max_steps == Some(0) {
             return fail("env.max_steps", "the step limit is 0".into(), "give at least 1");
         }
         Ok(())
+    }
+}
+
+const ALGO_HELP: &str = "give algo = one of \"dqn\", \"d3qn\", \"pdqn\", \"pd2qn\", \"pd3qn\", \"ipd3qn\" (a preset of the five switches), or \"custom\" to use [agent]'s switches as written";
+
+/// The `algo` key of a config table: absent (`None`), `Some(None)` for "custom", or a preset.
+fn algo_key(table: &toml::Table) -> std::result::Result<Option<Option<Algo>>, String> {
+    match table.get("algo") {
+        None => Ok(None),
+        Some(toml::Value::String(s)) if s.eq_ignore_ascii_case("custom") => Ok(Some(None)),
+        Some(toml::Value::String(s)) => s.parse::<Algo>().map(|a| Some(Some(a))),
+        Some(other) => Err(format!("algo is {other}, not a name")),
+    }
+}
+
+fn at_key(source: &ConfigSource, key: &str, message: String) -> Error {
+    match locate(&source.text, key) {
+        Some((line, column)) => ParseError::at(&source.name, line, column, message, ALGO_HELP).into(),
+        None => ParseError::file(&source.name, message, ALGO_HELP).into(),
+    }
+}
+
+/// A config whose preset (its `algo`, or IPD3QN when it has none and no `--algo` is given)
+/// contradicts a switch its `[agent]` writes is an error naming the key: the preset would
+/// silently overwrite what the file says.
+fn check_file_switches(
+    source: &ConfigSource,
+    table: &toml::Table,
+    file_algo: Option<Option<Algo>>,
+    algo_flag: bool,
+) -> Result<()> {
+    let (algo, explicit) = match file_algo {
+        Some(None) => return Ok(()),
+        Some(Some(a)) => (a, true),
+        None if algo_flag => return Ok(()),
+        None => (Algo::Ipd3qn, false),
+    };
+    let Some(written) = table.get("agent").and_then(|a| a.as_table()) else {
+        return Ok(());
+    };
+    let Ok(agent) = AgentConfig::deserialize(toml::Value::Table(written.clone())) else {
+        // Its own error is reported by the full parse.
+        return Ok(());
+    };
+    for (key, preset) in algo.differing_switches(&agent) {
+        let field = key.trim_start_matches("agent.");
+        if !written.contains_key(field) {
+            continue;
+        }
+        let why = if explicit {
+            format!("{key} contradicts algo = \"{algo}\", whose preset has {preset}")
+        } else {
+            format!("{key} contradicts the preset this config gets without an algo key (ipd3qn, which has {preset})")
+        };
+        let help = format!(
+            "remove {key} (the preset sets it), or write algo = \"custom\" at the top to use [agent]'s switches as written"
+        );
+        let sub = if field == "double_q" || field == "dueling" {
+            key.to_string()
+        } else {
+            format!("{key}.kind")
+        };
+        let (line, column) = locate(&source.text, &sub)
+            .or_else(|| locate(&source.text, key))
+            .unwrap_or((1, 1));
+        return Err(ParseError::at(&source.name, line, column, why, help).into());
+    }
+    Ok(())
+}
+
+/// `Plan::algo` in TOML: a preset's name, or "custom" for none.
+mod algo_or_custom {
+    use super::Algo;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(algo: &Option<Algo>, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(algo.map_or("custom", Algo::as_str))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<Algo>, D::Error> {
+        let name = String::deserialize(d)?;
+        if name.eq_ignore_ascii_case("custom") {
+            return Ok(None);
+        }
+        name.parse().map(Some).map_err(serde::de::Error::custom)
     }
 }
 

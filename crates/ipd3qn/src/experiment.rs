@@ -31,6 +31,9 @@ pub struct Manifest {
     pub seeds: Vec<u64>,
     pub episodes: usize,
     pub convergence: Convergence,
+    /// Training episodes between greedy evaluations (0: none).
+    #[serde(default)]
+    pub eval_every: usize,
     /// The swept parameter, for sweeps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub param: Option<String>,
@@ -136,6 +139,81 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
     Ok(RunStatus::Finished(summary))
 }
 
+/// The dotted keys whose values differ between two plans (e.g. `agent.lr`,
+/// `agent.sampling.clip`), in sorted order.
+pub fn differing_keys(a: &Plan, b: &Plan) -> Vec<String> {
+    fn flatten(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    flatten(&key, v, out);
+                }
+            }
+            other => {
+                out.insert(prefix.to_string(), other.to_string());
+            }
+        }
+    }
+    let table = |p: &Plan| {
+        let mut out = std::collections::BTreeMap::new();
+        flatten("", &toml::Value::try_from(p).expect("a plan serializes"), &mut out);
+        out
+    };
+    let (x, y) = (table(a), table(b));
+    let mut keys: Vec<String> = x
+        .keys()
+        .chain(y.keys())
+        .filter(|k| x.get(*k) != y.get(*k))
+        .cloned()
+        .collect();
+    keys.sort();
+    keys.dedup();
+    keys
+}
+
+/// Refuses to reuse a run directory made with another plan: a rerun into an existing output
+/// directory resumes runs of the same plan, and never passes off stale results as new ones.
+pub fn check_existing_plans(specs: &[RunSpec]) -> Result<()> {
+    for spec in specs {
+        let path = spec.dir.join("plan.toml");
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        let old: Plan = toml::from_str(&text).map_err(|e| {
+            Error::invalid(
+                format!(
+                    "{}: not a plan ipd3qn can read ({})",
+                    path.display(),
+                    e.message().trim()
+                ),
+                "give another --out, or remove that run directory",
+            )
+        })?;
+        if old != spec.plan {
+            let keys = differing_keys(&old, &spec.plan);
+            let root = spec
+                .dir
+                .parent()
+                .and_then(Path::parent)
+                .map_or_else(|| spec.dir.display().to_string(), |p| p.display().to_string());
+            return Err(Error::invalid(
+                format!(
+                    "{}: the run there was made with another plan (differing keys: {}); its results would be reused as if they were this experiment's",
+                    spec.dir.display(),
+                    keys.join(", ")
+                ),
+                format!("give another --out, or remove {root} to run the experiment afresh"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Runs every spec on `jobs` worker threads. Each run is independent and seeded by its plan,
 /// so the results do not depend on `jobs` or on the order runs finish in.
 pub fn run_all(
@@ -144,6 +222,7 @@ pub fn run_all(
     stop: &AtomicBool,
     on_done: &(dyn Fn(&RunSpec, &RunStatus) + Sync),
 ) -> Result<Vec<RunStatus>> {
+    check_existing_plans(specs)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .build()
@@ -168,8 +247,52 @@ pub struct SeedResult {
     pub convergence_stability: Option<f64>,
     pub score_std_after: Option<f64>,
     pub final_mean_score: f64,
+    /// Definition 1 on the greedy evaluations (when the run evaluated).
+    #[serde(default)]
+    pub greedy_convergence_episode: Option<usize>,
+    #[serde(default)]
+    pub greedy_convergence_stability: Option<f64>,
+    #[serde(default)]
+    pub final_greedy_mean_score: Option<f64>,
     pub env_steps: u64,
     pub wall_seconds: f64,
+}
+
+/// Definition 1 across the seeds of a group, on one curve: the training episodes (as the
+/// paper measures) or the greedy evaluations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Definition1 {
+    pub runs: usize,
+    pub converged: usize,
+    pub fraction_converged: f64,
+    /// Runs that never converged count as E + 1.
+    pub convergence_episode: Option<Estimate>,
+    /// Over the converged runs only (survivor-biased when the groups converge unequally
+    /// often: read it with `converged`).
+    pub convergence_stability: Option<Estimate>,
+    pub final_mean_score: Option<Estimate>,
+}
+
+impl Definition1 {
+    /// From each run's convergence episode, stability and final score.
+    fn from_runs(episodes: &[Option<usize>], stability: &[Option<f64>], finals: &[f64], budget: usize) -> Self {
+        let never = (budget + 1) as f64;
+        let eps: Vec<f64> = episodes.iter().map(|e| e.map_or(never, |e| e as f64)).collect();
+        let stab: Vec<f64> = stability.iter().flatten().copied().collect();
+        let some = |v: &[f64]| (!v.is_empty()).then(|| metrics::estimate(v));
+        Definition1 {
+            runs: episodes.len(),
+            converged: stab.len(),
+            fraction_converged: if episodes.is_empty() {
+                0.0
+            } else {
+                stab.len() as f64 / episodes.len() as f64
+            },
+            convergence_episode: some(&eps),
+            convergence_stability: some(&stab),
+            final_mean_score: some(finals),
+        }
+    }
 }
 
 /// Across seeds, for one algorithm or parameter value.
@@ -178,29 +301,80 @@ pub struct GroupResult {
     pub group: String,
     pub label: String,
     pub runs: usize,
-    pub converged: usize,
-    pub fraction_converged: f64,
     /// Runs that failed, with their errors.
     pub failed: Vec<String>,
-    /// Runs that never converged count as E + 1.
-    pub convergence_episode: Option<Estimate>,
-    /// Over the converged runs only.
-    pub convergence_stability: Option<Estimate>,
+    /// Definition 1 on the training episodes, as the paper measures.
+    pub training: Definition1,
+    /// Definition 1 on the greedy evaluations, when the runs evaluated.
+    pub greedy: Option<Definition1>,
+    /// The std of the raw training scores after convergence, over the converged runs.
     pub score_std_after: Option<Estimate>,
-    pub final_mean_score: Option<Estimate>,
     pub per_seed: Vec<SeedResult>,
+}
+
+/// One group against another on one curve: the tests behind the paper's two claims.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PairTest {
+    /// Mann-Whitney U of the first group's convergence episodes (never converged: E + 1)
+    /// against the second's, and its two-sided p.
+    pub convergence_u: f64,
+    pub convergence_p: f64,
+    /// By how many percent the first group's mean stability std is lower (when both groups
+    /// have a converged run), and its bootstrap 95% interval (when both have at least
+    /// [`metrics::MIN_INTERVAL_N`]).
+    pub stability_lower_pct: Option<f64>,
+    pub stability_lower_ci: Option<[f64; 2]>,
+}
+
+impl PairTest {
+    pub fn between(a: &[SeedResult], b: &[SeedResult], greedy: bool, budget: usize) -> PairTest {
+        let never = (budget + 1) as f64;
+        let episodes = |g: &[SeedResult]| -> Vec<f64> {
+            g.iter()
+                .map(|s| {
+                    let e = if greedy {
+                        s.greedy_convergence_episode
+                    } else {
+                        s.convergence_episode
+                    };
+                    e.map_or(never, |e| e as f64)
+                })
+                .collect()
+        };
+        let stability = |g: &[SeedResult]| -> Vec<f64> {
+            g.iter()
+                .filter_map(|s| {
+                    if greedy {
+                        s.greedy_convergence_stability
+                    } else {
+                        s.convergence_stability
+                    }
+                })
+                .collect()
+        };
+        let (u, p) = metrics::mann_whitney_u(&episodes(a), &episodes(b));
+        let (sa, sb) = (stability(a), stability(b));
+        let (point, ci) = if sa.is_empty() || sb.is_empty() {
+            (None, None)
+        } else {
+            let (point, ci) = metrics::percent_lower(&sa, &sb);
+            (Some(point), ci.map(|(lo, hi)| [lo, hi]))
+        };
+        PairTest {
+            convergence_u: u,
+            convergence_p: p,
+            stability_lower_pct: point,
+            stability_lower_ci: ci,
+        }
+    }
 }
 
 /// IPD3QN against one baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Versus {
     pub baseline: String,
-    /// By how many percent IPD3QN's convergence stability (std) is lower, with a bootstrap
-    /// 95% interval: the paper's headline figure.
-    pub stability_lower_pct: Option<[f64; 3]>,
-    /// Mann-Whitney U of IPD3QN's convergence episodes against the baseline's, two-sided p.
-    pub convergence_u: f64,
-    pub convergence_p: f64,
+    pub training: PairTest,
+    pub greedy: Option<PairTest>,
 }
 
 /// `comparison.json`.
@@ -212,21 +386,29 @@ pub struct Comparison {
     pub versus: Vec<Versus>,
 }
 
-/// The mean score per episode across seeds, smoothed, with a 95% band.
+/// The mean score across seeds, smoothed, at training episodes `x`, with a 95% band (empty
+/// when fewer than [`metrics::MIN_INTERVAL_N`] seeds make it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
     pub group: String,
     pub label: String,
+    pub x: Vec<f64>,
     pub mean: Vec<f64>,
     pub low: Vec<f64>,
     pub high: Vec<f64>,
 }
 
-/// A complete run's seed, its score series and its summary.
-type SeedSeries = (u64, Vec<f64>, RunSummary);
+/// A complete run: its seed, summary, training scores and greedy evaluations
+/// `(episode, mean score)`.
+struct SeedSeries {
+    seed: u64,
+    summary: RunSummary,
+    scores: Vec<f64>,
+    evals: Vec<(usize, f64)>,
+}
 
-/// The seeds' score series of a group (complete runs only), read from their `episodes.csv`,
-/// and the errors of the runs that failed.
+/// The complete runs of a group, read from their CSV files, and the errors of the runs that
+/// failed.
 fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<SeedSeries>, Vec<String>)> {
     let mut series = Vec::new();
     let mut failed = Vec::new();
@@ -243,80 +425,101 @@ fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<See
             .iter()
             .map(|e| e.score)
             .collect();
-        series.push((seed, scores, summary));
+        let evals_path = run.join("evals.csv");
+        let evals = if evals_path.is_file() {
+            output::read_evals_csv(&evals_path)?
+                .iter()
+                .map(|e| (e.episode, e.eval_mean_score))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        series.push(SeedSeries {
+            seed,
+            summary,
+            scores,
+            evals,
+        });
     }
     Ok((series, failed))
 }
 
-/// The paper's Definition 1 across seeds, from the runs on disk.
+/// The paper's Definition 1 across seeds, from the runs on disk, on the training episodes
+/// and on the greedy evaluations.
 pub fn analyze(dir: &Path) -> Result<Comparison> {
     let manifest = Manifest::load(dir)?;
     let criterion = manifest.convergence;
+    let budget = manifest.episodes;
     let mut groups = Vec::new();
-    let mut episodes_by_group = Vec::new();
-    let mut stability_by_group = Vec::new();
     for (group, label) in manifest.groups.iter().zip(&manifest.labels) {
         let (series, failed) = group_series(dir, &manifest, group)?;
         let per_seed: Vec<SeedResult> = series
             .iter()
-            .map(|(seed, scores, summary)| {
-                let r = metrics::convergence(scores, &criterion);
-                let tail = &scores[scores.len().saturating_sub(criterion.window)..];
+            .map(|s| {
+                let r = metrics::convergence(&s.scores, &criterion);
+                let tail = &s.scores[s.scores.len().saturating_sub(criterion.window)..];
+                let g = (!s.evals.is_empty())
+                    .then(|| metrics::greedy_convergence(&s.evals, &criterion, manifest.eval_every));
                 SeedResult {
-                    seed: *seed,
+                    seed: s.seed,
                     convergence_episode: r.convergence_episode,
                     convergence_stability: r.convergence_stability,
                     score_std_after: r.score_std_after,
                     final_mean_score: metrics::mean(tail),
-                    env_steps: summary.env_steps,
-                    wall_seconds: summary.wall_seconds,
+                    greedy_convergence_episode: g.and_then(|g| g.convergence_episode),
+                    greedy_convergence_stability: g.and_then(|g| g.convergence_stability),
+                    final_greedy_mean_score: g.and_then(|g| g.final_mean_score),
+                    env_steps: s.summary.env_steps,
+                    wall_seconds: s.summary.wall_seconds,
                 }
             })
             .collect();
-        let never = (manifest.episodes + 1) as f64;
-        let episodes: Vec<f64> = per_seed
-            .iter()
-            .map(|s| s.convergence_episode.map_or(never, |e| e as f64))
-            .collect();
-        let stability: Vec<f64> = per_seed.iter().filter_map(|s| s.convergence_stability).collect();
+        let training = Definition1::from_runs(
+            &per_seed.iter().map(|s| s.convergence_episode).collect::<Vec<_>>(),
+            &per_seed.iter().map(|s| s.convergence_stability).collect::<Vec<_>>(),
+            &per_seed.iter().map(|s| s.final_mean_score).collect::<Vec<_>>(),
+            budget,
+        );
+        let evaluated = !per_seed.is_empty() && series.iter().all(|s| !s.evals.is_empty());
+        let greedy = evaluated.then(|| {
+            Definition1::from_runs(
+                &per_seed
+                    .iter()
+                    .map(|s| s.greedy_convergence_episode)
+                    .collect::<Vec<_>>(),
+                &per_seed
+                    .iter()
+                    .map(|s| s.greedy_convergence_stability)
+                    .collect::<Vec<_>>(),
+                &per_seed
+                    .iter()
+                    .filter_map(|s| s.final_greedy_mean_score)
+                    .collect::<Vec<_>>(),
+                budget,
+            )
+        });
         let std_after: Vec<f64> = per_seed.iter().filter_map(|s| s.score_std_after).collect();
-        let finals: Vec<f64> = per_seed.iter().map(|s| s.final_mean_score).collect();
-        let some = |v: &[f64]| (!v.is_empty()).then(|| metrics::estimate(v));
         groups.push(GroupResult {
             group: group.clone(),
             label: label.clone(),
             runs: per_seed.len(),
-            converged: stability.len(),
-            fraction_converged: if per_seed.is_empty() {
-                0.0
-            } else {
-                stability.len() as f64 / per_seed.len() as f64
-            },
             failed,
-            convergence_episode: some(&episodes),
-            convergence_stability: some(&stability),
-            score_std_after: some(&std_after),
-            final_mean_score: some(&finals),
+            training,
+            greedy,
+            score_std_after: (!std_after.is_empty()).then(|| metrics::estimate(&std_after)),
             per_seed,
         });
-        episodes_by_group.push(episodes);
-        stability_by_group.push(stability);
     }
     let mut versus = Vec::new();
     let reference = manifest.groups.iter().position(|g| g == "ipd3qn");
     if let (true, Some(r)) = (manifest.kind == "compare", reference) {
         for k in (0..groups.len()).filter(|&k| k != r) {
-            let (u, p) = metrics::mann_whitney_u(&episodes_by_group[r], &episodes_by_group[k]);
-            let (a, b) = (&stability_by_group[r], &stability_by_group[k]);
-            let lower = (!a.is_empty() && !b.is_empty()).then(|| {
-                let (point, lo, hi) = metrics::percent_lower(a, b);
-                [point, lo, hi]
-            });
+            let (a, b) = (&groups[r], &groups[k]);
             versus.push(Versus {
-                baseline: groups[k].group.clone(),
-                stability_lower_pct: lower,
-                convergence_u: u,
-                convergence_p: p,
+                baseline: b.group.clone(),
+                training: PairTest::between(&a.per_seed, &b.per_seed, false, budget),
+                greedy: (a.greedy.is_some() && b.greedy.is_some())
+                    .then(|| PairTest::between(&a.per_seed, &b.per_seed, true, budget)),
             });
         }
     }
@@ -327,46 +530,64 @@ pub fn analyze(dir: &Path) -> Result<Comparison> {
     })
 }
 
-/// Learning curves: per seed a trailing mean over `smooth` episodes, then across seeds the
-/// mean and a 95% band (mean +- 1.96 standard errors).
-pub fn curves(dir: &Path, smooth: usize) -> Result<Vec<Curve>> {
+/// Per seed a trailing mean over `smooth` points, then across seeds the mean and a 95% band
+/// (mean +- 1.96 standard errors; none over fewer than [`metrics::MIN_INTERVAL_N`] seeds).
+fn across_seeds(series: &[Vec<f64>], smooth: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let len = series.iter().map(Vec::len).min().unwrap_or(0);
+    let smoothed: Vec<Vec<f64>> = series
+        .iter()
+        .map(|s| {
+            (0..len)
+                .map(|e| {
+                    let from = (e + 1).saturating_sub(smooth.max(1));
+                    metrics::mean(&s[from..=e])
+                })
+                .collect()
+        })
+        .collect();
+    let n = smoothed.len() as f64;
+    let band = smoothed.len() >= metrics::MIN_INTERVAL_N;
+    let (mut mean, mut low, mut high) = (Vec::new(), Vec::new(), Vec::new());
+    for e in 0..len {
+        let column: Vec<f64> = smoothed.iter().map(|s| s[e]).collect();
+        let m = metrics::mean(&column);
+        mean.push(m);
+        if band {
+            let sd = (column.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            let half = 1.96 * sd / n.sqrt();
+            low.push(m - half);
+            high.push(m + half);
+        }
+    }
+    (mean, low, high)
+}
+
+/// Learning curves on the training episodes (`greedy` false, smoothed over `smooth`
+/// episodes) or on the greedy evaluations (smoothed over as many evaluations as span about
+/// `smooth` episodes).
+pub fn curves(dir: &Path, smooth: usize, greedy: bool) -> Result<Vec<Curve>> {
     let manifest = Manifest::load(dir)?;
     let mut out = Vec::new();
     for (group, label) in manifest.groups.iter().zip(&manifest.labels) {
         let (series, _) = group_series(dir, &manifest, group)?;
-        if series.is_empty() {
+        if series.is_empty() || (greedy && series.iter().any(|s| s.evals.is_empty())) {
             continue;
         }
-        let len = series.iter().map(|s| s.1.len()).min().unwrap_or(0);
-        let smoothed: Vec<Vec<f64>> = series
-            .iter()
-            .map(|(_, s, _)| {
-                (0..len)
-                    .map(|e| {
-                        let from = (e + 1).saturating_sub(smooth.max(1));
-                        metrics::mean(&s[from..=e])
-                    })
-                    .collect()
-            })
-            .collect();
-        let n = smoothed.len() as f64;
-        let (mut mean, mut low, mut high) = (Vec::new(), Vec::new(), Vec::new());
-        for e in 0..len {
-            let column: Vec<f64> = smoothed.iter().map(|s| s[e]).collect();
-            let m = metrics::mean(&column);
-            let sd = if n > 1.0 {
-                (column.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-            } else {
-                0.0
-            };
-            let half = 1.96 * sd / n.sqrt();
-            mean.push(m);
-            low.push(m - half);
-            high.push(m + half);
-        }
+        let (values, x, smooth): (Vec<Vec<f64>>, Vec<f64>, usize) = if greedy {
+            let values = series.iter().map(|s| s.evals.iter().map(|e| e.1).collect()).collect();
+            let shortest = series.iter().min_by_key(|s| s.evals.len()).expect("not empty");
+            let x = shortest.evals.iter().map(|e| e.0 as f64).collect();
+            (values, x, metrics::greedy_window(smooth, manifest.eval_every))
+        } else {
+            let values: Vec<Vec<f64>> = series.iter().map(|s| s.scores.clone()).collect();
+            let len = values.iter().map(Vec::len).min().unwrap_or(0);
+            (values, (1..=len).map(|e| e as f64).collect(), smooth)
+        };
+        let (mean, low, high) = across_seeds(&values, smooth);
         out.push(Curve {
             group: group.clone(),
             label: label.clone(),
+            x,
             mean,
             low,
             high,
@@ -375,9 +596,16 @@ pub fn curves(dir: &Path, smooth: usize) -> Result<Vec<Curve>> {
     Ok(out)
 }
 
+/// `mean [low, high]`, or `mean [n/a (k < 5)]` without an interval.
 fn fmt_estimate(e: &Option<Estimate>, digits: usize) -> String {
     match e {
-        Some(e) => format!("{:.d$} [{:.d$}, {:.d$}]", e.mean, e.ci_low, e.ci_high, d = digits),
+        Some(Estimate {
+            mean,
+            ci_low: Some(lo),
+            ci_high: Some(hi),
+            ..
+        }) => format!("{mean:.digits$} [{lo:.digits$}, {hi:.digits$}]"),
+        Some(e) => format!("{:.digits$} [n/a (k < {})]", e.mean, metrics::MIN_INTERVAL_N),
         None => "n/a".into(),
     }
 }
@@ -386,61 +614,142 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("n/a".into(), |v| format!("{v:.digits$}"))
 }
 
+/// `p [lo, hi]` percent, or the point with `n/a (k < 5)`, or `n/a` when a group never
+/// converged.
+pub fn fmt_lower(t: &PairTest) -> String {
+    match (t.stability_lower_pct, t.stability_lower_ci) {
+        (Some(p), Some([lo, hi])) => format!("{p:.1} [{lo:.1}, {hi:.1}]"),
+        (Some(p), None) => format!("{p:.1} [n/a (k < {})]", metrics::MIN_INTERVAL_N),
+        _ => "n/a (a group never converged)".into(),
+    }
+}
+
 impl Comparison {
+    /// The number of evaluations in the greedy window and the episodes between them.
+    pub fn greedy_window(&self) -> Option<(usize, usize)> {
+        let every = self.manifest.eval_every;
+        (every > 0 && self.groups.iter().any(|g| g.greedy.is_some()))
+            .then(|| (metrics::greedy_window(self.manifest.convergence.window, every), every))
+    }
+
     /// `comparison.csv`: one row per group.
     pub fn to_csv(&self) -> String {
         let mut w = csv::Writer::from_writer(Vec::new());
-        let header = [
-            "env",
-            "group",
-            "label",
-            "runs",
-            "converged",
-            "fraction_converged",
-            "failed",
-            "convergence_episode_mean",
-            "convergence_episode_ci_low",
-            "convergence_episode_ci_high",
-            "convergence_episode_median",
-            "convergence_episode_iqm",
-            "convergence_stability_mean",
-            "convergence_stability_ci_low",
-            "convergence_stability_ci_high",
-            "convergence_stability_median",
-            "score_std_after_mean",
-            "final_mean_score_mean",
+        let mut header = vec![
+            "env".to_string(),
+            "group".into(),
+            "label".into(),
+            "runs".into(),
+            "failed".into(),
         ];
-        w.write_record(header).expect("in memory");
+        for prefix in ["", "greedy_"] {
+            for column in [
+                "converged",
+                "fraction_converged",
+                "convergence_episode_mean",
+                "convergence_episode_ci_low",
+                "convergence_episode_ci_high",
+                "convergence_episode_median",
+                "convergence_episode_iqm",
+                "convergence_stability_mean",
+                "convergence_stability_ci_low",
+                "convergence_stability_ci_high",
+                "convergence_stability_median",
+                "final_mean_score_mean",
+            ] {
+                header.push(format!("{prefix}{column}"));
+            }
+        }
+        header.push("score_std_after_mean".into());
+        w.write_record(&header).expect("in memory");
         let cell = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
         for g in &self.groups {
-            let ce = g.convergence_episode.as_ref();
-            let cs = g.convergence_stability.as_ref();
-            let row = vec![
+            let mut row = vec![
                 self.manifest.env.clone(),
                 g.group.clone(),
                 g.label.clone(),
                 g.runs.to_string(),
-                g.converged.to_string(),
-                g.fraction_converged.to_string(),
                 g.failed.len().to_string(),
-                cell(ce.map(|e| e.mean)),
-                cell(ce.map(|e| e.ci_low)),
-                cell(ce.map(|e| e.ci_high)),
-                cell(ce.map(|e| e.median)),
-                cell(ce.map(|e| e.iqm)),
-                cell(cs.map(|e| e.mean)),
-                cell(cs.map(|e| e.ci_low)),
-                cell(cs.map(|e| e.ci_high)),
-                cell(cs.map(|e| e.median)),
-                cell(g.score_std_after.as_ref().map(|e| e.mean)),
-                cell(g.final_mean_score.as_ref().map(|e| e.mean)),
             ];
+            for d in [Some(&g.training), g.greedy.as_ref()] {
+                let ce = d.and_then(|d| d.convergence_episode.as_ref());
+                let cs = d.and_then(|d| d.convergence_stability.as_ref());
+                row.extend([
+                    d.map(|d| d.converged.to_string()).unwrap_or_default(),
+                    cell(d.map(|d| d.fraction_converged)),
+                    cell(ce.map(|e| e.mean)),
+                    cell(ce.and_then(|e| e.ci_low)),
+                    cell(ce.and_then(|e| e.ci_high)),
+                    cell(ce.map(|e| e.median)),
+                    cell(ce.map(|e| e.iqm)),
+                    cell(cs.map(|e| e.mean)),
+                    cell(cs.and_then(|e| e.ci_low)),
+                    cell(cs.and_then(|e| e.ci_high)),
+                    cell(cs.map(|e| e.median)),
+                    cell(d.and_then(|d| d.final_mean_score.as_ref()).map(|e| e.mean)),
+                ]);
+            }
+            row.push(cell(g.score_std_after.as_ref().map(|e| e.mean)));
             w.write_record(&row).expect("in memory");
         }
         String::from_utf8(w.into_inner().expect("in memory")).expect("utf-8")
     }
 
-    /// `comparison.md`: the paper's tables of convergence speed and stability.
+    fn definition1_table(&self, s: &mut String, greedy: bool) {
+        s.push_str("| | converged | convergence episode: mean [95% CI] | median | IQM | convergence stability (std), over the converged runs: mean [95% CI] | median | final mean score |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|\n");
+        for g in &self.groups {
+            let Some(d) = (if greedy { g.greedy.as_ref() } else { Some(&g.training) }) else {
+                continue;
+            };
+            let failed = if g.failed.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} failed)", g.failed.len())
+            };
+            s.push_str(&format!(
+                "| {} | {}/{}{failed} | {} | {} | {} | {} (k = {} of {}) | {} | {} |\n",
+                g.label,
+                d.converged,
+                d.runs,
+                fmt_estimate(&d.convergence_episode, 1),
+                fmt_opt(d.convergence_episode.map(|e| e.median), 1),
+                fmt_opt(d.convergence_episode.map(|e| e.iqm), 1),
+                fmt_estimate(&d.convergence_stability, 3),
+                d.converged,
+                d.runs,
+                fmt_opt(d.convergence_stability.map(|e| e.median), 3),
+                fmt_estimate(&d.final_mean_score, 2),
+            ));
+        }
+    }
+
+    fn versus_table(&self, s: &mut String, greedy: bool) {
+        s.push_str("\n| IPD3QN against | stability std lower by (%) [95% CI] | converged (IPD3QN, baseline) | convergence episodes: Mann-Whitney U | p (two-sided) |\n|---|---|---|---|---|\n");
+        let ipd3qn = self.groups.iter().find(|g| g.group == "ipd3qn");
+        for v in &self.versus {
+            let Some(t) = (if greedy { v.greedy.as_ref() } else { Some(&v.training) }) else {
+                continue;
+            };
+            let baseline = self.groups.iter().find(|g| g.group == v.baseline);
+            let converged = |g: Option<&GroupResult>| {
+                g.and_then(|g| if greedy { g.greedy.as_ref() } else { Some(&g.training) })
+                    .map_or("?".into(), |d| format!("{}/{}", d.converged, d.runs))
+            };
+            s.push_str(&format!(
+                "| {} | {} | {}, {} | {:.1} | {:.4} |\n",
+                baseline.map_or(v.baseline.as_str(), |g| g.label.as_str()),
+                fmt_lower(t),
+                converged(ipd3qn),
+                converged(baseline),
+                t.convergence_u,
+                t.convergence_p
+            ));
+        }
+    }
+
+    /// `comparison.md`: the paper's tables of convergence speed and stability, on the
+    /// training episodes and on the greedy policy.
     pub fn to_markdown(&self) -> String {
         let m = &self.manifest;
         let c = &m.convergence;
@@ -450,51 +759,29 @@ impl Comparison {
         };
         let mut s = String::new();
         s.push_str(&format!(
-            "Environment `{}`: {} episodes per run, seeds {}; converged when the mean score of the last N = {} episodes is {dir} M = {}. Runs that never converge count as E + 1 = {} in the convergence-episode statistics. Intervals are bootstrap 95% intervals over seeds.\n\n",
+            "Environment `{}`: {} episodes per run, seeds {}; converged when the mean score of the last N = {} episodes is {dir} M = {}. Runs that never converge count as E + 1 = {} in the convergence-episode statistics. Intervals are bootstrap 95% intervals over seeds, computed only over {} or more values.\n\n",
             m.env,
             m.episodes,
             m.seeds.len(),
             c.window,
             c.threshold,
-            m.episodes + 1
+            m.episodes + 1,
+            metrics::MIN_INTERVAL_N,
         ));
-        s.push_str("| | converged | convergence episode: mean [95% CI] | median | IQM | convergence stability (std): mean [95% CI] | median | std of scores after | final mean score |\n");
-        s.push_str("|---|---|---|---|---|---|---|---|---|\n");
-        for g in &self.groups {
-            let failed = if g.failed.is_empty() {
-                String::new()
-            } else {
-                format!(" ({} failed)", g.failed.len())
-            };
-            s.push_str(&format!(
-                "| {} | {}/{}{failed} | {} | {} | {} | {} | {} | {} | {} |\n",
-                g.label,
-                g.converged,
-                g.runs,
-                fmt_estimate(&g.convergence_episode, 1),
-                fmt_opt(g.convergence_episode.map(|e| e.median), 1),
-                fmt_opt(g.convergence_episode.map(|e| e.iqm), 1),
-                fmt_estimate(&g.convergence_stability, 3),
-                fmt_opt(g.convergence_stability.map(|e| e.median), 3),
-                fmt_estimate(&g.score_std_after, 2),
-                fmt_estimate(&g.final_mean_score, 2),
-            ));
-        }
+        s.push_str("As the paper measures (training episodes, with each algorithm's exploration):\n\n");
+        self.definition1_table(&mut s, false);
         if !self.versus.is_empty() {
-            s.push_str("\n| IPD3QN against | stability std lower by (%) [95% CI] | convergence episodes: Mann-Whitney U | p (two-sided) |\n|---|---|---|---|\n");
-            for v in &self.versus {
-                let label = self
-                    .groups
-                    .iter()
-                    .find(|g| g.group == v.baseline)
-                    .map_or(v.baseline.as_str(), |g| g.label.as_str());
-                let lower = v
-                    .stability_lower_pct
-                    .map_or("n/a".into(), |[p, lo, hi]| format!("{p:.1} [{lo:.1}, {hi:.1}]"));
-                s.push_str(&format!(
-                    "| {label} | {lower} | {:.1} | {:.4} |\n",
-                    v.convergence_u, v.convergence_p
-                ));
+            self.versus_table(&mut s, false);
+        }
+        if let Some((w, every)) = self.greedy_window() {
+            s.push_str(&format!(
+                "\nGreedy policy (on a separate env instance every {every} training episodes; converged when the mean of the last {w} evaluations, spanning {} episodes, is {dir} M = {}; the convergence episode is the training episode of the window's last evaluation):\n\n",
+                w * every,
+                c.threshold
+            ));
+            self.definition1_table(&mut s, true);
+            if self.versus.iter().any(|v| v.greedy.is_some()) {
+                self.versus_table(&mut s, true);
             }
         }
         s

@@ -60,5 +60,6 @@ pub mod path_planning;
 pub mod replay;
 pub mod schedule;
 pub mod train;
+pub mod verdict;
 
 pub use error::{Error, ParseError, Result};

@@ -85,9 +85,71 @@ pub fn convergence(scores: &[f64], criterion: &Convergence) -> ConvergenceReport
     }
 }
 
+/// The window of greedy evaluations (one every `eval_every` training episodes) that spans
+/// about as many training episodes as Definition 1's N: `round(N / eval_every)`, at least 1.
+pub fn greedy_window(window: usize, eval_every: usize) -> usize {
+    if eval_every == 0 {
+        return window;
+    }
+    ((window as f64 / eval_every as f64).round() as usize).max(1)
+}
+
+/// Definition 1 on the greedy policy: the rolling mean over [`greedy_window`] evaluations
+/// must meet the same M.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GreedyReport {
+    /// Evaluations in the window, and the training episodes between evaluations.
+    pub window_evals: usize,
+    pub eval_every: usize,
+    /// The training episode after which the window's mean first met M.
+    pub convergence_episode: Option<usize>,
+    /// Population std of the rolling mean of the evaluations from there to the end.
+    pub convergence_stability: Option<f64>,
+    /// Mean of the last window's evaluation scores.
+    pub final_mean_score: Option<f64>,
+}
+
+/// `evals` are `(training episode, mean greedy score)`, in order.
+pub fn greedy_convergence(evals: &[(usize, f64)], criterion: &Convergence, eval_every: usize) -> GreedyReport {
+    let window = greedy_window(criterion.window, eval_every);
+    let scores: Vec<f64> = evals.iter().map(|e| e.1).collect();
+    let c = Convergence { window, ..*criterion };
+    let r = convergence(&scores, &c);
+    let tail = &scores[scores.len().saturating_sub(window)..];
+    GreedyReport {
+        window_evals: window,
+        eval_every,
+        convergence_episode: r.convergence_episode.map(|k| evals[k - 1].0),
+        convergence_stability: r.convergence_stability,
+        final_mean_score: (!tail.is_empty()).then(|| mean(tail)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn greedy_convergence_reads_evaluations_in_training_episodes() {
+        assert_eq!(greedy_window(50, 5), 10);
+        assert_eq!(greedy_window(45, 20), 2);
+        assert_eq!(greedy_window(100, 20), 5);
+        assert_eq!(greedy_window(3, 20), 1);
+        let c = Convergence {
+            window: 10,
+            threshold: 70.0,
+            direction: Direction::AtLeast,
+        };
+        // Evaluations every 5 episodes, a window of 2: 0, 100, 100, 0 -> means 50, 100, 50.
+        let evals = [(5, 0.0), (10, 100.0), (15, 100.0), (20, 0.0)];
+        let r = greedy_convergence(&evals, &c, 5);
+        assert_eq!(r.window_evals, 2);
+        assert_eq!(r.convergence_episode, Some(15));
+        assert_eq!(r.convergence_stability, Some(25.0));
+        assert_eq!(r.final_mean_score, Some(50.0));
+        let never = greedy_convergence(&[(5, 0.0), (10, 60.0)], &c, 5);
+        assert_eq!((never.convergence_episode, never.convergence_stability), (None, None));
+    }
 
     const AT_LEAST: Convergence = Convergence {
         window: 3,
@@ -136,13 +198,18 @@ mod tests {
     }
 }
 
-/// A location estimate across seeds with its bootstrap 95% confidence interval.
+/// The fewest values a bootstrap interval is computed over: a resample of 1-4 values is not
+/// an interval worth printing (over one value it is that value, twice).
+pub const MIN_INTERVAL_N: usize = 5;
+
+/// A location estimate across seeds with its bootstrap 95% confidence interval (`None` over
+/// fewer than [`MIN_INTERVAL_N`] values).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
     pub n: usize,
     pub mean: f64,
-    pub ci_low: f64,
-    pub ci_high: f64,
+    pub ci_low: Option<f64>,
+    pub ci_high: Option<f64>,
     pub median: f64,
     /// Interquartile mean: the mean of the middle 50% (Agarwal et al., 2021), robust to a
     /// few outlying seeds and less noisy than the median.
@@ -211,24 +278,25 @@ pub fn bootstrap_ci(values: &[f64], resamples: usize, statistic: impl Fn(&[f64])
 }
 
 pub fn estimate(values: &[f64]) -> Estimate {
-    let (ci_low, ci_high) = bootstrap_ci(values, 2000, mean);
+    let ci = (values.len() >= MIN_INTERVAL_N).then(|| bootstrap_ci(values, 2000, mean));
     Estimate {
         n: values.len(),
         mean: mean(values),
-        ci_low,
-        ci_high,
+        ci_low: ci.map(|c| c.0),
+        ci_high: ci.map(|c| c.1),
         median: median(values),
         iqm: iqm(values),
     }
 }
 
 /// `100 * (1 - mean(a) / mean(b))`: by how many percent `a`'s mean is lower than `b`'s, with a
-/// bootstrap 95% interval resampling each group independently.
-pub fn percent_lower(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+/// bootstrap 95% interval resampling each group independently (`None` when either group has
+/// fewer than [`MIN_INTERVAL_N`] values).
+pub fn percent_lower(a: &[f64], b: &[f64]) -> (f64, Option<(f64, f64)>) {
     use rand::{Rng, SeedableRng};
     let point = 100.0 * (1.0 - mean(a) / mean(b));
-    if a.is_empty() || b.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
+    if a.len() < MIN_INTERVAL_N || b.len() < MIN_INTERVAL_N {
+        return (point, None);
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5ab1e);
     let resamples = 2000;
@@ -241,7 +309,7 @@ pub fn percent_lower(a: &[f64], b: &[f64]) -> (f64, f64, f64) {
         .collect();
     stats.sort_by(f64::total_cmp);
     let at = |q: f64| stats[(q * (resamples - 1) as f64).round() as usize];
-    (point, at(0.025), at(0.975))
+    (point, Some((at(0.025), at(0.975))))
 }
 
 /// The Mann-Whitney U test of `a` against `b`: `(U_a, two-sided p)`, by the normal
@@ -317,12 +385,16 @@ mod across_seed_tests {
         assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
         // IQM of 1..=8: the middle four, 3..=6.
         assert_eq!(iqm(&[8.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]), 4.5);
-        // One seed: everything is that seed.
+        // One seed: everything is that seed, and there is no interval.
         let e = estimate(&[7.0]);
         assert_eq!(
             (e.mean, e.median, e.iqm, e.ci_low, e.ci_high),
-            (7.0, 7.0, 7.0, 7.0, 7.0)
+            (7.0, 7.0, 7.0, None, None)
         );
+        // Four values: still no interval; five: one.
+        assert_eq!(estimate(&[1.0, 2.0, 3.0, 4.0]).ci_low, None);
+        let e = estimate(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert!(e.ci_low.unwrap() < 3.0 && 3.0 < e.ci_high.unwrap());
     }
 
     #[test]
@@ -351,7 +423,8 @@ mod across_seed_tests {
 
     #[test]
     fn percent_lower_is_relative_to_the_baseline() {
-        let (p, lo, hi) = percent_lower(&[1.0, 1.0], &[4.0, 4.0]);
-        assert_eq!((p, lo, hi), (75.0, 75.0, 75.0));
+        assert_eq!(percent_lower(&[1.0; 5], &[4.0; 5]), (75.0, Some((75.0, 75.0))));
+        // One value against three: a point, no interval.
+        assert_eq!(percent_lower(&[1.0], &[4.0, 4.0, 4.0]), (75.0, None));
     }
 }

@@ -129,21 +129,18 @@ pub fn evals_csv(key: &RunKey<'_>, records: &[EvalRecord]) -> Result<Vec<u8>> {
 
 /// Reads back an `episodes.csv` (for `plot` and resumed experiments).
 pub fn read_episodes_csv(path: &Path) -> Result<Vec<EpisodeRecord>> {
-    let mut r = csv::Reader::from_path(path).map_err(|e| {
-        Error::invalid(
-            format!("{}: {e}", path.display()),
-            "is it an episodes.csv written by ipd3qn?",
-        )
-    })?;
-    r.deserialize::<EpisodeRecord>()
-        .map(|row| {
-            row.map_err(|e| {
-                Error::invalid(
-                    format!("{}: {e}", path.display()),
-                    "is it an episodes.csv written by ipd3qn?",
-                )
-            })
-        })
+    read_csv(path, "is it an episodes.csv written by ipd3qn?")
+}
+
+/// Reads back an `evals.csv`.
+pub fn read_evals_csv(path: &Path) -> Result<Vec<EvalRecord>> {
+    read_csv(path, "is it an evals.csv written by ipd3qn?")
+}
+
+fn read_csv<T: serde::de::DeserializeOwned>(path: &Path, help: &str) -> Result<Vec<T>> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| Error::invalid(format!("{}: {e}", path.display()), help))?;
+    r.deserialize::<T>()
+        .map(|row| row.map_err(|e| Error::invalid(format!("{}: {e}", path.display()), help)))
         .collect()
 }
 

@@ -67,6 +67,9 @@ pub struct RunSummary {
     pub final_mean_score: f64,
     /// Best rolling mean over `convergence_window` episodes.
     pub best_mean_score: Option<f64>,
+    /// Definition 1 on the greedy evaluations, when the run evaluated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub greedy: Option<crate::metrics::GreedyReport>,
 }
 
 /// Everything a run needs to continue exactly where it stopped, at an episode boundary:
@@ -351,6 +354,10 @@ impl Trainer {
                 tail.iter().sum::<f64>() / tail.len() as f64
             },
             best_mean_score: best,
+            greedy: (!self.evals.is_empty()).then(|| {
+                let evals: Vec<(usize, f64)> = self.evals.iter().map(|e| (e.episode, e.eval_mean_score)).collect();
+                crate::metrics::greedy_convergence(&evals, &criterion, self.plan.train.eval_every)
+            }),
         }
     }
 }

@@ -69,6 +69,7 @@ pub fn compare_specs(
         .collect();
     let manifest = manifest("compare", &groups, &specs, &seeds, None)?;
     // Check the chart before any run starts.
+    super::warn_chart(&specs[0].plan.env);
     ipd3qn::env::make(&specs[0].plan.env)?;
     manifest.save(out)?;
     Ok(specs)

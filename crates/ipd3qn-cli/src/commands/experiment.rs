@@ -172,16 +172,21 @@ pub fn score_label(env: &str) -> &'static str {
 pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> anyhow::Result<experiment::Comparison> {
     let comparison = experiment::analyze(dir)?;
     comparison.write(dir)?;
-    let curves = experiment::curves(dir, smooth)?;
     let m = &comparison.manifest;
-    let what = if m.kind == "sweep" {
-        format!("IPD3QN, {} swept", m.param.as_deref().unwrap_or("?"))
-    } else {
-        "six algorithms".into()
+    let what = match m.kind.as_str() {
+        "sweep" => format!("IPD3QN, {} swept", m.param.as_deref().unwrap_or("?")),
+        "compare" => "the algorithms".into(),
+        _ => m.param.clone().unwrap_or_else(|| "the groups".into()),
     };
+    let band = if m.seeds.len() >= ipd3qn::metrics::MIN_INTERVAL_N {
+        "95% band"
+    } else {
+        "no band (fewer than 5 seeds)"
+    };
+    let curves = experiment::curves(dir, smooth, false)?;
     CurveFigure {
         title: format!(
-            "{}: {what}; mean over {} seeds (smoothed over {smooth}), 95% band",
+            "{}: {what}; training episodes, mean over {} seeds (smoothed over {smooth}), {band}",
             m.env,
             m.seeds.len()
         ),
@@ -190,6 +195,20 @@ pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> anyhow::Result<exp
         threshold: Some(m.convergence.threshold),
     }
     .write(&dir.join("curves"))?;
+    if let Some((_, every)) = comparison.greedy_window() {
+        let curves = experiment::curves(dir, smooth, true)?;
+        CurveFigure {
+            title: format!(
+                "{}: {what}; greedy policy every {every} episodes, mean over {} seeds, {band}",
+                m.env,
+                m.seeds.len()
+            ),
+            y_label: format!("greedy {}", score_label(&m.env)),
+            curves: &curves,
+            threshold: Some(m.convergence.threshold),
+        }
+        .write(&dir.join("curves-greedy"))?;
+    }
     Ok(comparison)
 }
 
@@ -213,6 +232,7 @@ pub fn manifest(
         seeds: seeds.to_vec(),
         episodes: plan.train.episodes,
         convergence: plan.convergence(),
+        eval_every: plan.train.eval_every,
         param,
     })
 }

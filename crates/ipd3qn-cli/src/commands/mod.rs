@@ -14,6 +14,20 @@ pub mod sweep;
 pub mod trace;
 pub mod train;
 
+/// Prints each warning about a chart (text ignored after a Moving AI map or scenario list)
+/// once per process, however many runs read the chart.
+pub fn warn_chart(env: &ipd3qn::env::EnvConfig) {
+    use std::sync::Mutex;
+    static SHOWN: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    for w in env.chart_warnings() {
+        let mut shown = SHOWN.lock().unwrap_or_else(|e| e.into_inner());
+        if !shown.contains(&w) {
+            eprintln!("warning: {w}");
+            shown.push(w);
+        }
+    }
+}
+
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Trace(args) => trace::run(args),

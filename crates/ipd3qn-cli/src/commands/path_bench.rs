@@ -176,6 +176,7 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
                         sets: args.sets.clone(),
                     },
                 )?;
+                super::warn_chart(&plan.env);
                 plan.env.make_maze()?;
                 jobs_list.push((map.clone(), algo, seed, plan));
             }

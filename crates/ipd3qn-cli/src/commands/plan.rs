@@ -92,6 +92,7 @@ pub fn write_path_outputs(
 
 /// The maze of a plan, checked against a model's shape.
 pub fn maze_for(env: &EnvConfig, net: &QNetwork, model: &Path) -> anyhow::Result<TimeLimit<Maze>> {
+    super::warn_chart(env);
     let maze = env.make_maze()?;
     let (dim, actions) = (
         ipd3qn::env::Env::observation_dim(&maze),
@@ -181,6 +182,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             ipd3qn::output::write_plan(&args.out, &plan)?;
             ipd3qn::output::write_run(&args.out, &trainer)?;
             let agent = trainer.agent();
+            super::warn_chart(&plan.env);
             let env = plan.env.make_maze()?;
             (
                 env,

@@ -11,12 +11,14 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides, default_config};
 use ipd3qn::env::EnvName;
-use ipd3qn::experiment::{Comparison, RunSpec};
+use ipd3qn::experiment::{Comparison, Definition1, GroupResult, PairTest, RunSpec, Versus};
+use ipd3qn::metrics::MIN_INTERVAL_N;
 use ipd3qn::output::atomic_write;
+use ipd3qn::verdict::{self, Judged, Verdict};
 use serde::{Deserialize, Serialize};
 
 use super::compare::{PAPER_ORDER, compare_specs};
-use super::experiment::{default_jobs, run_specs, write_tables_and_figures};
+use super::experiment::{default_jobs, manifest, run_specs, seed_specs, write_tables_and_figures};
 use super::sweep::sweep_specs;
 
 #[derive(Debug, Args)]
@@ -53,6 +55,46 @@ fn sweeps(env: &str) -> Vec<(&'static str, Vec<&'static str>)> {
         ("agent.gamma", vec!["0.8", "0.9", "0.95", "0.99"]),
         ("agent.target_update.tau", vec!["0.001", "0.01", "0.05", "0.1"]),
     ]
+}
+
+/// Where the sensitivity of PD3QN and IPD3QN to Eq. 11's (missing) clip is run.
+const CLIP_DIR: &str = "sensitivity/maze-clip";
+
+/// PD3QN and IPD3QN on the maze with the paper's Eq. 11 (no clip, the configs' default) and
+/// with the tutorial's `|delta|` clip at 1.
+fn clip_specs(source: &ConfigSource, seeds: u64, dir: &Path) -> anyhow::Result<Vec<RunSpec>> {
+    let seed_list: Vec<u64> = (0..seeds).collect();
+    let mut specs = Vec::new();
+    let mut groups = Vec::new();
+    for algo in [Algo::Pd3qn, Algo::Ipd3qn] {
+        for clip in [false, true] {
+            let overrides = Overrides {
+                algo: Some(algo),
+                sets: if clip {
+                    vec!["agent.sampling.clip=1.0".into()]
+                } else {
+                    Vec::new()
+                },
+                ..Overrides::default()
+            };
+            let (group, label) = if clip {
+                (format!("{algo}-clip1"), format!("{}, clip 1", algo.label()))
+            } else {
+                (algo.to_string(), format!("{}, Eq. 11", algo.label()))
+            };
+            specs.extend(seed_specs(source, &overrides, &group, &seed_list, dir)?);
+            groups.push((group, label));
+        }
+    }
+    let manifest = manifest(
+        "sensitivity",
+        &groups,
+        &specs,
+        &seed_list,
+        Some("agent.sampling.clip".into()),
+    )?;
+    manifest.save(dir)?;
+    Ok(specs)
 }
 
 /// `reproduce.json`: how the reproduction was run.
@@ -114,6 +156,11 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
             dirs.push(dir);
         }
     }
+    {
+        let dir = out.join(CLIP_DIR);
+        specs.extend(clip_specs(&source(EnvName::Maze), seeds, &dir)?);
+        dirs.push(dir);
+    }
     // A swept value equal to the default makes the same plan as the comparison's IPD3QN run:
     // run it once and copy it.
     let mut unique: Vec<RunSpec> = Vec::new();
@@ -126,6 +173,8 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
     }
     // The longest runs first, so that no core idles at the end waiting for one.
     unique.sort_by_key(|s| std::cmp::Reverse(s.plan.train.episodes * s.plan.env.max_steps() as usize));
+    // A copy is checked as a run is: an output directory of another plan is not reused.
+    ipd3qn::experiment::check_existing_plans(&copies.iter().map(|c| c.1.clone()).collect::<Vec<_>>())?;
     run_specs("reproduce", &unique, jobs)?;
     for (from, spec) in &copies {
         copy_run(from, spec)?;
@@ -182,60 +231,115 @@ fn load(out: &Path, sub: &str) -> Option<Comparison> {
     serde_json::from_str(&std::fs::read_to_string(out.join(sub).join("comparison.json")).ok()?).ok()
 }
 
-/// The verdict on "IPD3QN converges faster than B".
-fn faster_verdict(c: &Comparison, baseline: &str) -> (String, &'static str) {
-    let median = |g: &str| {
-        c.groups
-            .iter()
-            .find(|x| x.group == g)
-            .and_then(|x| x.convergence_episode.map(|e| e.median))
-    };
-    let converged = |g: &str| c.groups.iter().find(|x| x.group == g).map_or(0, |x| x.converged);
-    let v = c.versus.iter().find(|v| v.baseline == baseline);
-    let (Some(a), Some(b), Some(v)) = (median("ipd3qn"), median(baseline), v) else {
-        return ("no data".into(), "not confirmed");
-    };
-    let text = format!(
-        "median {a:.0} vs {b:.0} (converged {}/{} vs {}/{}), Mann-Whitney p = {:.3}",
-        converged("ipd3qn"),
-        c.manifest.seeds.len(),
-        converged(baseline),
-        c.manifest.seeds.len(),
-        v.convergence_p
-    );
-    let verdict = if a < b && v.convergence_p < 0.05 {
-        "confirmed"
-    } else if a < b {
-        "mixed (faster, not significant)"
-    } else {
-        "not confirmed"
-    };
-    (text, verdict)
+/// The two curves Definition 1 is measured on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Measure {
+    /// As the paper measures: the training episodes, with each algorithm's exploration.
+    Training,
+    /// The greedy policy on its own env instance.
+    Greedy,
 }
 
-fn stability_verdict(c: &Comparison, baseline: &str, claimed: f64) -> (String, &'static str) {
-    let Some([p, lo, hi]) = c
+impl Measure {
+    const BOTH: [Measure; 2] = [Measure::Training, Measure::Greedy];
+
+    fn title(self) -> &'static str {
+        match self {
+            Measure::Training => "as the paper measures (training episodes)",
+            Measure::Greedy => "greedy policy",
+        }
+    }
+
+    fn of(self, g: &GroupResult) -> Option<&Definition1> {
+        match self {
+            Measure::Training => Some(&g.training),
+            Measure::Greedy => g.greedy.as_ref(),
+        }
+    }
+
+    fn test(self, v: &Versus) -> Option<&PairTest> {
+        match self {
+            Measure::Training => Some(&v.training),
+            Measure::Greedy => v.greedy.as_ref(),
+        }
+    }
+}
+
+/// The two kinds of claim the paper makes of IPD3QN against each baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ClaimKind {
+    Faster,
+    Stability,
+}
+
+impl ClaimKind {
+    fn title(self) -> &'static str {
+        match self {
+            ClaimKind::Faster => "converges faster",
+            ClaimKind::Stability => "stability std lower",
+        }
+    }
+}
+
+/// One claim judged on one curve.
+struct Judgement {
+    env: &'static str,
+    kind: ClaimKind,
+    measure: Measure,
+    judged: Judged,
+}
+
+fn untestable(why: &str) -> Judged {
+    Judged {
+        verdict: Verdict::Untestable,
+        measured: why.into(),
+    }
+}
+
+/// Judges "IPD3QN converges faster than `baseline`" or "... is more stable" on one curve.
+fn judge(c: &Comparison, baseline: &str, kind: ClaimKind, measure: Measure) -> Judged {
+    let group = |name: &str| c.groups.iter().find(|g| g.group == name).and_then(|g| measure.of(g));
+    let test = c
         .versus
         .iter()
         .find(|v| v.baseline == baseline)
-        .and_then(|v| v.stability_lower_pct)
-    else {
-        return ("n/a (a group never converged)".into(), "not confirmed");
+        .and_then(|v| measure.test(v));
+    let (Some(a), Some(b), Some(t)) = (group("ipd3qn"), group(baseline), test) else {
+        return untestable("no data (the runs did not evaluate, or a group is missing)");
     };
-    let inside = if lo <= claimed && claimed <= hi {
-        "the paper's figure is inside our interval"
-    } else {
-        "the paper's figure is outside our interval"
-    };
-    let text = format!("{p:.1}% [{lo:.1}, {hi:.1}]; {inside}");
-    let verdict = if lo > 0.0 {
-        "confirmed"
-    } else if p > 0.0 {
-        "mixed (lower, not significant)"
-    } else {
-        "not confirmed"
-    };
-    (text, verdict)
+    match kind {
+        ClaimKind::Faster => verdict::converges_faster(a, b, t),
+        ClaimKind::Stability => verdict::lower_stability(a, b, t),
+    }
+}
+
+fn verdict_summary(r: &mut String, judgements: &[Judgement]) -> std::fmt::Result {
+    write!(
+        r,
+        "| environment | claim (IPD3QN against each baseline) | measured on |"
+    )?;
+    for v in Verdict::ALL {
+        write!(r, " {v} |")?;
+    }
+    writeln!(r, "\n|---|---|---|---|---|---|---|---|")?;
+    let mut keys: Vec<(&str, ClaimKind, Measure)> = Vec::new();
+    for j in judgements {
+        if !keys.contains(&(j.env, j.kind, j.measure)) {
+            keys.push((j.env, j.kind, j.measure));
+        }
+    }
+    for (env, kind, measure) in keys {
+        write!(r, "| {env} | {} | {} |", kind.title(), measure.title())?;
+        for v in Verdict::ALL {
+            let n = judgements
+                .iter()
+                .filter(|j| (j.env, j.kind, j.measure) == (env, kind, measure) && j.judged.verdict == v)
+                .count();
+            write!(r, " {n} |")?;
+        }
+        writeln!(r)?;
+    }
+    writeln!(r)
 }
 
 /// `REPORT.md`, from the experiments on disk.
@@ -243,25 +347,11 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
     let info: Option<ReproduceInfo> = std::fs::read_to_string(out.join("reproduce.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
-    let mut r = String::new();
-    writeln!(r, "# IPD3QN reproduction report\n")?;
-    if let Some(i) = &info {
-        writeln!(
-            r,
-            "Made by `{}`: {} seeds per algorithm and per swept value, {} worker threads{}.\n",
-            i.command,
-            i.seeds,
-            i.jobs,
-            i.wall_seconds
-                .map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
-        )?;
-    }
-    writeln!(
-        r,
-        "Each claim of the paper is set beside what we measured. Verdicts: *confirmed* (the direction holds and a 95% interval or a p < 0.05 test supports it), *mixed* (the direction holds but is not significant at these seeds), *not confirmed*. With few seeds (`--quick`), most verdicts can only be mixed: run the full reproduction for 10 seeds.\n"
-    )?;
     let names = ["DQN", "D3QN", "PD2QN", "PDQN", "PD3QN"];
     let groups = ["dqn", "d3qn", "pd2qn", "pdqn", "pd3qn"];
+    let mut judgements = Vec::new();
+    let mut body = String::new();
+    let r = &mut body;
     for (env, claimed) in CLAIMS {
         let Some(c) = load(out, env) else { continue };
         writeln!(
@@ -271,26 +361,59 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
             if env == "maze" { 4 } else { 2 }
         )?;
         writeln!(r, "![learning curves]({env}/curves.png)\n")?;
-        r.push_str(&c.to_markdown());
-        writeln!(r, "\n| claim | measured | verdict |\n|---|---|---|")?;
-        for k in 0..5 {
-            let (text, verdict) = faster_verdict(&c, groups[k]);
-            writeln!(r, "| IPD3QN converges faster than {} | {text} | {verdict} |", names[k])?;
+        if c.greedy_window().is_some() {
+            writeln!(r, "![greedy policy]({env}/curves-greedy.png)\n")?;
         }
-        for k in 0..5 {
-            let (text, verdict) = stability_verdict(&c, groups[k], claimed[k]);
-            writeln!(
-                r,
-                "| IPD3QN's stability std is {}% lower than {}'s | {text} | {verdict} |",
-                claimed[k], names[k]
-            )?;
+        r.push_str(&c.to_markdown());
+        write!(r, "\n| claim |")?;
+        for m in Measure::BOTH {
+            write!(r, " {}: measured | verdict |", m.title())?;
+        }
+        writeln!(r, "\n|---|---|---|---|---|")?;
+        for kind in [ClaimKind::Faster, ClaimKind::Stability] {
+            for k in 0..5 {
+                let claim = match kind {
+                    ClaimKind::Faster => format!("IPD3QN converges faster than {}", names[k]),
+                    ClaimKind::Stability => format!(
+                        "IPD3QN's stability std is {}% lower than {}'s (the paper's figure)",
+                        claimed[k], names[k]
+                    ),
+                };
+                write!(r, "| {claim} |")?;
+                for measure in Measure::BOTH {
+                    let mut judged = judge(&c, groups[k], kind, measure);
+                    if kind == ClaimKind::Stability
+                        && let Some(Some([lo, hi])) = measure
+                            .test(c.versus.iter().find(|v| v.baseline == groups[k]).expect("judged"))
+                            .map(|t| t.stability_lower_ci)
+                        && judged.verdict != Verdict::Untestable
+                    {
+                        let inside = if lo <= claimed[k] && claimed[k] <= hi {
+                            "inside"
+                        } else {
+                            "outside"
+                        };
+                        judged
+                            .measured
+                            .push_str(&format!("; the paper's {}% is {inside} the interval", claimed[k]));
+                    }
+                    write!(r, " {} | {} |", judged.measured, judged.verdict)?;
+                    judgements.push(Judgement {
+                        env,
+                        kind,
+                        measure,
+                        judged,
+                    });
+                }
+                writeln!(r)?;
+            }
         }
         writeln!(r)?;
     }
     writeln!(r, "## Hyperparameter sensitivity of IPD3QN (the paper's Figure 3)\n")?;
     writeln!(
         r,
-        "The paper's values are not in its text; ours bracket the defaults. Its qualitative claims: a lower learning rate is more stable; a larger discount factor converges faster; a smaller soft-update coefficient is more stable.\n"
+        "The paper's values are not in its text; ours bracket the defaults. Its qualitative claims: a lower learning rate is more stable; a larger discount factor converges faster; a smaller soft-update coefficient is more stable. Each is judged between the extreme values, with the same verdict words.\n"
     )?;
     for env in ["cartpole", "mountaincar"] {
         for short in ["lr", "gamma", "tau"] {
@@ -298,59 +421,75 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
             let Some(c) = load(out, &sub) else { continue };
             writeln!(r, "### {env}, {short}\n\n![]({sub}/curves.png)\n")?;
             r.push_str(&c.to_markdown());
-            let (first, last) = (c.groups.first(), c.groups.last());
-            if let (Some(a), Some(b)) = (first, last) {
-                let (claim, holds) = match short {
-                    "gamma" => {
-                        let (x, y) = (
-                            a.convergence_episode.map(|e| e.median),
-                            b.convergence_episode.map(|e| e.median),
-                        );
-                        (
-                            format!(
-                                "larger gamma converges faster: median convergence episode {} at {} vs {} at {}",
-                                fmt(x),
-                                a.label,
-                                fmt(y),
-                                b.label
-                            ),
-                            matches!((x, y), (Some(x), Some(y)) if y < x),
-                        )
-                    }
-                    _ => {
-                        let (x, y) = (
-                            a.convergence_stability.map(|e| e.mean),
-                            b.convergence_stability.map(|e| e.mean),
-                        );
-                        (
-                            format!(
-                                "smaller {short} is more stable: stability std {} at {} vs {} at {}{}",
-                                fmt(x),
-                                a.label,
-                                fmt(y),
-                                b.label,
-                                if x.is_none() || y.is_none() {
-                                    " (n/a: never converged)"
-                                } else {
-                                    ""
-                                }
-                            ),
-                            // Only the smaller value converging agrees with the claim too.
-                            matches!((x, y), (Some(x), Some(y)) if x < y) || matches!((x, y), (Some(_), None)),
-                        )
-                    }
+            let (Some(first), Some(last)) = (c.groups.first(), c.groups.last()) else {
+                continue;
+            };
+            writeln!(r)?;
+            for measure in Measure::BOTH {
+                let (Some(a), Some(b)) = (measure.of(first), measure.of(last)) else {
+                    continue;
+                };
+                let budget = c.manifest.episodes;
+                let greedy = measure == Measure::Greedy;
+                let (claim, judged) = if short == "gamma" {
+                    let t = PairTest::between(&last.per_seed, &first.per_seed, greedy, budget);
+                    (
+                        format!("{} converges faster than {}", last.label, first.label),
+                        verdict::converges_faster(b, a, &t),
+                    )
+                } else {
+                    let t = PairTest::between(&first.per_seed, &last.per_seed, greedy, budget);
+                    (
+                        format!("{} is more stable than {}", first.label, last.label),
+                        verdict::lower_stability(a, b, &t),
+                    )
                 };
                 writeln!(
                     r,
-                    "\nClaim: {claim}. Verdict: {}.\n",
-                    if holds {
-                        "holds between the extreme values (not a significance test)"
-                    } else {
-                        "not confirmed"
-                    }
+                    "- Claim ({}): {claim}: {}. Verdict: **{}**.",
+                    measure.title(),
+                    judged.measured,
+                    judged.verdict
+                )?;
+            }
+            writeln!(r)?;
+        }
+    }
+    if let Some(c) = load(out, CLIP_DIR) {
+        writeln!(r, "## The paper's Eq. 11 against the tutorial's clip at 1 (maze)\n")?;
+        writeln!(
+            r,
+            "Eq. 11 makes the priority `p = |delta| + eps` with no clip, which is what every config here uses. The tutorial code the paper builds on clips `|delta|` at 1, written for rewards of +-1; with the maze's +100/-10 rewards most of the buffer then gets the same priority. PD3QN and IPD3QN with each:\n"
+        )?;
+        writeln!(r, "![]({CLIP_DIR}/curves.png)\n")?;
+        r.push_str(&c.to_markdown());
+        writeln!(r)?;
+        let budget = c.manifest.episodes;
+        for algo in ["pd3qn", "ipd3qn"] {
+            let find = |g: &str| c.groups.iter().find(|x| x.group == g);
+            let (Some(none), Some(clip)) = (find(algo), find(&format!("{algo}-clip1"))) else {
+                continue;
+            };
+            for measure in Measure::BOTH {
+                let (Some(a), Some(b)) = (measure.of(none), measure.of(clip)) else {
+                    continue;
+                };
+                let t = PairTest::between(&none.per_seed, &clip.per_seed, measure == Measure::Greedy, budget);
+                let faster = verdict::converges_faster(a, b, &t);
+                let stable = verdict::lower_stability(a, b, &t);
+                writeln!(
+                    r,
+                    "- {} ({}): Eq. 11 converges faster than clip 1: {} (**{}**); is more stable: {} (**{}**).",
+                    none.label,
+                    measure.title(),
+                    faster.measured,
+                    faster.verdict,
+                    stable.measured,
+                    stable.verdict
                 )?;
             }
         }
+        writeln!(r)?;
     }
     if let Ok(text) = std::fs::read_to_string(out.join("maze-path").join("path.json")) {
         let p: ipd3qn::path_planning::PlannedPath = serde_json::from_str(&text)?;
@@ -373,10 +512,43 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
             }
         )?;
     }
+
+    let mut r = String::new();
+    writeln!(r, "# IPD3QN reproduction report\n")?;
+    let seeds = info.as_ref().map(|i| i.seeds);
+    if let Some(i) = &info {
+        writeln!(
+            r,
+            "Made by `{}`: {} seeds per algorithm and per swept value, {} worker threads{}.\n",
+            i.command,
+            i.seeds,
+            i.jobs,
+            i.wall_seconds
+                .map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
+        )?;
+    }
+    writeln!(r, "## Verdicts\n")?;
+    writeln!(
+        r,
+        "Each claim of the paper is set beside what we measured, twice: *as the paper measures* (Definition 1 on the training episodes, whose scores include each algorithm's exploration: the baselines' epsilon stays at 0.1 while IPD3QN's dynamic epsilon falls to about 0) and on the *greedy policy* (Definition 1 on greedy evaluations on a separate env instance, with the same M and a window spanning about N episodes). A claim gets one of five verdicts:\n"
+    )?;
+    for v in Verdict::ALL {
+        writeln!(r, "- *{v}*: {}.", v.definition())?;
+    }
+    writeln!(
+        r,
+        "\nTests: Mann-Whitney U on the convergence episodes (a run that never converges counts as E + 1), and a bootstrap 95% interval of the percentage by which IPD3QN's stability std is lower. A stability claim is testable only when both groups have at least {MIN_INTERVAL_N} converged runs: the std is taken over converged runs only, so the converged counts are printed beside every stability figure (a group that converges less often keeps only its luckier runs). No interval is computed over fewer than {MIN_INTERVAL_N} values. `--quick` (3 seeds) cannot test stability claims at all: every one of them is untestable there.\n"
+    )?;
+    if let Some(n) = seeds
+        && (n as usize) < MIN_INTERVAL_N
+    {
+        writeln!(
+            r,
+            "**This report has {n} seeds per group: it cannot test any stability claim, and its speed verdicts rest on {n} runs a group.**\n"
+        )?;
+    }
+    verdict_summary(&mut r, &judgements)?;
+    r.push_str(&body);
     atomic_write(&out.join("REPORT.md"), r.as_bytes())?;
     Ok(())
-}
-
-fn fmt(v: Option<f64>) -> String {
-    v.map_or("n/a".into(), |v| format!("{v:.3}"))
 }

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Args;
-use ipd3qn::env::{Connectivity, EnvConfig, EnvName, GridMap, parse_scenarios, shortest_path};
+use ipd3qn::env::{Connectivity, EnvConfig, EnvName, GridMap, parse_scenarios_with_warnings, shortest_path};
 use serde_json::json;
 
 use crate::args::{parse_cell, parse_connectivity};
@@ -37,7 +37,10 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
         let map = GridMap::load(&args.map)?;
         let text = std::fs::read_to_string(scen)
             .with_context(|| format!("{}: cannot read the scenario file", scen.display()))?;
-        let problems = parse_scenarios(&text, &scen.display().to_string())?;
+        let (problems, warnings) = parse_scenarios_with_warnings(&text, &scen.display().to_string())?;
+        for w in map.warnings.iter().chain(&warnings) {
+            eprintln!("warning: {w}");
+        }
         let (mut passed, mut failed) = (0, 0);
         for p in &problems {
             let reachable = p.start.0 < map.height()
@@ -84,6 +87,7 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
     config.map = Some(args.map.clone());
     config.start = args.start;
     config.goal = args.goal;
+    super::warn_chart(&config);
     let (map, start, goal) = config.load_map()?;
     map.check_free(start, "start")?;
     map.check_free(goal, "goal")?;

@@ -62,6 +62,7 @@ pub fn sweep_specs(
         groups.push((group, format!("{short} = {value}")));
     }
     let manifest = manifest("sweep", &groups, &specs, &seeds, Some(key.to_string()))?;
+    super::warn_chart(&specs[0].plan.env);
     ipd3qn::env::make(&specs[0].plan.env)?;
     manifest.save(out)?;
     Ok(specs)

@@ -55,6 +55,7 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
         };
         config.reset_bounds = Some([args.reset_low.unwrap_or(low), args.reset_high.unwrap_or(high)]);
     }
+    super::warn_chart(&config);
     let mut env = env::make(&config)?;
     let actions =
         parse_list(&args.actions, "an action (a whole number)", |v| v.parse::<usize>().ok()).map_err(|e| {

@@ -39,10 +39,19 @@ pub struct TrainArgs {
     pub out: Option<PathBuf>,
     /// Write `checkpoint.json` (model, optimizer, replay buffer, clocks, RNG states) every K
     /// episodes; Ctrl-C also writes one before exiting with code 130.
-    #[arg(long, value_name = "K")]
-    pub checkpoint_every: Option<usize>,
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
     /// Continue the run in DIR from its `checkpoint.json`; it ends exactly as if never stopped.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "algo", "seed", "episodes", "sets"])]
+    /// The run's directory, plan and env are the checkpoint's own: no flag that would change
+    /// them is accepted with it.
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = [
+            "config", "algo", "seed", "episodes", "sets", "out", "env", "map", "scen", "scen_index",
+            "start", "goal", "connectivity", "encoding", "max_steps",
+        ]
+    )]
     pub resume: Option<PathBuf>,
 }
 
@@ -105,6 +114,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
                 plan.train.seed
             );
             // Build the env (and check the chart) before anything is written.
+            super::warn_chart(&plan.env);
             let trainer = Trainer::new(&plan, &run_name)?;
             output::write_plan(&out, &plan)?;
             (trainer, out)
@@ -144,8 +154,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             bar.set_message(format!("score {}", record.score));
         }
         if let Some(k) = args.checkpoint_every
-            && k > 0
-            && episode % k == 0
+            && (episode as u64).is_multiple_of(k)
             && !trainer.is_done()
         {
             output::write_checkpoint(&out, &trainer)?;

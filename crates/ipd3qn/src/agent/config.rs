@@ -92,7 +92,8 @@ impl Default for AgentConfig {
                 beta: 0.4,
                 beta_increment: 0.001,
                 eps: 0.01,
-                clip: Some(1.0),
+                // Eq. (11) has no clip.
+                clip: None,
             },
             target_update: TargetUpdate::Soft { tau: 0.01 },
             exploration: Schedule::Dynamic {

@@ -6,7 +6,7 @@ mod presets;
 mod td_target;
 
 pub use config::{AgentConfig, Loss, OptimizerKind, TargetUpdate};
-pub use presets::{Algo, PresetParams, Switches};
+pub use presets::{Algo, Keep, PresetParams, Switches};
 pub use td_target::td_targets;
 
 use rand::{Rng, RngCore};

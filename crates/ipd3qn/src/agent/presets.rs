@@ -28,6 +28,14 @@ pub enum Algo {
     Ipd3qn,
 }
 
+/// Which switch parameters a config wrote in its `[agent]` (see [`Algo::apply_keeping`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Keep {
+    pub sampling: bool,
+    pub target_update: bool,
+    pub exploration: bool,
+}
+
 /// The switches a preset sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Switches {
@@ -93,20 +101,70 @@ impl Algo {
     /// Sets the five switches of `agent`, taking each switch's parameters from `params`;
     /// every other hyperparameter is left as it is, shared by all six.
     pub fn apply(self, agent: &mut AgentConfig, params: &PresetParams) {
+        self.apply_keeping(agent, params, Keep::default());
+    }
+
+    /// As [`apply`](Self::apply), but a switch whose parameters `keep` marks as written in
+    /// the config's `[agent]` keeps them when they are of the kind the preset picks: the
+    /// more specific setting wins (so a saved `plan.toml` reproduces its run).
+    pub fn apply_keeping(self, agent: &mut AgentConfig, params: &PresetParams, keep: Keep) {
         let s = self.switches();
         agent.double_q = s.double_q;
         agent.dueling = s.dueling;
-        agent.sampling = if s.prioritized {
+        let sampling = if s.prioritized {
             params.prioritized
         } else {
             Sampling::Uniform
         };
-        agent.target_update = if s.soft_update { params.soft } else { params.hard };
-        agent.exploration = if s.dynamic_epsilon {
+        if !(keep.sampling && std::mem::discriminant(&agent.sampling) == std::mem::discriminant(&sampling)) {
+            agent.sampling = sampling;
+        }
+        let update = if s.soft_update { params.soft } else { params.hard };
+        if !(keep.target_update && std::mem::discriminant(&agent.target_update) == std::mem::discriminant(&update)) {
+            agent.target_update = update;
+        }
+        let exploration = if s.dynamic_epsilon {
             params.dynamic
         } else {
             params.conventional
         };
+        // Any non-dynamic schedule (linear or constant) is a conventional epsilon.
+        let dynamic = |x: &Schedule| matches!(x, Schedule::Dynamic { .. });
+        if !(keep.exploration && dynamic(&agent.exploration) == dynamic(&exploration)) {
+            agent.exploration = exploration;
+        }
+    }
+}
+
+impl Algo {
+    /// The switches of `agent` that differ from this preset's: `(key, the preset's setting)`,
+    /// in the order of the config's keys.
+    pub fn differing_switches(self, agent: &AgentConfig) -> Vec<(&'static str, String)> {
+        let s = self.switches();
+        let mut out = Vec::new();
+        if agent.double_q != s.double_q {
+            out.push(("agent.double_q", format!("double_q = {}", s.double_q)));
+        }
+        if agent.dueling != s.dueling {
+            out.push(("agent.dueling", format!("dueling = {}", s.dueling)));
+        }
+        if matches!(agent.sampling, Sampling::Prioritized { .. }) != s.prioritized {
+            let kind = if s.prioritized { "prioritized" } else { "uniform" };
+            out.push(("agent.sampling", format!("sampling kind = \"{kind}\"")));
+        }
+        if matches!(agent.target_update, TargetUpdate::Soft { .. }) != s.soft_update {
+            let kind = if s.soft_update { "soft" } else { "hard" };
+            out.push(("agent.target_update", format!("target_update kind = \"{kind}\"")));
+        }
+        if matches!(agent.exploration, Schedule::Dynamic { .. }) != s.dynamic_epsilon {
+            let kind = if s.dynamic_epsilon {
+                "the dynamic epsilon (kind = \"dynamic\")"
+            } else {
+                "a conventional epsilon (kind = \"linear\" or \"constant\")"
+            };
+            out.push(("agent.exploration", format!("exploration {kind}")));
+        }
+        out
     }
 }
 

@@ -23,6 +23,9 @@ pub struct GridMap {
     /// `(line, column)` of `S` and `G` in the source file, for messages.
     pub start_at: Option<(usize, usize)>,
     pub goal_at: Option<(usize, usize)>,
+    /// What was read past and ignored (text after a Moving AI map's rows), for the command
+    /// to show once.
+    pub warnings: Vec<String>,
 }
 
 impl GridMap {
@@ -215,6 +218,7 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
         source: source.to_string(),
         start_at: Some(start_at),
         goal_at: Some(goal_at),
+        warnings: Vec::new(),
     })
 }
 
@@ -272,20 +276,19 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
     let mut blocked = Vec::with_capacity(height * width);
     let mut rows = 0;
     let mut last_line = 0;
+    let mut warnings = Vec::new();
     for (no, line) in lines {
         last_line = no;
         if rows == height {
             if line.trim().is_empty() {
                 continue;
             }
-            return Err(ParseError::at(
-                source,
-                no,
-                1,
-                format!("more than the {height} rows the header declares"),
-                "fix 'height' or remove the extra rows",
-            )
-            .into());
+            // As the reference loaders do: exactly `height` rows are the map; published
+            // copies often append text (a citation block, say), which is not the map's.
+            warnings.push(format!(
+                "{source}:{no}: ignored the text from here to the end of the file: the map's {height} rows (its header's height) end before it"
+            ));
+            break;
         }
         let cells: Vec<char> = line.chars().take(width + 1).collect();
         if cells.len() != width {
@@ -328,6 +331,7 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
         source: source.to_string(),
         start_at: None,
         goal_at: None,
+        warnings,
     })
 }
 
@@ -351,14 +355,26 @@ pub struct Scenario {
     pub line: usize,
 }
 
+const FIELDS: &str = "bucket, map, width, height, start x, start y, goal x, goal y, optimal length";
+
 /// Parses a Moving AI `.scen` file: `version 1`, then 9 tab-separated fields a line.
 pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
-    const FIELDS: &str = "bucket, map, width, height, start x, start y, goal x, goal y, optimal length";
+    parse_scenarios_with_warnings(text, source).map(|(problems, _)| problems)
+}
+
+/// As [`parse_scenarios`], with the warning when text after the problems was ignored: the
+/// file ends at the first line after its problems that is not a problem line, unless a
+/// problem line follows it (then that line is an error).
+pub fn parse_scenarios_with_warnings(text: &str, source: &str) -> Result<(Vec<Scenario>, Vec<String>)> {
     let mut out = Vec::new();
     let mut seen_version = false;
-    for (index, raw) in text.split('\n').enumerate() {
-        let no = index + 1;
-        let line = raw.strip_suffix('\r').unwrap_or(raw);
+    let lines: Vec<(usize, &str)> = text
+        .split('\n')
+        .enumerate()
+        .map(|(i, raw)| (i + 1, raw.strip_suffix('\r').unwrap_or(raw)))
+        .collect();
+    let mut warnings = Vec::new();
+    for (k, &(no, line)) in lines.iter().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
@@ -368,60 +384,21 @@ pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
                 continue;
             }
         }
-        let fields: Vec<&str> = line.split('\t').collect();
-        if fields.len() != 9 {
-            return Err(ParseError::at(
-                source,
-                no,
-                1,
-                format!("{} tab-separated fields, expected 9", fields.len()),
-                format!("each line has: {FIELDS}"),
-            )
-            .into());
-        }
-        let column_of = |k: usize| fields[..k].iter().map(|f| f.chars().count() + 1).sum::<usize>() + 1;
-        let int = |k: usize, name: &str| -> Result<usize> {
-            fields[k].trim().parse::<usize>().map_err(|_| {
-                ParseError::at(
-                    source,
-                    no,
-                    column_of(k),
-                    format!("{name} {:?} is not a whole number", truncate(fields[k])),
-                    format!("each line has: {FIELDS}"),
-                )
-                .into()
-            })
-        };
-        let bucket = int(0, "bucket")? as u32;
-        let width = int(2, "width")?;
-        let height = int(3, "height")?;
-        let sx = int(4, "start x")?;
-        let sy = int(5, "start y")?;
-        let gx = int(6, "goal x")?;
-        let gy = int(7, "goal y")?;
-        let optimal_length = match fields[8].trim().parse::<f64>() {
-            Ok(v) if v.is_finite() && v >= 0.0 => v,
-            _ => {
-                return Err(ParseError::at(
-                    source,
-                    no,
-                    column_of(8),
-                    format!("optimal length {:?} is not a non-negative number", truncate(fields[8])),
-                    format!("each line has: {FIELDS}"),
-                )
-                .into());
+        match parse_problem(line, no, source) {
+            Ok(p) => out.push(p),
+            Err(e) => {
+                let more_problems = lines[k + 1..]
+                    .iter()
+                    .any(|&(n, l)| !l.trim().is_empty() && parse_problem(l, n, source).is_ok());
+                if out.is_empty() || more_problems {
+                    return Err(e);
+                }
+                warnings.push(format!(
+                    "{source}:{no}: ignored the text from here to the end of the file: it is not a problem line ({FIELDS}), and none follows"
+                ));
+                break;
             }
-        };
-        out.push(Scenario {
-            bucket,
-            map: fields[1].to_string(),
-            width,
-            height,
-            start: (sy, sx),
-            goal: (gy, gx),
-            optimal_length,
-            line: no,
-        });
+        }
     }
     if out.is_empty() {
         return Err(ParseError::file(
@@ -431,5 +408,63 @@ pub fn parse_scenarios(text: &str, source: &str) -> Result<Vec<Scenario>> {
         )
         .into());
     }
-    Ok(out)
+    Ok((out, warnings))
+}
+
+/// One problem line of a `.scen` file (line `no`).
+fn parse_problem(line: &str, no: usize, source: &str) -> Result<Scenario> {
+    let fields: Vec<&str> = line.split('\t').collect();
+    if fields.len() != 9 {
+        return Err(ParseError::at(
+            source,
+            no,
+            1,
+            format!("{} tab-separated fields, expected 9", fields.len()),
+            format!("each line has: {FIELDS}"),
+        )
+        .into());
+    }
+    let column_of = |k: usize| fields[..k].iter().map(|f| f.chars().count() + 1).sum::<usize>() + 1;
+    let int = |k: usize, name: &str| -> Result<usize> {
+        fields[k].trim().parse::<usize>().map_err(|_| {
+            ParseError::at(
+                source,
+                no,
+                column_of(k),
+                format!("{name} {:?} is not a whole number", truncate(fields[k])),
+                format!("each line has: {FIELDS}"),
+            )
+            .into()
+        })
+    };
+    let bucket = int(0, "bucket")? as u32;
+    let width = int(2, "width")?;
+    let height = int(3, "height")?;
+    let sx = int(4, "start x")?;
+    let sy = int(5, "start y")?;
+    let gx = int(6, "goal x")?;
+    let gy = int(7, "goal y")?;
+    let optimal_length = match fields[8].trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => v,
+        _ => {
+            return Err(ParseError::at(
+                source,
+                no,
+                column_of(8),
+                format!("optimal length {:?} is not a non-negative number", truncate(fields[8])),
+                format!("each line has: {FIELDS}"),
+            )
+            .into());
+        }
+    };
+    Ok(Scenario {
+        bucket,
+        map: fields[1].to_string(),
+        width,
+        height,
+        start: (sy, sx),
+        goal: (gy, gx),
+        optimal_length,
+        line: no,
+    })
 }

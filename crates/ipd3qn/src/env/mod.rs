@@ -20,7 +20,7 @@ mod spec;
 mod time_limit;
 
 pub use cartpole::CartPole;
-pub use map::{Cell, GridMap, Scenario, parse_scenarios};
+pub use map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};
 pub use maze::{Connectivity, Encoding, Maze, MazeRewards};
 pub use mountain_car::MountainCar;
 pub use shortest_path::{ShortestPath, shortest_path};

@@ -151,6 +151,52 @@ impl EnvConfig {
         self.max_steps.unwrap_or_else(|| self.name.default_max_steps())
     }
 
+    /// The lowest and highest score an episode can have (what Definition 1 reads: steps for
+    /// CartPole and MountainCar, the return for the maze), so that a criterion that cannot
+    /// fail or cannot be met is caught before any training.
+    pub fn score_range(&self) -> (f64, f64) {
+        let limit = f64::from(self.max_steps().max(1));
+        match self.name {
+            EnvName::Maze => {
+                // An episode of k moves (1 <= k <= limit) pays `step` for each of its first
+                // k - 1 moves and then `goal` or `obstacle`, or `step` if cut by the limit.
+                let r = self.rewards;
+                let ends = [r.goal, r.obstacle, r.step];
+                let mut low = f64::INFINITY;
+                let mut high = f64::NEG_INFINITY;
+                for k in [1.0, limit] {
+                    for end in ends {
+                        let total = (k - 1.0) * r.step + end;
+                        low = low.min(total);
+                        high = high.max(total);
+                    }
+                }
+                (low, high)
+            }
+            _ => (1.0, limit),
+        }
+    }
+
+    /// What reading the chart and its `.scen` file ignored (text after a Moving AI map or
+    /// scenario list), for the command to print once; empty when they cannot be read (their
+    /// error comes from [`load_map`](Self::load_map)).
+    pub fn chart_warnings(&self) -> Vec<String> {
+        if self.name != EnvName::Maze {
+            return Vec::new();
+        }
+        let mut out = match &self.map {
+            Some(path) => GridMap::load(path).map(|m| m.warnings).unwrap_or_default(),
+            None => Vec::new(),
+        };
+        if let Some(scen) = &self.scen
+            && let Ok(text) = std::fs::read_to_string(scen)
+            && let Ok((_, warnings)) = super::map::parse_scenarios_with_warnings(&text, &scen.display().to_string())
+        {
+            out.extend(warnings);
+        }
+        out
+    }
+
     /// Loads the chart and resolves start and goal: flags first, then the `.scen` problem,
     /// then the chart's own `S` and `G`.
     pub fn load_map(&self) -> Result<(Arc<GridMap>, Cell, Cell)> {

@@ -18,12 +18,14 @@ pub enum Sampling {
     Uniform,
     /// In proportion to priority `p = (|delta| + eps)^alpha` (Eq. 11-12), with importance
     /// weights `w = (p / p_min)^-beta` (Eq. 13); beta grows by `beta_increment` per sampled
-    /// batch up to 1; `|delta|` is clipped at `clip` before the priority is made.
+    /// batch up to 1. Eq. 11 has no clip; `clip`, when given, clips `|delta|` before the
+    /// priority is made (the tutorial code's, written for rewards of +-1).
     Prioritized {
         alpha: f64,
         beta: f64,
         beta_increment: f64,
         eps: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         clip: Option<f64>,
     },
 }
