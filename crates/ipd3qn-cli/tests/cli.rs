@@ -1141,3 +1141,231 @@ fn bench_reports_every_preset_and_the_prioritized_overhead() {
     assert_bad_input(&ipd3qn(&["bench", "--repeat", "0"]), &["--repeat"]);
     assert_bad_input(&ipd3qn(&["bench", "--steps", "0"]), &["--steps"]);
 }
+
+#[test]
+fn train_without_algo_uses_the_envs_own_preset() {
+    let dir = temp_dir("no-algo");
+    let out = dir.join("maze");
+    let o = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = std::fs::read_to_string(out.join("plan.toml")).unwrap();
+    // The maze's Eq. 19, not CartPole's Eq. 17 (a = 1.5).
+    assert!(plan.starts_with("algo = \"ipd3qn\""), "{plan}");
+    assert!(
+        plan.contains("[agent.exploration]\nkind = \"dynamic\"\na = 1.8\n"),
+        "{plan}"
+    );
+    // The maze evaluates its greedy policy and says so in the summary.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["greedy"]["window_evals"], 10);
+    assert_eq!(summary["greedy"]["eval_every"], 5);
+    assert_eq!(
+        std::fs::read_to_string(out.join("evals.csv")).unwrap().lines().count(),
+        13
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_refuses_flags_it_would_ignore() {
+    let dir = temp_dir("train-flags");
+    let out = dir.join("out");
+    let o = out.display().to_string();
+    let zero = ipd3qn(&["train", "--env", "maze", "--checkpoint-every", "0", "--out", &o]);
+    assert_bad_input(&zero, &["--checkpoint-every", "0"]);
+    assert!(!out.exists());
+    for flags in [
+        vec!["--out", "elsewhere"],
+        vec!["--env", "cartpole"],
+        vec!["--map", "maps/detour-8x8.txt"],
+        vec!["--encoding", "local"],
+    ] {
+        let mut args = vec!["train", "--resume", &o];
+        args.extend(flags.iter().copied());
+        assert_bad_input(&ipd3qn(&args), &["--resume", "cannot be used with", flags[0]]);
+    }
+    let v0 = ipd3qn(&[
+        "train",
+        "--config",
+        "configs/mountaincar.toml",
+        "--env",
+        "mountaincar-v0",
+        "--out",
+        &o,
+    ]);
+    assert_bad_input(
+        &v0,
+        &[
+            "configs/mountaincar.toml:",
+            "convergence.threshold",
+            "cannot fail",
+            "help:",
+        ],
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_rerun_with_another_plan_does_not_reuse_the_old_runs() {
+    let dir = temp_dir("stale");
+    let out = dir.join("cmp");
+    assert!(tiny_compare(&out, "2").status.success());
+    let before = std::fs::read(out.join("dqn/seed-0/episodes.csv")).unwrap();
+    let o = ipd3qn(&[
+        "compare",
+        "--env",
+        "maze",
+        "--algos",
+        "dqn,ipd3qn",
+        "--seeds",
+        "2",
+        "--episodes",
+        "60",
+        "--set",
+        "convergence.window=10",
+        "--set",
+        "convergence.threshold=-5",
+        "--set",
+        "agent.lr=0.005",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_bad_input(&o, &["another plan", "agent.lr", "another --out"]);
+    assert_eq!(std::fs::read(out.join("dqn/seed-0/episodes.csv")).unwrap(), before);
+    // The same plan still resumes (here: finds every run done).
+    let again = tiny_compare(&out, "1");
+    assert!(again.status.success(), "{}", stderr(&again));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn compare_measures_definition_1_on_the_greedy_policy_too() {
+    let dir = temp_dir("greedy");
+    let out = dir.join("cmp");
+    assert!(tiny_compare(&out, "2").status.success());
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(md.contains("As the paper measures (training episodes"), "{md}");
+    // window N = 10 episodes, one evaluation every 5: a window of 2 evaluations.
+    assert!(
+        md.contains("Greedy policy") && md.contains("last 2 evaluations, spanning 10 episodes"),
+        "{md}"
+    );
+    // Two seeds: no interval anywhere.
+    assert!(md.contains("n/a (k < 5)"), "{md}");
+    let headers = md.matches(" [95% CI]").count();
+    assert_eq!(
+        md.matches(" [").count(),
+        md.matches(" [n/a (k < 5)]").count() + headers,
+        "{md}"
+    );
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
+    for g in c["groups"].as_array().unwrap() {
+        assert_eq!(g["greedy"]["runs"], 2);
+        assert!(g["training"]["convergence_episode"]["ci_low"].is_null());
+        for s in g["per_seed"].as_array().unwrap() {
+            let summary: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(
+                    out.join(g["group"].as_str().unwrap())
+                        .join(format!("seed-{}/summary.json", s["seed"])),
+                )
+                .unwrap(),
+            )
+            .unwrap();
+            assert_eq!(
+                s["greedy_convergence_episode"],
+                summary["greedy"]["convergence_episode"]
+            );
+        }
+    }
+    assert!(is_png(&out.join("curves-greedy.png")));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_three_seed_report_tests_no_stability_claim() {
+    let dir = temp_dir("report");
+    let out = dir.join("results");
+    let o = ipd3qn(&[
+        "compare",
+        "--env",
+        "maze",
+        "--seeds",
+        "3",
+        "--episodes",
+        "120",
+        "--out",
+        &out.join("maze").display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(
+        out.join("reproduce.json"),
+        r#"{"seeds": 3, "quick": true, "jobs": 2, "wall_seconds": null, "command": "ipd3qn reproduce --quick"}"#,
+    )
+    .unwrap();
+    let o = ipd3qn(&["plot", &out.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    for word in [
+        "*confirmed*",
+        "*mixed*",
+        "*not confirmed*",
+        "*contradicted*",
+        "*untestable*",
+    ] {
+        assert!(report.contains(word), "{word} is not defined");
+    }
+    assert!(report.contains("`--quick` (3 seeds) cannot test stability claims"));
+    let rows: Vec<&str> = report.lines().filter(|l| l.contains("% lower than")).collect();
+    assert_eq!(rows.len(), 5);
+    for row in rows {
+        let cells: Vec<&str> = row.split(" | ").collect();
+        // Training and greedy verdicts.
+        assert_eq!(cells[2], "untestable", "{row}");
+        assert_eq!(cells[4].trim_end_matches(" |"), "untestable", "{row}");
+    }
+    // The summary counts the five stability claims of each measure as untestable.
+    assert!(
+        report
+            .contains("| maze | stability std lower | as the paper measures (training episodes) | 0 | 0 | 0 | 0 | 5 |"),
+        "{report}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn moving_ai_files_with_text_appended_are_read_as_the_reference_loaders_do() {
+    let dir = temp_dir("movingai-tail");
+    let citation = "\n@inproceedings{sturtevant2012benchmarks,\n  title={Benchmarks for Grid-Based Pathfinding},\n  year={2012}\n}\n";
+    let map_text = std::fs::read_to_string(fixture("random-32-32-20.map")).unwrap();
+    let scen_text = std::fs::read_to_string(fixture("random-32-32-20-random-1.scen")).unwrap();
+    let map = write_map(&dir, "cited.map", &format!("{}{citation}", map_text.trim_end()));
+    let scen = write_map(&dir, "cited.scen", &format!("{}{citation}", scen_text.trim_end()));
+    let map_lines = map_text.trim_end().lines().count();
+    let scen_lines = scen_text.trim_end().lines().count();
+    let o = ipd3qn(&["shortest-path", "--map", &map, "--scen", &scen]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "409 passed, 0 failed");
+    let err = stderr(&o);
+    // One warning each, naming the file and the line where the ignored text starts.
+    assert_eq!(err.matches("warning:").count(), 2, "{err}");
+    assert!(err.contains(&format!("{map}:{}: ignored", map_lines + 1)), "{err}");
+    assert!(err.contains(&format!("{scen}:{}: ignored", scen_lines + 1)), "{err}");
+    // A malformed line followed by more problems stays an error.
+    let mut lines: Vec<&str> = scen_text.lines().collect();
+    lines.insert(5, "not a problem");
+    let broken = write_map(&dir, "broken.scen", &lines.join("\n"));
+    let o = ipd3qn(&["shortest-path", "--map", &map, "--scen", &broken]);
+    assert_bad_input(&o, &[&format!("{broken}:6:1"), "expected 9"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

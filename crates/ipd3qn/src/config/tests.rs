@@ -140,3 +140,145 @@ fn locate_finds_keys_in_sections_and_dotted() {
     assert_eq!(locate(text, "agent.sampling.alpha"), Some((6, 10)));
     assert_eq!(locate(text, "agent.gamma"), None);
 }
+
+#[test]
+fn without_algo_each_env_gets_its_own_dynamic_epsilon() {
+    // The maze's Eq. 19 (a = 1.8) and MountainCar's Eq. 18 (a = 1, x = 120), not the
+    // defaults' Eq. 17.
+    let plan = Plan::resolve(&maze(), &with(None, &[])).unwrap();
+    assert_eq!(plan.algo, Some(Algo::Ipd3qn));
+    assert_eq!(
+        plan.agent.exploration,
+        Schedule::Dynamic {
+            a: 1.8,
+            b: 2.0,
+            delta: 25.0,
+            x: 180.0
+        }
+    );
+    assert!(plan.to_toml().contains("a = 1.8"));
+    let (text, _) = default_config(EnvName::MountainCar);
+    let plan = Plan::resolve(&source(text), &with(None, &[])).unwrap();
+    assert!(matches!(
+        plan.agent.exploration,
+        Schedule::Dynamic { a: 1.0, x: 120.0, .. }
+    ));
+    assert_eq!(plan.agent.target_update, TargetUpdate::Soft { tau: 0.01 });
+}
+
+#[test]
+fn the_configs_algo_key_picks_the_preset_with_its_own_presets() {
+    let text = format!("algo = \"dqn\"\n{}", default_config(EnvName::Maze).0);
+    let plan = Plan::resolve(&source(&text), &with(None, &[])).unwrap();
+    assert_eq!(plan.algo, Some(Algo::Dqn));
+    assert_eq!(plan.agent.sampling, Sampling::Uniform);
+    assert_eq!(plan.agent.target_update, TargetUpdate::Hard { period: 200 });
+    // --algo wins over the key; --set algo too.
+    let plan = Plan::resolve(&source(&text), &with(Some(Algo::Pd3qn), &[])).unwrap();
+    assert_eq!(plan.algo, Some(Algo::Pd3qn));
+    let plan = Plan::resolve(&source(&text), &with(None, &["algo=d3qn"])).unwrap();
+    assert_eq!(plan.algo, Some(Algo::D3qn));
+}
+
+#[test]
+fn an_algo_that_contradicts_the_agents_switches_is_an_error_naming_the_key() {
+    let text = "algo = \"dqn\"\n[env]\nname = \"maze\"\n[agent]\nlr = 0.01\ndouble_q = true\n";
+    let err = Plan::resolve(&source(text), &with(None, &[])).unwrap_err().to_string();
+    assert!(
+        err.starts_with("test.toml:6:12: agent.double_q contradicts algo = \"dqn\""),
+        "{err}"
+    );
+    assert!(err.contains("algo = \"custom\""), "{err}");
+    let text = "algo = \"ipd3qn\"\n[env]\nname = \"maze\"\n[agent.target_update]\nkind = \"hard\"\nperiod = 5\n";
+    let err = Plan::resolve(&source(text), &with(None, &[])).unwrap_err().to_string();
+    assert!(
+        err.starts_with("test.toml:5:8: agent.target_update contradicts"),
+        "{err}"
+    );
+    // Without an algo key the preset is IPD3QN's, which a written uniform sampling contradicts.
+    let text = "[env]\nname = \"maze\"\n[agent.sampling]\nkind = \"uniform\"\n";
+    let err = Plan::resolve(&source(text), &with(None, &[])).unwrap_err().to_string();
+    assert!(err.contains("agent.sampling contradicts the preset"), "{err}");
+    // "custom" uses [agent] as written.
+    let text = format!("algo = \"custom\"\n{text}");
+    let plan = Plan::resolve(&source(&text), &with(None, &[])).unwrap();
+    assert_eq!((plan.algo, plan.agent.sampling), (None, Sampling::Uniform));
+    assert!(plan.to_toml().starts_with("algo = \"custom\""));
+}
+
+#[test]
+fn a_saved_plan_reproduces_its_run_even_with_a_preset_parameter_set() {
+    for sets in [
+        &["agent.target_update.tau=0.05"][..],
+        &["agent.sampling.clip=1.0", "agent.lr=0.002"],
+    ] {
+        let plan = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), sets)).unwrap();
+        let again = Plan::resolve(&source(&plan.to_toml()), &with(None, &[])).unwrap();
+        assert_eq!(again, plan, "{sets:?}");
+    }
+    // A --set that changes a switch after the preset leaves no preset: the plan says custom.
+    let plan = Plan::resolve(&maze(), &with(Some(Algo::Ipd3qn), &["agent.dueling=false"])).unwrap();
+    assert_eq!(plan.algo, None);
+    let again = Plan::resolve(&source(&plan.to_toml()), &with(None, &[])).unwrap();
+    assert_eq!(again, plan);
+}
+
+#[test]
+fn criteria_that_cannot_fail_or_cannot_be_met_are_errors() {
+    let (text, _) = default_config(EnvName::MountainCar);
+    let v0 = Overrides {
+        flags: vec![("env.name".into(), toml::Value::String("mountaincar-v0".into()))],
+        algo: None,
+        sets: Vec::new(),
+    };
+    let err = Plan::resolve(&source(text), &v0).unwrap_err().to_string();
+    assert!(
+        err.contains("convergence.threshold") && err.contains("cannot fail"),
+        "{err}"
+    );
+    assert!(err.contains("[1, 200]") && err.contains("help:"), "{err}");
+    // Its embedded default takes Gymnasium's criterion instead.
+    let plan = Plan::default_for(EnvName::MountainCarV0, Algo::Dqn).unwrap();
+    assert_eq!(plan.convergence().threshold, 110.0);
+    for (set, needle) in [
+        ("convergence.threshold=150", "cannot be met"),
+        ("convergence.threshold=-10", "cannot fail"),
+    ] {
+        let err = Plan::resolve(&maze(), &with(None, &[set])).unwrap_err().to_string();
+        assert!(
+            err.starts_with(&format!("--set {set}: ")) && err.contains(needle),
+            "{set}: {err}"
+        );
+    }
+    assert!(Plan::resolve(&maze(), &with(None, &["convergence.threshold=100"])).is_ok());
+}
+
+#[test]
+fn learning_that_would_never_start_is_an_error() {
+    let err = Plan::resolve(&maze(), &with(None, &["agent.learning_starts=5000"]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("agent.learning_starts") && err.contains("never start"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_configs_follow_eq_11_and_evaluate_the_greedy_policy() {
+    for env in [EnvName::CartPole, EnvName::MountainCar, EnvName::Maze] {
+        let plan = Plan::default_for(env, Algo::Ipd3qn).unwrap();
+        assert!(
+            matches!(plan.agent.sampling, Sampling::Prioritized { clip: None, .. }),
+            "{env}: {:?}",
+            plan.agent.sampling
+        );
+        let want = if env == EnvName::Maze { (5, 1) } else { (20, 5) };
+        assert_eq!((plan.train.eval_every, plan.train.eval_episodes), want, "{env}");
+    }
+    let clipped = Plan::resolve(&maze(), &with(Some(Algo::Pd3qn), &["agent.sampling.clip=1.0"])).unwrap();
+    assert!(matches!(
+        clipped.agent.sampling,
+        Sampling::Prioritized { clip: Some(1.0), .. }
+    ));
+}
