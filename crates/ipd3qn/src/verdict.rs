@@ -82,9 +82,12 @@ fn judged(verdict: Verdict, measured: String) -> Judged {
     Judged { verdict, measured }
 }
 
-/// "`a` converges faster than `b`": the median convergence episodes (never converged: E + 1)
-/// give the direction, the Mann-Whitney U test of `t` its significance. Untestable when a
-/// group has no runs or neither group converged in any run.
+/// "`a` converges faster than `b`": the Mann-Whitney U test of `t` on the convergence
+/// episodes (never converged: E + 1) gives both the direction (`a` earlier in more than half
+/// of the pairs of runs, ties counting half) and its significance; the medians are reported
+/// beside it. (The medians alone cannot tell 3 of 10 converged from 0 of 10 when both
+/// medians are E + 1.) Untestable when a group has no runs or neither group converged in any
+/// run.
 pub fn converges_faster(a: &Definition1, b: &Definition1, t: &PairTest) -> Judged {
     let counts = format!("converged {}/{} vs {}/{}", a.converged, a.runs, b.converged, b.runs);
     let (Some(ea), Some(eb)) = (a.convergence_episode, b.convergence_episode) else {
@@ -96,12 +99,17 @@ pub fn converges_faster(a: &Definition1, b: &Definition1, t: &PairTest) -> Judge
             format!("neither group converged in any run ({counts})"),
         );
     }
-    let (ma, mb) = (ea.median, eb.median);
+    let pairs = (a.runs * b.runs) as f64;
+    // U counts the pairs in which `a` converged later (ties half).
+    let earlier = 1.0 - t.convergence_u / pairs;
     let measured = format!(
-        "median episode {ma:.1} vs {mb:.1} ({counts}), Mann-Whitney p = {:.4}",
+        "median episode {:.1} vs {:.1} ({counts}); earlier in {:.0}% of pairs of runs, Mann-Whitney p = {:.4}",
+        ea.median,
+        eb.median,
+        100.0 * earlier,
         t.convergence_p
     );
-    let verdict = Verdict::from_direction(ma < mb, ma > mb, t.convergence_p < ALPHA);
+    let verdict = Verdict::from_direction(earlier > 0.5, earlier < 0.5, t.convergence_p < ALPHA);
     judged(verdict, measured)
 }
 
@@ -147,7 +155,7 @@ mod tests {
 
     fn test(p: f64, lower: Option<f64>, ci: Option<[f64; 2]>) -> PairTest {
         PairTest {
-            convergence_u: 0.0,
+            convergence_u: f64::NAN,
             convergence_p: p,
             stability_lower_pct: lower,
             stability_lower_ci: ci,
@@ -175,28 +183,28 @@ mod tests {
         assert_eq!(v(-30.0, -50.0, -5.0), Verdict::Contradicted);
     }
 
+    /// The real test between two groups' convergence episodes.
+    fn faster(a: &[f64], b: &[f64], never: f64) -> Verdict {
+        let group_of = |e: &[f64]| group(e, e.iter().filter(|&&x| x < never).count(), &[]);
+        let (u, p) = crate::metrics::mann_whitney_u(a, b);
+        let mut t = test(p, None, None);
+        t.convergence_u = u;
+        converges_faster(&group_of(a), &group_of(b), &t).verdict
+    }
+
     #[test]
     fn a_significantly_slower_group_contradicts_converges_faster() {
         // MountainCar at 10 seeds: IPD3QN median 98.5 against 46, p = 0.0002.
-        let a = group(&[98.0, 99.0, 97.0, 100.0, 401.0], 4, &[]);
-        let b = group(&[46.0, 45.0, 47.0, 46.0, 44.0], 5, &[]);
-        assert_eq!(
-            converges_faster(&a, &b, &test(0.0002, None, None)).verdict,
-            Verdict::Contradicted
-        );
-        assert_eq!(
-            converges_faster(&a, &b, &test(0.2, None, None)).verdict,
-            Verdict::NotConfirmed
-        );
-        assert_eq!(
-            converges_faster(&b, &a, &test(0.0002, None, None)).verdict,
-            Verdict::Confirmed
-        );
-        assert_eq!(converges_faster(&b, &a, &test(0.2, None, None)).verdict, Verdict::Mixed);
-        let never = group(&[401.0; 5], 0, &[]);
-        assert_eq!(
-            converges_faster(&never, &never, &test(1.0, None, None)).verdict,
-            Verdict::Untestable
-        );
+        let slow = [98.0, 99.0, 97.0, 100.0, 401.0, 98.5, 120.0, 401.0, 401.0, 95.0];
+        let fast = [46.0, 45.0, 47.0, 46.0, 44.0, 46.5, 48.0, 45.5, 47.0, 46.0];
+        assert_eq!(faster(&slow, &fast, 401.0), Verdict::Contradicted);
+        assert_eq!(faster(&fast, &slow, 401.0), Verdict::Confirmed);
+        assert_eq!(faster(&slow[..3], &fast[..3], 401.0), Verdict::NotConfirmed);
+        assert_eq!(faster(&fast[..3], &slow[..3], 401.0), Verdict::Mixed);
+        // Both medians at E + 1, but 3 of 10 converged against none: the direction holds.
+        let some = [401.0, 401.0, 401.0, 401.0, 401.0, 401.0, 401.0, 200.0, 300.0, 250.0];
+        assert_eq!(faster(&some, &[401.0; 10], 401.0), Verdict::Mixed);
+        assert_eq!(faster(&[401.0; 10], &some, 401.0), Verdict::NotConfirmed);
+        assert_eq!(faster(&[401.0; 5], &[401.0; 5], 401.0), Verdict::Untestable);
     }
 }

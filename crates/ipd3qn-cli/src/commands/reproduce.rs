@@ -446,7 +446,7 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
                 };
                 writeln!(
                     r,
-                    "- Claim ({}): {claim}: {}. Verdict: **{}**.",
+                    "- Claim, {}: {claim}: {}. Verdict: **{}**.",
                     measure.title(),
                     judged.measured,
                     judged.verdict
@@ -479,7 +479,7 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
                 let stable = verdict::lower_stability(a, b, &t);
                 writeln!(
                     r,
-                    "- {} ({}): Eq. 11 converges faster than clip 1: {} (**{}**); is more stable: {} (**{}**).",
+                    "- {}, {}: Eq. 11 converges faster than clip 1: {} (**{}**); is more stable: {} (**{}**).",
                     none.label,
                     measure.title(),
                     faster.measured,
