@@ -1369,3 +1369,74 @@ fn moving_ai_files_with_text_appended_are_read_as_the_reference_loaders_do() {
     assert_bad_input(&o, &[&format!("{broken}:6:1"), "expected 9"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn bench_measures_any_plan_and_the_update_alone() {
+    // Any env, encoding and net, as train takes them.
+    let o = ipd3qn(&[
+        "bench",
+        "--env",
+        "maze",
+        "--encoding",
+        "onehot",
+        "--set",
+        "agent.hidden=[16,8]",
+        "--steps",
+        "600",
+        "--algos",
+        "dqn",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rows[0]["env"], "maze");
+    assert!(rows[0]["steps"].as_u64().unwrap() >= 600);
+    // The update alone, for each preset's switches.
+    let o = ipd3qn(&[
+        "bench",
+        "--update-only",
+        "--shape",
+        "12,16,16,3",
+        "--batch",
+        "8",
+        "--updates",
+        "50",
+        "--algos",
+        "d3qn,pd3qn",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        assert_eq!(
+            (r["steps"].as_u64(), r["updates"].as_u64()),
+            (Some(50), Some(50)),
+            "{r}"
+        );
+        assert!(r["updates_per_second"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(rows[1]["uniform_twin"], "d3qn");
+    let table = ipd3qn(&[
+        "bench",
+        "--update-only",
+        "--shape",
+        "4,20,2",
+        "--updates",
+        "20",
+        "--algos",
+        "dqn",
+    ]);
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(text.contains("| 4-20-2 | 32 | dqn | 20 |"), "{text}");
+    assert_bad_input(
+        &ipd3qn(&["bench", "--update-only", "--shape", "64"]),
+        &["--shape", "INPUT,HIDDEN...,ACTIONS"],
+    );
+    assert_bad_input(&ipd3qn(&["bench", "--update-only"]), &["--shape"]);
+    assert_bad_input(
+        &ipd3qn(&["bench", "--update-only", "--shape", "4,0,2"]),
+        &["--shape", "not a positive"],
+    );
+}
