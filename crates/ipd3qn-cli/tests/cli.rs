@@ -1440,3 +1440,46 @@ fn bench_measures_any_plan_and_the_update_alone() {
         &["--shape", "not a positive"],
     );
 }
+
+#[test]
+fn a_gemm_sized_net_trains_bit_identically_across_runs_and_jobs() {
+    // 64-128-128-4 on the one-hot 8x8 chart: its larger layers run through the GEMM.
+    let dir = temp_dir("gemm-determinism");
+    let run = |out: &Path, jobs: &str| {
+        let o = ipd3qn(&[
+            "compare",
+            "--env",
+            "maze",
+            "--encoding",
+            "onehot",
+            "--set",
+            "agent.hidden=[128,128]",
+            "--algos",
+            "dqn,ipd3qn",
+            "--seeds",
+            "2",
+            "--episodes",
+            "60",
+            "--set",
+            "convergence.window=10",
+            "--jobs",
+            jobs,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    run(&a, "1");
+    run(&b, "2");
+    for group in ["dqn", "ipd3qn"] {
+        for seed in 0..2 {
+            let run = format!("{group}/seed-{seed}");
+            let model = |d: &Path| std::fs::read(d.join(&run).join("model.safetensors")).unwrap();
+            assert_eq!(model(&a), model(&b), "{run}: model bytes differ");
+            let csv = |d: &Path| strip_wall_time(&std::fs::read_to_string(d.join(&run).join("episodes.csv")).unwrap());
+            assert_eq!(csv(&a), csv(&b), "{run}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,18 +1,23 @@
-//! The Q-network, written by hand for tiny nets: an MLP with ReLU hidden layers and either a
-//! plain linear head or the dueling head `Q = V + (A - mean(A))` (Eq. 10).
+//! The Q-network: an MLP with ReLU hidden layers and either a plain linear head or the
+//! dueling head `Q = V + (A - mean(A))` (Eq. 10). Layers of at least [`GEMM_MIN_WEIGHTS`]
+//! weights run through a GEMM with runtime SIMD dispatch ([`kernels`]); the paper's tiny
+//! layers, and acting on one observation, run hand-written loops.
 //!
-//! Why by hand: measured on this machine, one Double-DQN update of the 4-20-2 net at batch 32
-//! takes about 4.5 us in tight Rust against about 46 us in candle on one thread; at these sizes
-//! a framework's per-op dispatch is the whole cost. Parameters live in one flat `Vec<f32>`
+//! Why loops for the tiny nets: measured on this machine, one Double-DQN update of the 4-20-2
+//! net at batch 32 takes about 4.5 us in tight Rust against about 46 us in candle on one
+//! thread; at these sizes a framework's per-op dispatch (or a GEMM's packing) is the whole
+//! cost. Parameters live in one flat `Vec<f32>`
 //! (weights stored input-major, `w[i * out + o]`, so the inner loop runs over contiguous
 //! outputs and vectorizes), which makes the soft update (Eq. 15), the optimizers and
 //! save/load single loops over one slice. Forward and backward write into a preallocated
 //! [`Workspace`]: no allocation per step.
 
 mod io;
+mod kernels;
 mod optimizer;
 
 pub use io::{load_safetensors, save_safetensors};
+pub use kernels::GEMM_MIN_WEIGHTS;
 pub use optimizer::{Optimizer, OptimizerConfig, clip_grad_norm};
 
 use rand::Rng;
@@ -327,11 +332,57 @@ fn transpose(x: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
     }
 }
 
+/// Which kernel a layer runs on: the loops below, or the GEMM of [`kernels`] for layers of
+/// at least [`GEMM_MIN_WEIGHTS`] weights on batches of more than one row (measured: the
+/// loops win below, the GEMM above; BENCHMARKS.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kernel {
+    Loops,
+    Gemm,
+}
+
+impl Kernel {
+    fn for_layer(l: &Layer, batch: usize) -> Kernel {
+        if batch > 1 && l.input * l.output >= GEMM_MIN_WEIGHTS {
+            Kernel::Gemm
+        } else {
+            Kernel::Loops
+        }
+    }
+}
+
 /// `y = x W + b` on feature-major activations, optionally followed by ReLU. Each output's sum
 /// runs over the inputs in order, as `b + x_0 w_0 + x_1 w_1 + ...`.
 fn linear_forward(x: &[f32], batch: usize, l: &Layer, params: &[f32], y: &mut [f32], relu: bool) {
+    linear_forward_on(Kernel::for_layer(l, batch), x, batch, l, params, y, relu);
+}
+
+fn linear_forward_on(kernel: Kernel, x: &[f32], batch: usize, l: &Layer, params: &[f32], y: &mut [f32], relu: bool) {
     let (w, b) = (l.weights(params), l.bias(params));
     let (n_in, n_out) = (l.input, l.output);
+    if kernel == Kernel::Gemm {
+        for o in 0..n_out {
+            y[o * batch..(o + 1) * batch].fill(b[o]);
+        }
+        // Y (out x batch) += W^T (out x in) X (in x batch).
+        let wt = kernels::Mat {
+            data: w,
+            rs: 1,
+            cs: n_out,
+        };
+        let xm = kernels::Mat {
+            data: x,
+            rs: batch,
+            cs: 1,
+        };
+        kernels::gemm(n_out, batch, n_in, wt, xm, y, batch, 1, true);
+        if relu {
+            for r in y.iter_mut() {
+                *r = r.max(0.0);
+            }
+        }
+        return;
+    }
     if batch == 1 {
         // One observation (acting): run over the contiguous outputs instead. Each output
         // still sums `b + x_0 w_0 + x_1 w_1 + ...` in the same order, so the values are the
@@ -397,7 +448,75 @@ fn linear_backward(
     dx: Option<&mut [f32]>,
     accumulate: bool,
 ) {
+    linear_backward_on(
+        Kernel::for_layer(l, batch),
+        x,
+        dy,
+        batch,
+        l,
+        params,
+        grads,
+        dx,
+        accumulate,
+    );
+}
+
+#[allow(clippy::too_many_arguments)]
+fn linear_backward_on(
+    kernel: Kernel,
+    x: &[f32],
+    dy: &[f32],
+    batch: usize,
+    l: &Layer,
+    params: &[f32],
+    grads: &mut [f32],
+    dx: Option<&mut [f32]>,
+    accumulate: bool,
+) {
     let (n_in, n_out) = (l.input, l.output);
+    if kernel == Kernel::Gemm {
+        let (dw, db) = grads[l.w..l.b + n_out].split_at_mut(n_in * n_out);
+        for o in 0..n_out {
+            db[o] += dy[o * batch..(o + 1) * batch].iter().sum::<f32>();
+        }
+        // dW (in x out) += X (in x batch) dY^T (batch x out).
+        let xm = kernels::Mat {
+            data: x,
+            rs: batch,
+            cs: 1,
+        };
+        let dyt = kernels::Mat {
+            data: dy,
+            rs: 1,
+            cs: batch,
+        };
+        kernels::gemm(n_in, n_out, batch, xm, dyt, dw, n_out, 1, true);
+        if let Some(dx) = dx {
+            // dX (in x batch) = W (in x out) dY (out x batch).
+            let wm = kernels::Mat {
+                data: l.weights(params),
+                rs: n_out,
+                cs: 1,
+            };
+            let dym = kernels::Mat {
+                data: dy,
+                rs: batch,
+                cs: 1,
+            };
+            kernels::gemm(
+                n_in,
+                batch,
+                n_out,
+                wm,
+                dym,
+                &mut dx[..n_in * batch],
+                batch,
+                1,
+                accumulate,
+            );
+        }
+        return;
+    }
     {
         let (dw, db) = grads[l.w..l.b + n_out].split_at_mut(n_in * n_out);
         for o in 0..n_out {

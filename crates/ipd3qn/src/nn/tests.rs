@@ -239,3 +239,105 @@ fn one_observation_gives_the_same_bits_as_in_a_batch() {
         assert_eq!(one, batch[s * 3..(s + 1) * 3].to_vec(), "sample {s}");
     }
 }
+
+/// The GEMM path and the loops agree on random shapes, odd sizes included, forward and
+/// backward, within the bound of a sum of k products in f32: |gemm - loops| <= 2 k eps
+/// sum |a_i b_i| (plus the bias, summed first by both).
+#[test]
+fn the_gemm_path_agrees_with_the_loops() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let eps = f32::EPSILON as f64;
+    for case in 0..40 {
+        let (n_in, n_out, batch) = if case < 4 {
+            [(64, 128, 32), (128, 128, 32), (128, 4, 32), (33, 47, 7)][case]
+        } else {
+            (
+                rng.random_range(1..200),
+                rng.random_range(1..150),
+                rng.random_range(2..41),
+            )
+        };
+        let l = Layer {
+            input: n_in,
+            output: n_out,
+            w: 0,
+            b: n_in * n_out,
+        };
+        let params: Vec<f32> = (0..n_in * n_out + n_out).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let x: Vec<f32> = (0..n_in * batch).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let dy: Vec<f32> = (0..n_out * batch).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let w = &params[..n_in * n_out];
+        let within = |got: f32, want: f32, k: usize, magnitude: f64, what: &str| {
+            let bound = 2.0 * k as f64 * eps * magnitude + 1e-30;
+            assert!(
+                ((got - want) as f64).abs() <= bound,
+                "{what} {n_in}x{n_out} batch {batch}: {got} vs {want}, bound {bound}"
+            );
+        };
+        // Forward.
+        let mut y = [vec![0.0; n_out * batch], vec![0.0; n_out * batch]];
+        for (k, kernel) in [Kernel::Loops, Kernel::Gemm].into_iter().enumerate() {
+            linear_forward_on(kernel, &x, batch, &l, &params, &mut y[k], false);
+        }
+        for o in 0..n_out {
+            for s in 0..batch {
+                let m: f64 = (0..n_in)
+                    .map(|i| (x[i * batch + s] * w[i * n_out + o]).abs() as f64)
+                    .sum();
+                within(
+                    y[1][o * batch + s],
+                    y[0][o * batch + s],
+                    n_in + 1,
+                    m + params[l.b + o].abs() as f64,
+                    "forward",
+                );
+            }
+        }
+        // Backward: dW, db and dX (accumulated onto a non-zero start, as the dueling head does).
+        let mut grads = [vec![0.5; params.len()], vec![0.5; params.len()]];
+        let mut dx = [vec![0.25; n_in * batch], vec![0.25; n_in * batch]];
+        for (k, kernel) in [Kernel::Loops, Kernel::Gemm].into_iter().enumerate() {
+            let (g, d) = (&mut grads[k], &mut dx[k]);
+            linear_backward_on(kernel, &x, &dy, batch, &l, &params, g, Some(d), true);
+        }
+        for i in 0..n_in {
+            for o in 0..n_out {
+                let m: f64 = (0..batch)
+                    .map(|s| (x[i * batch + s] * dy[o * batch + s]).abs() as f64)
+                    .sum();
+                within(
+                    grads[1][i * n_out + o],
+                    grads[0][i * n_out + o],
+                    batch + 1,
+                    m + 0.5,
+                    "dW",
+                );
+            }
+            for s in 0..batch {
+                let m: f64 = (0..n_out)
+                    .map(|o| (w[i * n_out + o] * dy[o * batch + s]).abs() as f64)
+                    .sum();
+                within(dx[1][i * batch + s], dx[0][i * batch + s], n_out + 1, m + 0.25, "dX");
+            }
+        }
+        assert_eq!(grads[1][l.b..], grads[0][l.b..], "db is the same loop on both paths");
+    }
+}
+
+#[test]
+fn layers_pick_their_kernel_by_size() {
+    let layer = |input, output| Layer {
+        input,
+        output,
+        w: 0,
+        b: 0,
+    };
+    // The paper's nets (at most 50 x 3) keep the loops; acting (batch 1) always does.
+    for (i, o) in [(4, 20), (20, 2), (2, 50), (50, 3), (2, 20), (20, 4)] {
+        assert_eq!(Kernel::for_layer(&layer(i, o), 32), Kernel::Loops);
+    }
+    assert_eq!(Kernel::for_layer(&layer(128, 128), 32), Kernel::Gemm);
+    assert_eq!(Kernel::for_layer(&layer(128, 4), 32), Kernel::Gemm);
+    assert_eq!(Kernel::for_layer(&layer(64, 4), 32), Kernel::Loops);
+    assert_eq!(Kernel::for_layer(&layer(128, 128), 1), Kernel::Loops);
+}
