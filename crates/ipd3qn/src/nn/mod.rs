@@ -1,6 +1,6 @@
 //! The Q-network: an MLP with ReLU hidden layers and either a plain linear head or the
 //! dueling head `Q = V + (A - mean(A))` (Eq. 10). Layers of at least [`GEMM_MIN_WEIGHTS`]
-//! weights run through a GEMM with runtime SIMD dispatch ([`kernels`]); the paper's tiny
+//! weights run through a GEMM with runtime SIMD dispatch (`nn/kernels.rs`); the paper's tiny
 //! layers, and acting on one observation, run hand-written loops.
 //!
 //! Why loops for the tiny nets: measured on this machine, one Double-DQN update of the 4-20-2
