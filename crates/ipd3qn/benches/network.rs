@@ -26,10 +26,12 @@ fn agent(input: usize, hidden: &[usize], actions: usize, double_q: bool, dueling
 }
 
 fn bench(c: &mut Criterion) {
-    let nets: [(&str, usize, &[usize], usize); 4] = [
+    let nets: [(&str, usize, &[usize], usize); 6] = [
         ("4-20-2", 4, &[20], 2),
         ("2-50-3", 2, &[50], 3),
         ("2-20-4", 2, &[20], 4),
+        ("64-20-4", 64, &[20], 4),
+        ("64-64-64-4", 64, &[64, 64], 4),
         ("64-128-128-4", 64, &[128, 128], 4),
     ];
     let mut group = c.benchmark_group("update");
