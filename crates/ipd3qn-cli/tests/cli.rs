@@ -423,7 +423,13 @@ fn train_bad_input_writes_nothing() {
 }
 
 fn tiny_compare(out: &Path, jobs: &str) -> Output {
-    ipd3qn(&[
+    tiny_compare_with(out, jobs, &[])
+}
+
+/// The tiny comparison with `extra` flags.
+fn tiny_compare_with(out: &Path, jobs: &str, extra: &[&str]) -> Output {
+    let out = out.display().to_string();
+    let mut args = vec![
         "compare",
         "--env",
         "maze",
@@ -440,8 +446,10 @@ fn tiny_compare(out: &Path, jobs: &str) -> Output {
         "--jobs",
         jobs,
         "--out",
-        &out.display().to_string(),
-    ])
+        &out,
+    ];
+    args.extend(extra);
+    ipd3qn(&args)
 }
 
 fn is_png(path: &Path) -> bool {
@@ -1221,25 +1229,7 @@ fn a_rerun_with_another_plan_does_not_reuse_the_old_runs() {
     let out = dir.join("cmp");
     assert!(tiny_compare(&out, "2").status.success());
     let before = std::fs::read(out.join("dqn/seed-0/episodes.csv")).unwrap();
-    let o = ipd3qn(&[
-        "compare",
-        "--env",
-        "maze",
-        "--algos",
-        "dqn,ipd3qn",
-        "--seeds",
-        "2",
-        "--episodes",
-        "60",
-        "--set",
-        "convergence.window=10",
-        "--set",
-        "convergence.threshold=-5",
-        "--set",
-        "agent.lr=0.005",
-        "--out",
-        &out.display().to_string(),
-    ]);
+    let o = tiny_compare_with(&out, "2", &["--set", "agent.lr=0.005"]);
     assert_bad_input(&o, &["another plan", "agent.lr", "another --out"]);
     assert_eq!(std::fs::read(out.join("dqn/seed-0/episodes.csv")).unwrap(), before);
     // The same plan still resumes (here: finds every run done).
