@@ -82,6 +82,16 @@ struct Row {
     prioritized_overhead: Option<f64>,
 }
 
+impl Row {
+    /// `+28.3% vs dqn` for a prioritized preset measured beside its uniform twin, else empty.
+    fn overhead_text(&self) -> String {
+        match (&self.uniform_twin, self.prioritized_overhead) {
+            (Some(twin), Some(o)) => format!("{:+.1}% vs {twin}", 100.0 * o),
+            _ => String::new(),
+        }
+    }
+}
+
 /// The preset with the same network, target and exploration switches but uniform replay.
 fn uniform_twin(algo: Algo) -> Option<Algo> {
     match algo {
@@ -236,10 +246,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             args.repeat
         );
         for r in &rows {
-            let overhead = match (&r.uniform_twin, r.prioritized_overhead) {
-                (Some(twin), Some(o)) => format!("{:+.1}% vs {twin}", 100.0 * o),
-                _ => String::new(),
-            };
+            let overhead = r.overhead_text();
             println!(
                 "| {} | {} | {} | {} | {:.1} | {:.1}-{:.1} | {} |",
                 shape.join("-"),
@@ -262,10 +269,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             "| env | algo | env steps | updates | seconds | steps/s | updates/s | steps/s range ({rounds}) | prioritized overhead |\n|---|---|---|---|---|---|---|---|---|"
         );
         for r in &rows {
-            let overhead = match (&r.uniform_twin, r.prioritized_overhead) {
-                (Some(twin), Some(o)) => format!("{:+.1}% vs {twin}", 100.0 * o),
-                _ => String::new(),
-            };
+            let overhead = r.overhead_text();
             println!(
                 "| {} | {} | {} | {} | {:.2} | {:.0} | {:.0} | {:.0}-{:.0} | {} |",
                 r.env,

@@ -382,11 +382,15 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
                 write!(r, "| {claim} |")?;
                 for measure in Measure::BOTH {
                     let mut judged = judge(&c, groups[k], kind, measure);
+                    // A comparison without this baseline is judged untestable above; no panic.
                     if kind == ClaimKind::Stability
-                        && let Some(Some([lo, hi])) = measure
-                            .test(c.versus.iter().find(|v| v.baseline == groups[k]).expect("judged"))
-                            .map(|t| t.stability_lower_ci)
                         && judged.verdict != Verdict::Untestable
+                        && let Some([lo, hi]) = c
+                            .versus
+                            .iter()
+                            .find(|v| v.baseline == groups[k])
+                            .and_then(|v| measure.test(v))
+                            .and_then(|t| t.stability_lower_ci)
                     {
                         let inside = if lo <= claimed[k] && claimed[k] <= hi {
                             "inside"
