@@ -7,7 +7,10 @@
 //! side by side, 6.9x). Of the two crates measured, `gemm` (faer's kernels; AVX2/FMA picked
 //! at run time) beat `matrixmultiply` on the whole update (264 us against 322-358 us): it is
 //! faster on the narrow output layers (128x4) and the short inner dimension of the weight
-//! gradients (the batch), though slower on 128x128. It runs single-threaded
+//! gradients (the batch), though slower on 128x128. With gemm 0.19's `x86-v4` feature it also
+//! picks AVX-512 at run time on stable Rust (gemm 0.18 needed nightly for it): 1.4x on the
+//! whole 64-128-128-4 update, same run (BENCHMARKS.md). Both sum each element's `k` products
+//! in order, so the weights trained on either were the same bits on this machine. It runs single-threaded
 //! (`Parallelism::None`): experiments parallelise over runs, and one thread per run keeps the
 //! results independent of `--jobs`. It allocates its packing scratch on every call (17 small
 //! allocations per update of 64-128-128-4; `tests/alloc.rs` checks the count); the loops of

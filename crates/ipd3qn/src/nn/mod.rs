@@ -324,10 +324,14 @@ pub struct Workspace {
 }
 
 /// `out[c][r] = x[r][c]` for `x` of `rows` x `cols`.
+///
+/// Writes run contiguously and reads stride: the other way round, each store of a batch of 32
+/// landed on a new cache line, and this copy took 9% of a 64-128-128-4 update (perf).
 fn transpose(x: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
-    for r in 0..rows {
-        for c in 0..cols {
-            out[c * rows + r] = x[r * cols + c];
+    assert!(x.len() >= rows * cols && out.len() >= rows * cols, "transpose sizes");
+    for (c, column) in out.chunks_exact_mut(rows).take(cols).enumerate() {
+        for (r, o) in column.iter_mut().enumerate() {
+            *o = x[r * cols + c];
         }
     }
 }

@@ -72,26 +72,40 @@ impl Optimizer {
         self.t += 1;
         let lr = self.lr;
         match self.config {
-            OptimizerConfig::Rmsprop { rho, eps } => {
-                let (rho, eps) = (rho as f32, eps as f32);
-                for ((p, ms), &g) in params.iter_mut().zip(&mut self.m).zip(grads) {
-                    let g = flush(g, TINY_GRAD);
-                    *ms = rho * flush(*ms, TINY_MOMENT) + (1.0 - rho) * g * g;
-                    *p -= lr * g / (*ms + eps).sqrt();
-                }
-            }
+            OptimizerConfig::Rmsprop { rho, eps } => rmsprop(params, &mut self.m, grads, lr, rho as f32, eps as f32),
             OptimizerConfig::Adam { beta1, beta2, eps } => {
                 let (b1, b2, eps) = (beta1 as f32, beta2 as f32, eps as f32);
                 let c1 = 1.0 - b1.powi(self.t.min(i32::MAX as u64) as i32);
                 let c2 = 1.0 - b2.powi(self.t.min(i32::MAX as u64) as i32);
-                for (((p, m), v), &g) in params.iter_mut().zip(&mut self.m).zip(&mut self.v).zip(grads) {
-                    let g = flush(g, TINY_GRAD);
-                    *m = b1 * flush(*m, TINY_MOMENT) + (1.0 - b1) * g;
-                    *v = b2 * flush(*v, TINY_MOMENT) + (1.0 - b2) * g * g;
-                    *p -= lr * (*m / c1) / ((*v / c2).sqrt() + eps);
-                }
+                adam(params, &mut self.m, &mut self.v, grads, [lr, b1, b2, eps, c1, c2]);
             }
         }
+    }
+}
+
+// The two update loops are element-wise, so they are compiled for AVX-512 and AVX2 as well
+// and picked at run time (`multiversion`): one weight's arithmetic is the same IEEE operations
+// in the same order at every width (Rust never fuses a multiply and an add on its own), so
+// the weights are the same bits on every path. On a 64-128-128-4 net the baseline SSE2 loop
+// was 13-18% of an update (BENCHMARKS.md).
+#[multiversion::multiversion(targets = "simd")]
+fn rmsprop(params: &mut [f32], ms: &mut [f32], grads: &[f32], lr: f32, rho: f32, eps: f32) {
+    for ((p, ms), &g) in params.iter_mut().zip(ms).zip(grads) {
+        let g = flush(g, TINY_GRAD);
+        *ms = rho * flush(*ms, TINY_MOMENT) + (1.0 - rho) * g * g;
+        *p -= lr * g / (*ms + eps).sqrt();
+    }
+}
+
+/// Adam's loop; `k` is `[lr, beta1, beta2, eps, 1 - beta1^t, 1 - beta2^t]`.
+#[multiversion::multiversion(targets = "simd")]
+fn adam(params: &mut [f32], m: &mut [f32], v: &mut [f32], grads: &[f32], k: [f32; 6]) {
+    let [lr, b1, b2, eps, c1, c2] = k;
+    for (((p, m), v), &g) in params.iter_mut().zip(m).zip(v).zip(grads) {
+        let g = flush(g, TINY_GRAD);
+        *m = b1 * flush(*m, TINY_MOMENT) + (1.0 - b1) * g;
+        *v = b2 * flush(*v, TINY_MOMENT) + (1.0 - b2) * g * g;
+        *p -= lr * (*m / c1) / ((*v / c2).sqrt() + eps);
     }
 }
 
