@@ -44,7 +44,7 @@ pub enum Command {
 #[derive(Debug, Clone, Args)]
 pub struct EnvArgs {
     /// cartpole-v0, cartpole-v1, cartpole (the paper's), mountaincar-v0, mountaincar (the
-    /// paper's) or maze.
+    /// paper's), maze, or usv (a vessel with Nomoto steering on the chart).
     #[arg(long, value_parser = parse_env_name)]
     pub env: Option<EnvName>,
     #[command(flatten)]
@@ -112,7 +112,7 @@ impl EnvArgs {
 
     /// The env config of the flags alone (for commands without a config file).
     pub fn to_config(&self) -> anyhow::Result<EnvConfig> {
-        let env = self.env.ok_or_else(|| anyhow::anyhow!("--env is required\n  help: name one of cartpole-v0, cartpole-v1, cartpole, mountaincar-v0, mountaincar, maze"))?;
+        let env = self.env.ok_or_else(|| anyhow::anyhow!("--env is required\n  help: name one of cartpole-v0, cartpole-v1, cartpole, mountaincar-v0, mountaincar, maze, usv"))?;
         let mut config = EnvConfig::new(env);
         self.apply(&mut config);
         Ok(config)

@@ -306,3 +306,155 @@ impl PathFigure<'_> {
         render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
     }
 }
+
+/// The vessel's track on its chart (`plan --env usv`): the chart, the any-angle shortest path
+/// dashed, the track with heading ticks, the current as arrows and vortex cores as circles,
+/// the start and the goal circle.
+pub struct TrackFigure<'a> {
+    pub title: String,
+    pub map: &'a GridMap,
+    pub cell_m: f64,
+    pub goal_radius_m: f64,
+    pub path: &'a ipd3qn::planning::rollout::VesselPath,
+    pub current: &'a ipd3qn::env::usv::current::CurrentField,
+}
+
+impl TrackFigure<'_> {
+    pub fn size(&self) -> (u32, u32) {
+        let cell = (640 / self.map.width().max(self.map.height()) as u32).clamp(6, 70);
+        (
+            cell * self.map.width() as u32 + 40,
+            cell * self.map.height() as u32 + 130,
+        )
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let (w, h) = (self.map.width() as i32, self.map.height() as i32);
+        let (width, _) = self.size();
+        let cell = ((width - 40) / w as u32) as i32;
+        let (x0, y0) = (20, 70);
+        for (i, line) in self.title.lines().enumerate() {
+            root.draw(&Text::new(
+                line.to_string(),
+                (x0, 8 + 22 * i as i32),
+                ("sans-serif", 17).into_font().color(&BLACK),
+            ))
+            .map_err(err)?;
+        }
+        let px = cell as f64 / self.cell_m;
+        let hm = h as f64 * self.cell_m;
+        // (north, east) in metres to pixels.
+        let at = |n: f64, e: f64| (x0 + (e * px).round() as i32, y0 + ((hm - n) * px).round() as i32);
+        for r in 0..h {
+            for c in 0..w {
+                let fill = if self.map.is_blocked((r as usize, c as usize)) {
+                    RGBColor(60, 60, 60)
+                } else {
+                    RGBColor(222, 235, 247)
+                };
+                let (x, y) = (x0 + c * cell, y0 + r * cell);
+                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], fill.filled()))
+                    .map_err(err)?;
+            }
+        }
+        // The current on a coarse lattice of arrows (length: 1 m/s = one lattice spacing).
+        let every = (w.max(h) / 12).max(1);
+        let spacing = every as f64 * self.cell_m;
+        for r in (0..h).step_by(every as usize) {
+            for c in (0..w).step_by(every as usize) {
+                let (n, e) = (
+                    (h - r) as f64 * self.cell_m - 0.5 * spacing,
+                    (c as f64 + 0.5) * self.cell_m * every as f64,
+                );
+                let (vn, ve) = self.current.at(n, e);
+                if vn.hypot(ve) < 1e-6 {
+                    continue;
+                }
+                let scale = 0.8 * spacing / 1.0;
+                let (a, b) = (at(n, e), at(n + vn * scale, e + ve * scale));
+                root.draw(&PathElement::new(vec![a, b], RGBColor(100, 100, 200).stroke_width(1)))
+                    .map_err(err)?;
+                root.draw(&Circle::new(b, 2, RGBColor(100, 100, 200).filled()))
+                    .map_err(err)?;
+            }
+        }
+        for v in &self.current.vortices {
+            root.draw(&Circle::new(
+                at(v.north, v.east),
+                (v.core_m * px).round().max(2.0) as i32,
+                RGBColor(100, 100, 200).stroke_width(2),
+            ))
+            .map_err(err)?;
+        }
+        // The any-angle shortest path, dashed.
+        let shortest: Vec<(i32, i32)> = self.path.shortest_path_m.iter().map(|p| at(p[0], p[1])).collect();
+        for pair in shortest.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
+            let steps = ((len / 6.0).ceil() as i32).max(2);
+            for k in (0..steps).step_by(2) {
+                let p = |t: i32| (a.0 + (b.0 - a.0) * t / steps, a.1 + (b.1 - a.1) * t / steps);
+                root.draw(&PathElement::new(
+                    vec![p(k), p(k + 1)],
+                    RGBColor(0, 114, 178).stroke_width(2),
+                ))
+                .map_err(err)?;
+            }
+        }
+        // The goal circle and the start.
+        let g = self.path.goal_m;
+        root.draw(&Circle::new(
+            at(g[0], g[1]),
+            (self.goal_radius_m * px).round().max(3.0) as i32,
+            RGBColor(230, 159, 0).filled(),
+        ))
+        .map_err(err)?;
+        let s = self.path.start_m;
+        root.draw(&Circle::new(
+            at(s[0], s[1]),
+            (cell / 3).max(3),
+            RGBColor(0, 158, 115).filled(),
+        ))
+        .map_err(err)?;
+        // The track, with a heading tick at every decision.
+        let track: Vec<(i32, i32)> = self.path.trajectory.iter().map(|p| at(p.north, p.east)).collect();
+        root.draw(&PathElement::new(track, RGBColor(213, 94, 0).stroke_width(2)))
+            .map_err(err)?;
+        let tick = 0.35 * self.cell_m;
+        for p in &self.path.trajectory {
+            let (a, b) = (
+                at(p.north, p.east),
+                at(p.north + tick * p.psi.cos(), p.east + tick * p.psi.sin()),
+            );
+            root.draw(&PathElement::new(vec![a, b], RGBColor(213, 94, 0).stroke_width(1)))
+                .map_err(err)?;
+        }
+        let ly = y0 + h * cell + 14;
+        let items: [(&str, RGBColor); 5] = [
+            ("track", RGBColor(213, 94, 0)),
+            ("any-angle shortest path", RGBColor(0, 114, 178)),
+            ("current", RGBColor(100, 100, 200)),
+            ("start", RGBColor(0, 158, 115)),
+            ("goal", RGBColor(230, 159, 0)),
+        ];
+        let mut lx = x0;
+        for (label, colour) in items {
+            root.draw(&Rectangle::new([(lx, ly + 2), (lx + 22, ly + 14)], colour.filled()))
+                .map_err(err)?;
+            root.draw(&Text::new(
+                label,
+                (lx + 28, ly),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            ))
+            .map_err(err)?;
+            lx += 28 + 8 * label.len() as i32 + 16;
+        }
+        root.present().map_err(err)?;
+        Ok(())
+    }
+
+    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+        render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
+    }
+}

@@ -1473,3 +1473,130 @@ fn a_gemm_sized_net_trains_bit_identically_across_runs_and_jobs() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn trace_of_the_vessel_follows_nomoto_and_the_current() {
+    // An open 40x40 chart; heading north at 10,000 m north and east with a 0.5 m/s current
+    // toward east and the rudder amidships: after k decisions of decision_s seconds the
+    // vessel is 7.7175 t north and 0.5 t east of its start.
+    let dir = temp_dir("usv-trace");
+    let mut rows = vec![".".repeat(40); 40];
+    rows[39].replace_range(0..1, "S");
+    rows[0].replace_range(39..40, "G");
+    let map = write_map(&dir, "open.txt", &(rows.join("\n") + "\n"));
+    let out = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--map",
+        &map,
+        "--set",
+        "env.current.speed=0.5",
+        "--set",
+        "env.current.direction_deg=90",
+        "--set",
+        "env.decision_s=10",
+        "--init",
+        "1000,1000,0,0,0",
+        "--actions",
+        "2,2,2",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    for (k, line) in lines.iter().enumerate() {
+        let t = 10.0 * (k + 1) as f64;
+        let s: Vec<f64> = line["state"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(s.len(), 5);
+        assert!((s[0] - (1000.0 + 7.7175 * t)).abs() < 1e-6, "{s:?}");
+        assert!((s[1] - (1000.0 + 0.5 * t)).abs() < 1e-6, "{s:?}");
+        assert_eq!(line["terminated"], false);
+    }
+    // psi(T) from rest with 10 deg held: 73.03 deg (the state is in radians).
+    let out = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--map",
+        &map,
+        "--set",
+        "env.decision_s=107.3",
+        "--init",
+        "5000,5000,0,0,10",
+        "--actions",
+        "3",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let psi = line["state"][2].as_f64().unwrap().to_degrees();
+    assert!((psi - 73.03).abs() < 0.005, "{psi}");
+    // Bad input: a position off the chart, a rudder beyond its limit, a vessel key on the maze.
+    let off = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--map",
+        &map,
+        "--init",
+        "-5,10,0,0,0",
+        "--actions",
+        "2",
+    ]);
+    assert_bad_input(&off, &["off the chart", "south-west corner"]);
+    let rudder = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--map",
+        &map,
+        "--init",
+        "500,500,0,0,50",
+        "--actions",
+        "2",
+    ]);
+    assert_bad_input(&rudder, &["rudder limit"]);
+    let maze = ipd3qn(&["trace", "--env", "maze", "--set", "env.cell_m=100", "--actions", "1"]);
+    assert_bad_input(&maze, &["env.cell_m", "--env usv"]);
+}
+
+#[test]
+fn shortest_path_any_angle_is_between_the_line_and_the_grid_path() {
+    let out = ipd3qn(&[
+        "shortest-path",
+        "--map",
+        "maps/default-8x8.txt",
+        "--any-angle",
+        "--cell-m",
+        "250",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let any = v["length"].as_f64().unwrap();
+    let grid = v["length_8way"].as_f64().unwrap();
+    // S (0, 0) to G (7, 7): the straight line is 7 sqrt 2.
+    assert!(any >= 7.0 * 2f64.sqrt() - 1e-9 && any <= grid + 1e-9, "{v}");
+    assert!((v["length_m"].as_f64().unwrap() - 250.0 * any).abs() < 1e-6);
+    let w = v["waypoints"].as_array().unwrap();
+    assert_eq!(w.first().unwrap(), &serde_json::json!([0.5, 0.5]));
+    assert_eq!(w.last().unwrap(), &serde_json::json!([7.5, 7.5]));
+    // In metres from the south-west corner: the start's centre is 7.5 cells north.
+    assert_eq!(v["waypoints_m"][0], serde_json::json!([1875.0, 125.0]));
+    let bad = ipd3qn(&[
+        "shortest-path",
+        "--map",
+        "maps/default-8x8.txt",
+        "--any-angle",
+        "--cell-m",
+        "-1",
+    ]);
+    assert_bad_input(&bad, &["--cell-m"]);
+}

@@ -77,6 +77,7 @@ pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
             include_str!("../../../configs/maze.toml"),
             "configs/maze.toml (embedded)",
         ),
+        EnvName::Usv => (include_str!("../../../configs/usv.toml"), "configs/usv.toml (embedded)"),
     }
 }
 
@@ -103,6 +104,12 @@ pub fn default_convergence(env: EnvName) -> Convergence {
         EnvName::Maze => Convergence {
             window: 50,
             threshold: 70.0,
+            direction: Direction::AtLeast,
+        },
+        // Ours (the paper has no vessel): mostly successes over 50 episodes.
+        EnvName::Usv => Convergence {
+            window: 50,
+            threshold: 90.0,
             direction: Direction::AtLeast,
         },
     }
@@ -292,6 +299,9 @@ impl Plan {
         }
         if plan.convergence.is_none() {
             plan.convergence = Some(default_convergence(plan.env.name));
+        }
+        if plan.env.name == EnvName::Usv {
+            plan.env.fill_usv_defaults();
         }
         plan.validate(source, &sets)?;
         Ok(plan)

@@ -57,6 +57,7 @@ pub mod metrics;
 pub mod nn;
 pub mod output;
 pub mod path_planning;
+pub mod planning;
 pub mod replay;
 pub mod schedule;
 pub mod train;

@@ -27,11 +27,33 @@ fn the_training_step_does_not_allocate() {
         Plan::resolve(&source, &overrides).unwrap()
     };
     assert_eq!(big.agent.hidden, vec![128, 128]);
+    // The vessel with random starts, goals and currents: every reset redraws the current and
+    // recomputes the distance field, in buffers kept from the first episode.
+    let usv = {
+        let (text, name) = ipd3qn::config::default_config(EnvName::Usv);
+        let source = ipd3qn::config::ConfigSource {
+            text: text.into(),
+            name: name.into(),
+        };
+        let sets = vec![
+            "env.random_start_goal=true".to_string(),
+            "env.current.random={max_speed = 0.5, vortices = 2, max_circulation = 3000.0}".to_string(),
+            "agent.hidden=[20]".to_string(),
+            "agent.learning_starts=200".to_string(),
+        ];
+        let overrides = ipd3qn::config::Overrides {
+            flags: Vec::new(),
+            algo: Some(Algo::Ipd3qn),
+            sets,
+        };
+        Plan::resolve(&source, &overrides).unwrap()
+    };
     for (env_name, algo, plan) in [
         (EnvName::CartPole, Algo::Ipd3qn, None),
         (EnvName::Maze, Algo::Pd3qn, None),
         (EnvName::MountainCar, Algo::Dqn, None),
         (EnvName::Maze, Algo::Ipd3qn, Some(big)),
+        (EnvName::Usv, Algo::Ipd3qn, Some(usv)),
     ] {
         let plan = plan.unwrap_or_else(|| Plan::default_for(env_name, algo).unwrap());
         let mut env = env::make(&plan.env).unwrap();

@@ -17,8 +17,25 @@ use ipd3qn::train::Trainer;
 use crate::args::{ChartArgs, EnvArgs, parse_connectivity, parse_encoding};
 use crate::figures::PathFigure;
 
+/// Who plans the vessel's track (`--env usv`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Planner {
+    /// The trained Q-network's greedy policy.
+    Learned,
+    /// Line-of-sight guidance along the any-angle shortest path, PD heading control.
+    Los,
+    /// Exhaustive search over 3 decisions of rudder commands, at every decision.
+    Search,
+}
+
 #[derive(Debug, Args)]
 pub struct PlanArgs {
+    /// maze (the paper's grid) or usv (a vessel with Nomoto steering on the chart).
+    #[arg(long, default_value = "maze", value_parser = crate::args::parse_env_name)]
+    pub env: EnvName,
+    /// With --env usv: learned (default), los or search.
+    #[arg(long, value_enum, default_value = "learned")]
+    pub planner: Planner,
     #[command(flatten)]
     pub chart: ChartArgs,
     /// A trained model (model.safetensors from `train`); without it, one is trained first.
@@ -113,6 +130,16 @@ pub fn maze_for(env: &EnvConfig, net: &QNetwork, model: &Path) -> anyhow::Result
 }
 
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
+    match args.env {
+        EnvName::Maze if args.planner != Planner::Learned => {
+            anyhow::bail!(
+                "--planner is for --env usv\n  help: the maze's classical reference is `ipd3qn shortest-path`"
+            )
+        }
+        EnvName::Maze => {}
+        EnvName::Usv => return run_usv(args),
+        other => anyhow::bail!("plan takes --env maze or --env usv, not {other}\n  help: e.g. --env usv"),
+    }
     let env_args = EnvArgs {
         env: Some(EnvName::Maze),
         chart: args.chart.clone(),
@@ -207,6 +234,165 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         planned.shortest_length,
         planned.optimality,
         planned.end_reason,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `plan --env usv`: train (or load) a model and roll out its greedy policy, or run a
+/// classical planner; write path.json and path.png/svg.
+fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
+    use ipd3qn::planning::{any_angle, los, rollout};
+    let env_args = EnvArgs {
+        env: Some(EnvName::Usv),
+        chart: args.chart.clone(),
+        connectivity: None,
+        encoding: None,
+        max_steps: None,
+    };
+    if args.connectivity.is_some() || args.encoding.is_some() {
+        anyhow::bail!(
+            "--connectivity and --encoding are the maze's\n  help: the vessel's observation is set by [env.sensors] and env.guidance"
+        );
+    }
+    let source = super::train::config_source(&args.config, &env_args)?;
+    let mut flags = env_args.overrides();
+    flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes as i64)));
+    flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
+    if args.episodes < 50 {
+        flags.push((
+            "convergence.window".into(),
+            toml::Value::Integer(args.episodes.max(1) as i64),
+        ));
+    }
+    let plan = Plan::resolve(
+        &source,
+        &Overrides {
+            flags,
+            algo: Some(args.algo),
+            sets: args.sets.clone(),
+        },
+    )?;
+    super::warn_chart(&plan.env);
+    let mut env = plan.env.make_usv()?;
+    // The network, for the learned planner.
+    let learned = match (args.planner, &args.model) {
+        (Planner::Learned, Some(model)) => {
+            let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
+            let (net, params, _) = nn::load_safetensors(&bytes, model)?;
+            let spec = net.spec();
+            let (dim, actions) = (
+                ipd3qn::env::Env::observation_dim(&env),
+                ipd3qn::env::Env::num_actions(&env),
+            );
+            if spec.input != dim || spec.outputs != actions {
+                anyhow::bail!(
+                    "{}: the model takes {} inputs and gives {} actions, but this vessel env needs {dim} and {actions}\n  help: plan with the config the model was trained with (its beams, guidance and rudder commands)",
+                    model.display(),
+                    spec.input,
+                    spec.outputs
+                );
+            }
+            Some((net, params, format!("model {}", model.display())))
+        }
+        (Planner::Learned, None) => {
+            let mut trainer = Trainer::new(&plan, format!("plan/usv/{}/seed-{}", args.algo, args.seed))?;
+            trainer.run(&mut |_| {})?;
+            ipd3qn::output::write_plan(&args.out, &plan)?;
+            ipd3qn::output::write_run(&args.out, &trainer)?;
+            let agent = trainer.agent();
+            Some((
+                agent.network().clone(),
+                agent.online_params().to_vec(),
+                format!(
+                    "{} after {} episodes, seed {}",
+                    args.algo.label(),
+                    args.episodes,
+                    args.seed
+                ),
+            ))
+        }
+        _ => None,
+    };
+    // The episode to plan: the chart's start and goal, or (random starts) the first draw of
+    // the planning seed.
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(args.seed);
+    let _ = ipd3qn::env::Env::reset(&mut env, &mut rng);
+    let (path, what) = match (args.planner, learned) {
+        (Planner::Learned, Some((net, params, what))) => {
+            let mut ws = net.workspace(1);
+            let p = rollout::rollout(&mut env, "learned", &mut |_, obs| {
+                nn::argmax(net.forward(&params, obs, 1, &mut ws))
+            });
+            (p, what)
+        }
+        (Planner::Los, _) => {
+            let u = env.inner();
+            let cell_m = u.params().cell_m;
+            let h = u.map().height() as f64;
+            let (s, g) = (u.position_m(), u.goal_m());
+            let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
+            let shortest = any_angle::shortest_path_points(u.map(), to_cells(s), to_cells(g)).ok_or_else(|| {
+                anyhow::anyhow!("no free-water path from the start to the goal\n  help: move the start or goal")
+            })?;
+            let waypoints = shortest
+                .waypoints
+                .iter()
+                .map(|&(x, y)| ((h - y) * cell_m, x * cell_m))
+                .collect();
+            let gains = los::LosGains::default_for(u.params());
+            let mut planner = los::Los::new(gains, waypoints);
+            let p = rollout::rollout(&mut env, "los", &mut |u, _| planner.act(u));
+            (
+                p,
+                format!(
+                    "LOS guidance (kp {}, kd {} s, lookahead {} m, acceptance {} m)",
+                    gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m
+                ),
+            )
+        }
+        (Planner::Search, _) => {
+            // The search needs the whole env (time limit included) at each decision.
+            let mut shadow = env.clone();
+            let p = rollout::rollout(&mut env, "search", &mut |_, _| {
+                let a = rollout::search_action(&shadow, 3);
+                let _ = ipd3qn::env::Env::step(&mut shadow, a);
+                a
+            });
+            (p, "search over 3 decisions of rudder commands".to_string())
+        }
+        (Planner::Learned, None) => unreachable!("a learned planner has a network"),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    atomic_write(&args.out.join("path.json"), &serde_json::to_vec_pretty(&path)?)?;
+    let verdict = match path.length_ratio {
+        Some(r) => format!(
+            "reached the goal: {:.0} m in {:.0} s, shortest {:.0} m, length ratio {r:.3}",
+            path.length_m, path.time_s, path.shortest_length_m
+        ),
+        None => format!(
+            "goal not reached ({}); shortest {:.0} m",
+            path.end_reason, path.shortest_length_m
+        ),
+    };
+    let u = env.inner();
+    crate::figures::TrackFigure {
+        title: format!("{what}\n{verdict}"),
+        map: u.map(),
+        cell_m: u.params().cell_m,
+        goal_radius_m: u.params().goal_radius_m,
+        path: &path,
+        current: u.current_field(),
+    }
+    .write(&args.out.join("path"))?;
+    println!(
+        "reached_goal {}, length {:.1} m, shortest {:.1} m, length_ratio {}, end {} -> {}",
+        path.reached_goal,
+        path.length_m,
+        path.shortest_length_m,
+        path.length_ratio.map_or("n/a".into(), |r| format!("{r:.3}")),
+        path.end_reason,
         args.out.display()
     );
     Ok(ExitCode::SUCCESS)

@@ -6,7 +6,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Args;
-use ipd3qn::env::{Connectivity, EnvConfig, EnvName, GridMap, parse_scenarios_with_warnings, shortest_path};
+use ipd3qn::env::{Cell, Connectivity, EnvConfig, EnvName, GridMap, parse_scenarios_with_warnings, shortest_path};
+use ipd3qn::planning::any_angle;
 use serde_json::json;
 
 use crate::args::{parse_cell, parse_connectivity};
@@ -29,6 +30,15 @@ pub struct ShortestPathArgs {
     /// Goal cell ROW,COL (overrides the chart's G).
     #[arg(long, value_parser = parse_cell)]
     pub goal: Option<[usize; 2]>,
+    /// The exact Euclidean shortest path between the cells' centres among the blocked cells
+    /// (a visibility graph over their corners and A*; cells that touch only diagonally are
+    /// closed), with its waypoints. The reference for the vessel env.
+    #[arg(long, conflicts_with_all = ["connectivity", "scen"])]
+    pub any_angle: bool,
+    /// With --any-angle: also give the lengths and waypoints in metres at this cell size
+    /// (waypoints as north,east from the chart's south-west corner, as the vessel env).
+    #[arg(long, requires = "any_angle", allow_hyphen_values = true)]
+    pub cell_m: Option<f64>,
 }
 
 pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
@@ -91,6 +101,9 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
     let (map, start, goal) = config.load_map()?;
     map.check_free(start, "start")?;
     map.check_free(goal, "goal")?;
+    if args.any_angle {
+        return any_angle(&args, &map, start, goal);
+    }
     let connectivity = args.connectivity.unwrap_or_default();
     let path = shortest_path(&map, start, goal, connectivity).ok_or_else(|| {
         anyhow::anyhow!(
@@ -104,5 +117,38 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
         "{}",
         json!({ "length": path.length, "moves": cells.len() - 1, "path": cells })
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn any_angle(args: &ShortestPathArgs, map: &GridMap, start: Cell, goal: Cell) -> anyhow::Result<ExitCode> {
+    if let Some(m) = args.cell_m
+        && !(m.is_finite() && m > 0.0)
+    {
+        anyhow::bail!("--cell-m {m} is not a positive number\n  help: give metres per cell, e.g. --cell-m 250");
+    }
+    let path = any_angle::shortest_path(map, start, goal).ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: the goal {goal:?} cannot be reached from the start {start:?} through free water\n  help: open a passage or move the start or goal",
+            map.source
+        )
+    })?;
+    // Beside it, the 8-way grid path (no corner cutting), which it never exceeds.
+    let grid = shortest_path(map, start, goal, Connectivity::Eight).map(|p| p.length);
+    let waypoints: Vec<[f64; 2]> = path.waypoints.iter().map(|&(x, y)| [y, x]).collect();
+    let mut out = json!({
+        "length": path.length,
+        "length_8way": grid,
+        "waypoints": waypoints,
+        "waypoints_are": "[row, col] in cells from the chart's north-west corner (a cell centre is +0.5)",
+    });
+    if let Some(m) = args.cell_m {
+        let h = map.height() as f64;
+        let metres: Vec<[f64; 2]> = path.waypoints.iter().map(|&(x, y)| [(h - y) * m, x * m]).collect();
+        out["cell_m"] = json!(m);
+        out["length_m"] = json!(path.length * m);
+        out["length_8way_m"] = json!(grid.map(|g| g * m));
+        out["waypoints_m"] = json!(metres);
+    }
+    println!("{out}");
     Ok(ExitCode::SUCCESS)
 }

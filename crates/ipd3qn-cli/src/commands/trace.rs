@@ -2,10 +2,12 @@
 //! against Gymnasium.
 
 use std::io::Write;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::bail;
 use clap::Args;
+use ipd3qn::config::{Overrides, Plan};
 use ipd3qn::env::{self, Env, EnvName, seeding::NumpyPcg64};
 use serde::Serialize;
 
@@ -15,8 +17,17 @@ use crate::args::{EnvArgs, parse_list};
 pub struct TraceArgs {
     #[command(flatten)]
     pub env: EnvArgs,
+    /// A TOML config whose [env] is traced (see configs/); with --set, the embedded default
+    /// of --env when absent. Without either, the env of the flags alone.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override a config key: --set env.current.speed=0.5 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
     /// The initial state, comma-separated (CartPole: x,x_dot,theta,theta_dot; MountainCar:
-    /// position,velocity; maze: row,col). Negative values work: --init=-0.01,0.2 or --init -0.01,0.2.
+    /// position,velocity; maze: row,col; usv: north_m,east_m,psi_deg,r_deg_s,delta_deg, in
+    /// metres from the chart's south-west corner). Negative values work: --init=-0.01,0.2 or
+    /// --init -0.01,0.2.
     #[arg(long, allow_hyphen_values = true)]
     pub init: Option<String>,
     /// Reset as Gymnasium's `reset(seed=SEED)` does (numpy's PCG64 and SeedSequence, bit for
@@ -46,7 +57,20 @@ struct TraceLine<'a> {
 }
 
 pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
-    let mut config = args.env.to_config()?;
+    let mut config = if args.config.is_some() || !args.sets.is_empty() {
+        let source = super::train::config_source(&args.config, &args.env)?;
+        let plan = Plan::resolve(
+            &source,
+            &Overrides {
+                flags: args.env.overrides(),
+                algo: None,
+                sets: args.sets.clone(),
+            },
+        )?;
+        plan.env
+    } else {
+        args.env.to_config()?
+    };
     if args.reset_low.is_some() || args.reset_high.is_some() {
         // Gymnasium's defaults for the bound that was not given.
         let (low, high) = match config.name {
@@ -83,9 +107,21 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
                     "--init: {e}\n  help: write the state as comma-separated numbers, e.g. --init=-0.01,0.2,0.03,-0.1"
                 )
             })?;
+            let values = if config.name == EnvName::Usv && values.len() == 5 {
+                // The vessel's angles are given in degrees and kept in radians.
+                vec![
+                    values[0],
+                    values[1],
+                    values[2].to_radians(),
+                    values[3].to_radians(),
+                    values[4].to_radians(),
+                ]
+            } else {
+                values
+            };
             env.set_state(&values).map_err(|e| anyhow::anyhow!("--init: {e}"))?;
         }
-        (None, Some(_), _) | (None, None, EnvName::Maze) => {}
+        (None, Some(_), _) | (None, None, EnvName::Maze | EnvName::Usv) => {}
         (None, None, _) => bail!(
             "give the initial state with --init or a Gymnasium reset seed with --seed\n  help: e.g. --init=0.01,0,-0.02,0 or --seed 42"
         ),

@@ -6,6 +6,8 @@
 //!   dynamics bit for bit (f64 state, f32 observation cast from it), with the paper's reward
 //!   shaping as an option ([`RewardScheme`]).
 //! - [`Maze`]: the paper's grid maze on a [`GridMap`] (text charts and Moving AI maps).
+//! - [`usv::Usv`]: a vessel with Nomoto steering, rudder limits, currents and range beams
+//!   on the same charts (the paper's named next step).
 //!
 //! Each env also reports a **score**, the quantity the paper's convergence criterion
 //! (Definition 1) reads, which is separate from the shaped training reward.
@@ -18,6 +20,7 @@ pub mod seeding;
 mod shortest_path;
 mod spec;
 mod time_limit;
+pub mod usv;
 
 pub use cartpole::CartPole;
 pub use map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};

@@ -7,6 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use super::map::{Cell, GridMap, parse_scenarios};
 use super::maze::{Connectivity, Encoding, Maze, MazeRewards};
+use super::usv::current::CurrentConfig;
+use super::usv::vessel::{Vessel, VesselConfig};
+use super::usv::{Guidance, SensorConfig, Usv, UsvParams, UsvRewards};
 use super::{CartPole, Env, MountainCar, RewardScheme, TimeLimit};
 use crate::error::{Error, Result};
 
@@ -30,16 +33,19 @@ pub enum EnvName {
     MountainCar,
     /// The paper's grid maze: +100 goal, -10 obstacle, 250 steps.
     Maze,
+    /// A vessel with Nomoto steering on a chart (`env::usv`): 500 decisions.
+    Usv,
 }
 
 impl EnvName {
-    pub const ALL: [EnvName; 6] = [
+    pub const ALL: [EnvName; 7] = [
         EnvName::CartPoleV0,
         EnvName::CartPoleV1,
         EnvName::CartPole,
         EnvName::MountainCarV0,
         EnvName::MountainCar,
         EnvName::Maze,
+        EnvName::Usv,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -50,6 +56,7 @@ impl EnvName {
             EnvName::MountainCarV0 => "mountaincar-v0",
             EnvName::MountainCar => "mountaincar",
             EnvName::Maze => "maze",
+            EnvName::Usv => "usv",
         }
     }
 
@@ -61,6 +68,7 @@ impl EnvName {
             EnvName::CartPole => 300,
             EnvName::MountainCar => 2000,
             EnvName::Maze => 250,
+            EnvName::Usv => 500,
         }
     }
 }
@@ -128,6 +136,37 @@ pub struct EnvConfig {
     pub reset_bounds: Option<[f64; 2]>,
     #[serde(default)]
     pub rewards: MazeRewards,
+    // The vessel's keys (`usv` only; absent for the other envs, so their plans read as
+    // before). `Plan::resolve` fills them in for `usv`, so a run's plan.toml says every value.
+    /// Metres per cell (default 250).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vessel: Option<VesselConfig>,
+    /// The rudder commands, degrees (default [-20, -10, 0, 10, 20]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rudder_commands_deg: Option<Vec<f64>>,
+    /// How long each command is held, s (default: the time to cross one cell, cell_m / U).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decision_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current: Option<CurrentConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guidance: Option<Guidance>,
+    /// Reached within this distance of the goal's centre, m (default one cell).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_radius_m: Option<f64>,
+    /// A random start (free, reachable, random heading) and goal every episode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_start_goal: Option<bool>,
+    /// With random starts and goals, at least this far apart in a straight line, m
+    /// (default a quarter of the chart's diagonal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_distance_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub usv_rewards: Option<UsvRewards>,
 }
 
 impl EnvConfig {
@@ -144,7 +183,160 @@ impl EnvConfig {
             max_steps: None,
             reset_bounds: None,
             rewards: MazeRewards::default(),
+            cell_m: None,
+            vessel: None,
+            rudder_commands_deg: None,
+            decision_s: None,
+            current: None,
+            sensors: None,
+            guidance: None,
+            goal_radius_m: None,
+            random_start_goal: None,
+            min_distance_m: None,
+            usv_rewards: None,
         }
+    }
+
+    /// The names of the vessel's keys that are set (for the check that they are set only on
+    /// `usv`).
+    pub fn usv_keys_set(&self) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        let keys: [(&str, bool); 11] = [
+            ("cell_m", self.cell_m.is_some()),
+            ("vessel", self.vessel.is_some()),
+            ("rudder_commands_deg", self.rudder_commands_deg.is_some()),
+            ("decision_s", self.decision_s.is_some()),
+            ("current", self.current.is_some()),
+            ("sensors", self.sensors.is_some()),
+            ("guidance", self.guidance.is_some()),
+            ("goal_radius_m", self.goal_radius_m.is_some()),
+            ("random_start_goal", self.random_start_goal.is_some()),
+            ("min_distance_m", self.min_distance_m.is_some()),
+            ("usv_rewards", self.usv_rewards.is_some()),
+        ];
+        for (k, set) in keys {
+            if set {
+                out.push(k);
+            }
+        }
+        out
+    }
+
+    /// Fills in every vessel key with its default (for `usv`), so that the plan states them.
+    pub fn fill_usv_defaults(&mut self) {
+        let cell_m = *self.cell_m.get_or_insert(250.0);
+        let vessel_cfg = self.vessel.get_or_insert_with(VesselConfig::default).clone();
+        self.rudder_commands_deg
+            .get_or_insert_with(|| vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
+        if self.decision_s.is_none()
+            && let Ok(v) = Vessel::from_config(&vessel_cfg)
+        {
+            self.decision_s = Some(cell_m / v.speed);
+        }
+        self.current.get_or_insert_with(CurrentConfig::default);
+        let sensors = self.sensors.get_or_insert_with(SensorConfig::default);
+        sensors.range_m.get_or_insert(4.0 * cell_m);
+        self.guidance.get_or_insert(Guidance::None);
+        self.goal_radius_m.get_or_insert(cell_m);
+        self.random_start_goal.get_or_insert(false);
+        self.usv_rewards.get_or_insert_with(UsvRewards::default);
+    }
+
+    /// The vessel env's parameters, checked; `map` for the defaults that depend on the chart.
+    pub fn usv_params(&self, map: &GridMap) -> Result<UsvParams> {
+        let bad = |what: String, how: &str| Err(Error::invalid(what, how));
+        let cell_m = self.cell_m.unwrap_or(250.0);
+        if !(cell_m.is_finite() && cell_m > 0.0) {
+            return bad(
+                format!("env.cell_m = {cell_m} is not a positive number"),
+                "give metres per cell, e.g. 250",
+            );
+        }
+        let vessel = Vessel::from_config(&self.vessel.clone().unwrap_or_default())
+            .map_err(|e| Error::invalid(e, "see the [env.vessel] keys in the README"))?;
+        let commands = self
+            .rudder_commands_deg
+            .clone()
+            .unwrap_or_else(|| vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
+        if commands.is_empty() {
+            return bad(
+                "env.rudder_commands_deg is empty".into(),
+                "give at least one rudder command, e.g. [-20, -10, 0, 10, 20]",
+            );
+        }
+        if let Some(c) = commands
+            .iter()
+            .find(|c| !c.is_finite() || c.abs() > vessel.rudder_max.to_degrees() + 1e-9)
+        {
+            return bad(
+                format!(
+                    "env.rudder_commands_deg has {c}, beyond the rudder limit of {:.1} deg",
+                    vessel.rudder_max.to_degrees()
+                ),
+                "give commands within the limit, or raise env.vessel.rudder_max_deg",
+            );
+        }
+        let decision_s = self.decision_s.unwrap_or(cell_m / vessel.speed);
+        if !(decision_s.is_finite() && decision_s > 0.0) {
+            return bad(
+                format!("env.decision_s = {decision_s} is not a positive number"),
+                "give seconds per decision",
+            );
+        }
+        let current = self.current.clone().unwrap_or_default();
+        current
+            .validate()
+            .map_err(|e| Error::invalid(e, "see the [env.current] keys in the README"))?;
+        let mut sensors = self.sensors.clone().unwrap_or_default();
+        let range = *sensors.range_m.get_or_insert(4.0 * cell_m);
+        if !(range.is_finite() && range > 0.0 && sensors.sector_deg > 0.0 && sensors.sector_deg <= 360.0) {
+            return bad(
+                format!(
+                    "env.sensors: range_m {range} and sector_deg {} must be positive (sector at most 360)",
+                    sensors.sector_deg
+                ),
+                "e.g. range_m = 1000, sector_deg = 360",
+            );
+        }
+        let goal_radius_m = self.goal_radius_m.unwrap_or(cell_m);
+        if !(goal_radius_m.is_finite() && goal_radius_m > 0.0) {
+            return bad(
+                format!("env.goal_radius_m = {goal_radius_m} is not a positive number"),
+                "e.g. one cell, 250",
+            );
+        }
+        let diagonal = (map.height() as f64).hypot(map.width() as f64) * cell_m;
+        let min_distance_m = self.min_distance_m.unwrap_or(0.25 * diagonal);
+        if !(min_distance_m.is_finite() && min_distance_m >= 0.0 && min_distance_m < diagonal) {
+            return bad(
+                format!(
+                    "env.min_distance_m = {min_distance_m} must be from 0 to below the chart's diagonal, {diagonal:.0} m"
+                ),
+                "lower it",
+            );
+        }
+        let substeps = UsvParams::substeps_for(&vessel, &current, cell_m, decision_s);
+        Ok(UsvParams {
+            vessel,
+            cell_m,
+            rudder_commands: commands.iter().map(|c| c.to_radians()).collect(),
+            decision_s,
+            substeps,
+            current,
+            sensors,
+            guidance: self.guidance.unwrap_or_default(),
+            goal_radius_m,
+            random_start_goal: self.random_start_goal.unwrap_or(false),
+            min_distance_m,
+            rewards: self.usv_rewards.unwrap_or_default(),
+        })
+    }
+
+    /// The vessel env this config describes, inside its time limit.
+    pub fn make_usv(&self) -> Result<TimeLimit<Usv>> {
+        let (map, start, goal) = self.load_map()?;
+        let params = self.usv_params(&map)?;
+        Ok(TimeLimit::new(Usv::new(map, start, goal, params)?, self.max_steps()))
     }
 
     pub fn max_steps(&self) -> u32 {
@@ -173,6 +365,17 @@ impl EnvConfig {
                 }
                 (low, high)
             }
+            EnvName::Usv => {
+                // The return: -100 or +100 at the end, the time penalty, and progress, which
+                // over an episode is at most the start's distance and at least minus the
+                // distance sailed. Bounded loosely by the chart's size, which is enough for
+                // the check that a criterion can be met and can fail.
+                let r = self.usv_rewards.unwrap_or_default();
+                let span = limit * 4.0 * r.progress.abs();
+                let low = r.collision.min(r.goal).min(0.0) + limit * r.step.min(0.0) - span;
+                let high = r.goal.max(r.collision).max(0.0) + limit * r.step.max(0.0) + span;
+                (low, high)
+            }
             _ => (1.0, limit),
         }
     }
@@ -181,7 +384,7 @@ impl EnvConfig {
     /// scenario list), for the command to print once; empty when they cannot be read (their
     /// error comes from [`load_map`](Self::load_map)).
     pub fn chart_warnings(&self) -> Vec<String> {
-        if self.name != EnvName::Maze {
+        if !matches!(self.name, EnvName::Maze | EnvName::Usv) {
             return Vec::new();
         }
         let mut out = match &self.map {
@@ -262,6 +465,14 @@ impl EnvConfig {
 /// Builds the env a config names, wrapped in its [`TimeLimit`].
 pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
     let limit = config.max_steps();
+    if config.name != EnvName::Usv
+        && let Some(key) = config.usv_keys_set().first()
+    {
+        return Err(Error::invalid(
+            format!("env.{key} is a key of the vessel env, but the env is {}", config.name),
+            "remove it, or use --env usv",
+        ));
+    }
     if limit == 0 {
         return Err(Error::invalid("env.max_steps is 0", "give a step limit of at least 1"));
     }
@@ -299,5 +510,12 @@ pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
             ));
         }
         EnvName::Maze => Box::new(config.make_maze()?),
+        EnvName::Usv if config.reset_bounds.is_some() => {
+            return Err(Error::invalid(
+                "env.reset_bounds is for CartPole and MountainCar",
+                "remove reset_bounds; the vessel starts at the start cell or, with env.random_start_goal, anywhere",
+            ));
+        }
+        EnvName::Usv => Box::new(config.make_usv()?),
     })
 }

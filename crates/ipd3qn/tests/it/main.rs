@@ -5,3 +5,4 @@ mod maze;
 mod parity;
 mod parsers;
 mod planning;
+mod usv;

@@ -1,0 +1,651 @@
+//! `usv`: a vessel with Nomoto steering on a sea chart, under currents, seeing the chart
+//! through range beams. The paper's own next step ("IPD3QN ... uses USV as a mass point ...
+//! constructing the USV's motion model in the complex sea area ... [is] the focus of the next
+//! step", Sec. 5), with discrete rudder commands so that the six algorithms apply unchanged.
+//!
+//! The parts are apart, so that the physics can be read without the reward:
+//! [`vessel`] (Nomoto yaw and the rudder, closed forms), [`current`] (the water's velocity
+//! anywhere), [`sensors`] (ray traversal over the chart), and this file (the `Env`:
+//! observation, reward, ends).
+//!
+//! **Frame.** Metres in the marine NED convention: `north` and `east` from the chart's
+//! south-west corner, so the chart spans `north` in `[0, H cell_m]` and `east` in
+//! `[0, W cell_m]`, row 0 being its north edge; the heading `psi` is from north, clockwise.
+//! Ground velocity is `U (cos psi, sin psi)` plus the current at the vessel's position.
+//!
+//! **A decision** holds one rudder command for `decision_s` seconds, in `substeps` equal
+//! substeps (at least 4, and enough that the vessel moves at most a quarter of a cell in
+//! one). The yaw is integrated exactly ([`vessel::advance`]); the position by composite
+//! Simpson over the closed-form heading for the vessel's own velocity (4 intervals a
+//! substep), and at the substep's midpoint for the current. Each substep's chord is
+//! traversed cell by cell, so a collision or the goal is found wherever it happens along
+//! it, and no step tunnels through a reef's corner.
+
+pub mod current;
+pub mod sensors;
+pub mod vessel;
+
+use std::sync::Arc;
+
+use rand::{Rng, RngCore};
+use serde::{Deserialize, Serialize};
+
+use self::current::{CurrentConfig, CurrentField};
+use self::vessel::{Vessel, Yaw};
+use super::{Cell, Connectivity, Env, GridMap, Step};
+use crate::error::{Error, Result};
+use crate::planning::field::DistanceField;
+
+/// `[env.sensors]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    #[serde(default = "default_beams")]
+    pub beams: usize,
+    /// The sector the beams span, centred on the heading; 360 spreads them all round.
+    #[serde(default = "default_sector")]
+    pub sector_deg: f64,
+    /// Range, m; 4 cells when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_m: Option<f64>,
+}
+
+fn default_beams() -> usize {
+    12
+}
+fn default_sector() -> f64 {
+    360.0
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        SensorConfig {
+            beams: default_beams(),
+            sector_deg: default_sector(),
+            range_m: None,
+        }
+    }
+}
+
+/// `env.guidance`: what the observation adds about the way to the goal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Guidance {
+    /// The goal's bearing and distance only.
+    #[default]
+    None,
+    /// Also the direction in which the free-water distance to the goal falls fastest
+    /// (from the distance field): a global plan handed to a local policy.
+    Geodesic,
+}
+
+/// `[env.usv_rewards]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UsvRewards {
+    /// On reaching the goal (terminated).
+    pub goal: f64,
+    /// On entering a blocked cell or leaving the chart (terminated).
+    pub collision: f64,
+    /// Per cell of decrease in the free-water distance to the goal.
+    pub progress: f64,
+    /// Per decision (the time penalty; negative).
+    pub step: f64,
+}
+
+impl Default for UsvRewards {
+    fn default() -> Self {
+        UsvRewards {
+            goal: 100.0,
+            collision: -100.0,
+            progress: 1.0,
+            step: -0.1,
+        }
+    }
+}
+
+/// Everything the vessel env needs, resolved from `[env]` (see `EnvConfig::usv_params`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UsvParams {
+    pub vessel: Vessel,
+    pub cell_m: f64,
+    /// Rudder commands, rad.
+    pub rudder_commands: Vec<f64>,
+    pub decision_s: f64,
+    pub substeps: usize,
+    pub current: CurrentConfig,
+    pub sensors: SensorConfig,
+    pub guidance: Guidance,
+    pub goal_radius_m: f64,
+    pub random_start_goal: bool,
+    pub min_distance_m: f64,
+    pub rewards: UsvRewards,
+}
+
+impl UsvParams {
+    /// The substeps a decision needs: at least 4, and at most a quarter cell of travel each
+    /// at the highest ground speed the current allows.
+    pub fn substeps_for(vessel: &Vessel, current: &CurrentConfig, cell_m: f64, decision_s: f64) -> usize {
+        let travel = decision_s * (vessel.speed + current.max_speed());
+        ((travel / (0.25 * cell_m)).ceil() as usize).max(4)
+    }
+}
+
+/// Why an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    Running,
+    Goal,
+    Collision,
+    LeftChart,
+}
+
+/// The vessel env. Wrap it in [`super::TimeLimit`] for truncation.
+#[derive(Debug, Clone)]
+pub struct Usv {
+    map: Arc<GridMap>,
+    p: UsvParams,
+    /// The chart's start and goal cells (used unless starts and goals are random).
+    start_cell: Cell,
+    chart_goal: Cell,
+    /// This episode's goal (m) and its distance field.
+    goal: (f64, f64),
+    goal_of_field: Cell,
+    field: DistanceField,
+    current: CurrentField,
+    north: f64,
+    east: f64,
+    yaw: Yaw,
+    time_s: f64,
+    distance_cells: f64,
+    episode_return: f64,
+    end: EndReason,
+    observation: Vec<f32>,
+    /// Beam directions relative to the heading, rad.
+    beam_angles: Vec<f64>,
+}
+
+/// Composite Simpson over 4 intervals: weights of the 5 points.
+const SIMPSON: [f64; 5] = [1.0, 4.0, 2.0, 4.0, 1.0];
+
+impl Usv {
+    pub fn new(map: Arc<GridMap>, start: Cell, goal: Cell, p: UsvParams) -> Result<Self> {
+        map.check_free(start, "start")?;
+        map.check_free(goal, "goal")?;
+        let field = DistanceField::new(&map, goal);
+        if !p.random_start_goal && !field.at(start).is_finite() {
+            return Err(Error::invalid(
+                format!(
+                    "{}: the goal {goal:?} cannot be reached from the start {start:?} through free water",
+                    map.source
+                ),
+                "open a passage, or move the start or the goal",
+            ));
+        }
+        if p.random_start_goal && map.obstacle_count() + 2 > map.height() * map.width() {
+            return Err(Error::invalid(
+                format!("{}: random starts and goals need two free cells", map.source),
+                "give a chart with more free water",
+            ));
+        }
+        let b = p.sensors.beams;
+        let sector = p.sensors.sector_deg.to_radians();
+        let beam_angles = (0..b)
+            .map(|i| {
+                if p.sensors.sector_deg >= 360.0 {
+                    i as f64 * std::f64::consts::TAU / b as f64
+                } else if b == 1 {
+                    0.0
+                } else {
+                    -0.5 * sector + sector * i as f64 / (b - 1) as f64
+                }
+            })
+            .collect();
+        let dim = Self::dim(&p);
+        let goal_m = Self::centre_m(&map, p.cell_m, goal);
+        let mut env = Usv {
+            map,
+            start_cell: start,
+            chart_goal: goal,
+            goal: goal_m,
+            goal_of_field: goal,
+            field,
+            current: CurrentField::default(),
+            north: 0.0,
+            east: 0.0,
+            yaw: Yaw {
+                psi: 0.0,
+                r: 0.0,
+                delta: 0.0,
+            },
+            time_s: 0.0,
+            distance_cells: 0.0,
+            episode_return: 0.0,
+            end: EndReason::Running,
+            observation: vec![0.0; dim],
+            beam_angles,
+            p,
+        };
+        env.current = env.p.current.fixed_field();
+        env.place(start, None);
+        Ok(env)
+    }
+
+    fn dim(p: &UsvParams) -> usize {
+        p.sensors.beams + 7 + if p.guidance == Guidance::Geodesic { 2 } else { 0 }
+    }
+
+    /// The centre of a cell, m `(north, east)`.
+    pub fn centre_m(map: &GridMap, cell_m: f64, (r, c): Cell) -> (f64, f64) {
+        (
+            (map.height() - r) as f64 * cell_m - 0.5 * cell_m,
+            (c as f64 + 0.5) * cell_m,
+        )
+    }
+
+    /// Metres to cell coordinates `(x east, y south)` (see [`sensors`]).
+    fn to_cells(&self, north: f64, east: f64) -> (f64, f64) {
+        (east / self.p.cell_m, self.map.height() as f64 - north / self.p.cell_m)
+    }
+
+    /// The cell under a point on the chart (its east and south edges belong to the last
+    /// column and row).
+    fn cell_of(&self, x: f64, y: f64) -> Cell {
+        let r = (y.max(0.0).floor() as usize).min(self.map.height() - 1);
+        let c = (x.max(0.0).floor() as usize).min(self.map.width() - 1);
+        (r, c)
+    }
+
+    pub fn map(&self) -> &GridMap {
+        &self.map
+    }
+    pub fn params(&self) -> &UsvParams {
+        &self.p
+    }
+    pub fn current_field(&self) -> &CurrentField {
+        &self.current
+    }
+    pub fn goal_m(&self) -> (f64, f64) {
+        self.goal
+    }
+    /// This episode's goal cell.
+    pub fn episode_goal(&self) -> Cell {
+        self.goal_of_field
+    }
+    pub fn position_m(&self) -> (f64, f64) {
+        (self.north, self.east)
+    }
+    pub fn yaw(&self) -> Yaw {
+        self.yaw
+    }
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+    pub fn end_reason(&self) -> EndReason {
+        self.end
+    }
+    /// The free-water distance to the goal from the vessel, in cells (what the progress
+    /// reward reads).
+    pub fn distance_to_goal_cells(&self) -> f64 {
+        self.distance_cells
+    }
+
+    /// The free-water distance to the goal from a position, in cells: the distance field
+    /// interpolated as the shortest way through the cell's own centre or a neighbour's that
+    /// an 8-way move reaches, `min_q field(q) + |p - centre(q)|`. It is continuous, equals
+    /// the straight distance inside the goal's cell, and goes around islands.
+    fn geodesic_distance(&self, x: f64, y: f64) -> f64 {
+        let (r, c) = self.cell_of(x, y);
+        let mut best = f64::INFINITY;
+        let own = self.field.at((r, c));
+        if own.is_finite() {
+            best = own + (x - c as f64 - 0.5).hypot(y - r as f64 - 0.5);
+        }
+        for ((nr, nc), _) in Connectivity::Eight.neighbours(&self.map, (r, c)) {
+            let d = self.field.at((nr, nc));
+            if d.is_finite() {
+                best = best.min(d + (x - nc as f64 - 0.5).hypot(y - nr as f64 - 0.5));
+            }
+        }
+        best
+    }
+
+    /// The direction (rad, from north) toward the centre of the neighbouring cell through
+    /// which the free-water distance falls fastest; the goal's bearing inside its cell.
+    fn geodesic_bearing(&self, x: f64, y: f64) -> f64 {
+        let (r, c) = self.cell_of(x, y);
+        let mut target = (self.goal_of_field.1 as f64 + 0.5, self.goal_of_field.0 as f64 + 0.5);
+        if (r, c) != self.goal_of_field {
+            let mut best = f64::INFINITY;
+            for ((nr, nc), _) in Connectivity::Eight.neighbours(&self.map, (r, c)) {
+                let (cx, cy) = (nc as f64 + 0.5, nr as f64 + 0.5);
+                let d = self.field.at((nr, nc)) + (x - cx).hypot(y - cy);
+                if d < best {
+                    best = d;
+                    target = (cx, cy);
+                }
+            }
+        }
+        // East is +x, north is -y.
+        (target.0 - x).atan2(y - target.1)
+    }
+
+    /// Puts the vessel at a cell's centre, heading toward the goal (or `psi`).
+    fn place(&mut self, cell: Cell, psi: Option<f64>) {
+        let (n, e) = Self::centre_m(&self.map, self.p.cell_m, cell);
+        self.north = n;
+        self.east = e;
+        let psi = psi.unwrap_or_else(|| (self.goal.1 - e).atan2(self.goal.0 - n));
+        self.yaw = Yaw {
+            psi,
+            r: 0.0,
+            delta: 0.0,
+        };
+        self.time_s = 0.0;
+        self.episode_return = 0.0;
+        self.end = EndReason::Running;
+        let (x, y) = self.to_cells(n, e);
+        self.distance_cells = self.geodesic_distance(x, y);
+        self.encode();
+    }
+
+    fn set_goal(&mut self, goal: Cell) {
+        self.goal = Self::centre_m(&self.map, self.p.cell_m, goal);
+        if goal != self.goal_of_field {
+            self.field.refill(&self.map, goal);
+            self.goal_of_field = goal;
+        }
+    }
+
+    /// A random free cell (rejection sampling: the chart has free water, checked in `new`).
+    fn random_free_cell(&self, rng: &mut dyn RngCore) -> Cell {
+        loop {
+            let cell = (
+                rng.random_range(0..self.map.height()),
+                rng.random_range(0..self.map.width()),
+            );
+            if !self.map.is_blocked(cell) {
+                return cell;
+            }
+        }
+    }
+
+    fn encode(&mut self) {
+        let (x, y) = self.to_cells(self.north, self.east);
+        let range_cells = self.p.sensors.range_m.unwrap_or(4.0 * self.p.cell_m) / self.p.cell_m;
+        let psi = self.yaw.psi;
+        let mut i = 0;
+        for k in 0..self.beam_angles.len() {
+            let a = psi + self.beam_angles[k];
+            // Heading a: north component cos a (y decreases), east sin a (x increases).
+            let d = sensors::ray_distance(&self.map, x, y, a.sin(), -a.cos(), range_cells);
+            self.observation[i] = (d / range_cells) as f32;
+            i += 1;
+        }
+        let (dn, de) = (self.goal.0 - self.north, self.goal.1 - self.east);
+        let diagonal = (self.map.height() as f64).hypot(self.map.width() as f64) * self.p.cell_m;
+        self.observation[i] = (dn.hypot(de) / diagonal).min(1.0) as f32;
+        let bearing = de.atan2(dn) - psi;
+        self.observation[i + 1] = bearing.sin() as f32;
+        self.observation[i + 2] = bearing.cos() as f32;
+        let v = &self.p.vessel;
+        self.observation[i + 3] = (self.yaw.r / (v.k * v.rudder_max)) as f32;
+        self.observation[i + 4] = (self.yaw.delta / v.rudder_max) as f32;
+        // The current in the body frame (surge, sway), over U.
+        let (cn, ce) = self.current.at(self.north, self.east);
+        let (s, c) = psi.sin_cos();
+        self.observation[i + 5] = ((cn * c + ce * s) / v.speed) as f32;
+        self.observation[i + 6] = ((-cn * s + ce * c) / v.speed) as f32;
+        if self.p.guidance == Guidance::Geodesic {
+            let g = self.geodesic_bearing(x, y) - psi;
+            self.observation[i + 7] = g.sin() as f32;
+            self.observation[i + 8] = g.cos() as f32;
+        }
+    }
+
+    /// One substep of `h` seconds under `command`: the new yaw and position, and what the
+    /// chord between the old and new positions met.
+    fn substep(&mut self, command: f64, h: f64) -> EndReason {
+        let v = self.p.vessel;
+        let start = self.yaw;
+        // The vessel's own displacement: composite Simpson over the exact heading.
+        let (mut sn, mut se) = (0.0, 0.0);
+        for (j, w) in SIMPSON.iter().enumerate() {
+            let psi = if j == 0 {
+                start.psi
+            } else {
+                vessel::advance(&v, start, command, h * j as f64 / 4.0).psi
+            };
+            sn += w * psi.cos();
+            se += w * psi.sin();
+        }
+        let scale = v.speed * h / 12.0;
+        let (own_n, own_e) = (sn * scale, se * scale);
+        // The current at the midpoint of the substep (the midpoint rule; exact for a uniform
+        // current).
+        let (mn, me) = (self.north + 0.5 * own_n, self.east + 0.5 * own_e);
+        let (c0n, c0e) = self.current.at(self.north, self.east);
+        let (cn, ce) = self.current.at(mn + 0.5 * h * c0n, me + 0.5 * h * c0e);
+        let (n1, e1) = (self.north + own_n + h * cn, self.east + own_e + h * ce);
+        let end = self.yaw_and_move(command, h, n1, e1);
+        self.time_s += h;
+        end
+    }
+
+    /// Moves along the chord to `(n1, e1)` and checks it; on an event the vessel stops where
+    /// it happened (the yaw advanced to that fraction of the substep).
+    fn yaw_and_move(&mut self, command: f64, h: f64, n1: f64, e1: f64) -> EndReason {
+        let v = self.p.vessel;
+        let (x0, y0) = self.to_cells(self.north, self.east);
+        let (x1, y1) = self.to_cells(n1, e1);
+        let (dx, dy) = (x1 - x0, y1 - y0);
+        let len = dx.hypot(dy);
+        // Where along the chord (0..len, cells) the goal circle is first entered.
+        let radius = self.p.goal_radius_m / self.p.cell_m;
+        let (gx, gy) = self.to_cells(self.goal.0, self.goal.1);
+        let t_goal = if len > 0.0 {
+            let (ux, uy) = (dx / len, dy / len);
+            let (fx, fy) = (x0 - gx, y0 - gy);
+            let b = fx * ux + fy * uy;
+            let c = fx * fx + fy * fy - radius * radius;
+            let disc = b * b - c;
+            if c <= 0.0 {
+                Some(0.0)
+            } else if disc >= 0.0 {
+                let t = -b - disc.sqrt();
+                (t >= 0.0 && t <= len).then_some(t)
+            } else {
+                None
+            }
+        } else {
+            ((x0 - gx).hypot(y0 - gy) <= radius).then_some(0.0)
+        };
+        let t_hit = if len > 0.0 {
+            let d = sensors::ray_distance(&self.map, x0, y0, dx / len, dy / len, len);
+            (d < len).then_some(d)
+        } else {
+            None
+        };
+        let (t_stop, end) = match (t_goal, t_hit) {
+            (Some(g), Some(c)) if g <= c => (g, EndReason::Goal),
+            (Some(g), None) => (g, EndReason::Goal),
+            (_, Some(c)) => {
+                // Off the chart, or into a reef?
+                let (xe, ye) = (x0 + dx / len * (c + 1e-9), y0 + dy / len * (c + 1e-9));
+                let outside = !self.map.in_bounds(ye.floor() as isize, xe.floor() as isize);
+                (
+                    c,
+                    if outside {
+                        EndReason::LeftChart
+                    } else {
+                        EndReason::Collision
+                    },
+                )
+            }
+            (None, None) => (len, EndReason::Running),
+        };
+        let frac = if len > 0.0 { t_stop / len } else { 1.0 };
+        if end == EndReason::Running {
+            self.yaw = vessel::advance(&v, self.yaw, command, h);
+            self.north = n1;
+            self.east = e1;
+        } else {
+            self.yaw = vessel::advance(&v, self.yaw, command, h * frac);
+            self.north += (n1 - self.north) * frac;
+            self.east += (e1 - self.east) * frac;
+        }
+        end
+    }
+}
+
+impl Env for Usv {
+    fn observation_dim(&self) -> usize {
+        self.observation.len()
+    }
+
+    fn num_actions(&self) -> usize {
+        self.p.rudder_commands.len()
+    }
+
+    fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
+        let (h, w) = (
+            self.map.height() as f64 * self.p.cell_m,
+            self.map.width() as f64 * self.p.cell_m,
+        );
+        let mut field = std::mem::take(&mut self.current);
+        self.p.current.draw(rng, h, w, &mut field);
+        self.current = field;
+        if self.p.random_start_goal {
+            // A goal, then a start that reaches it and lies at least min_distance_m away
+            // (by the straight line); a new goal if no start qualifies after many draws.
+            'draw: loop {
+                let goal = self.random_free_cell(rng);
+                self.set_goal(goal);
+                let g = Self::centre_m(&self.map, self.p.cell_m, goal);
+                for _ in 0..200 {
+                    let start = self.random_free_cell(rng);
+                    let s = Self::centre_m(&self.map, self.p.cell_m, start);
+                    if self.field.at(start).is_finite() && (s.0 - g.0).hypot(s.1 - g.1) >= self.p.min_distance_m {
+                        let psi = rng.random::<f64>() * std::f64::consts::TAU;
+                        self.place(start, Some(psi));
+                        break 'draw;
+                    }
+                }
+            }
+        } else {
+            self.set_goal(self.chart_goal);
+            self.place(self.start_cell, None);
+        }
+        &self.observation
+    }
+
+    fn step(&mut self, action: usize) -> Step<'_> {
+        assert!(
+            action < self.num_actions(),
+            "usv action {action} is out of range 0..{}",
+            self.num_actions()
+        );
+        let command = self.p.rudder_commands[action];
+        let h = self.p.decision_s / self.p.substeps as f64;
+        let mut end = EndReason::Running;
+        for _ in 0..self.p.substeps {
+            end = self.substep(command, h);
+            if end != EndReason::Running {
+                break;
+            }
+        }
+        self.end = end;
+        let r = self.p.rewards;
+        let (x, y) = self.to_cells(self.north, self.east);
+        let mut reward = r.step;
+        let terminated = match end {
+            EndReason::Goal => {
+                reward += r.progress * self.distance_cells + r.goal;
+                self.distance_cells = 0.0;
+                true
+            }
+            EndReason::Collision | EndReason::LeftChart => {
+                reward += r.collision;
+                true
+            }
+            EndReason::Running => {
+                let d = self.geodesic_distance(x, y);
+                reward += r.progress * (self.distance_cells - d);
+                self.distance_cells = d;
+                false
+            }
+        };
+        self.episode_return += reward;
+        // Off the chart there is nothing to see; the episode is over anyway.
+        if end != EndReason::LeftChart {
+            self.encode();
+        }
+        Step {
+            observation: &self.observation,
+            reward,
+            terminated,
+            truncated: false,
+        }
+    }
+
+    fn observation(&self) -> &[f32] {
+        &self.observation
+    }
+
+    fn score(&self) -> f64 {
+        self.episode_return
+    }
+
+    /// `[north_m, east_m, psi_rad, r_rad_s, delta_rad]`.
+    fn state(&self) -> Vec<f64> {
+        vec![self.north, self.east, self.yaw.psi, self.yaw.r, self.yaw.delta]
+    }
+
+    fn set_state(&mut self, state: &[f64]) -> Result<()> {
+        super::check_arity("usv", state, 5)?;
+        let (h, w) = (
+            self.map.height() as f64 * self.p.cell_m,
+            self.map.width() as f64 * self.p.cell_m,
+        );
+        let (n, e) = (state[0], state[1]);
+        if !(0.0..=h).contains(&n) || !(0.0..=w).contains(&e) {
+            return Err(Error::invalid(
+                format!(
+                    "the position ({n} m north, {e} m east) is off the chart, which spans 0-{h} m north and 0-{w} m east"
+                ),
+                "give a position on the chart (metres from its south-west corner)",
+            ));
+        }
+        let (x, y) = self.to_cells(n, e);
+        let cell = self.cell_of(x, y);
+        if self.map.is_blocked(cell) {
+            return Err(Error::invalid(
+                format!("the position ({n} m north, {e} m east) is in the blocked cell {cell:?}"),
+                "give a position in free water",
+            ));
+        }
+        let max = self.p.vessel.rudder_max;
+        if state[4].abs() > max + 1e-12 {
+            return Err(Error::invalid(
+                format!(
+                    "the rudder angle {} deg exceeds the rudder limit {} deg",
+                    state[4].to_degrees(),
+                    max.to_degrees()
+                ),
+                "give a rudder angle within the limit",
+            ));
+        }
+        self.north = n;
+        self.east = e;
+        self.yaw = Yaw {
+            psi: state[2],
+            r: state[3],
+            delta: state[4],
+        };
+        self.end = EndReason::Running;
+        self.distance_cells = self.geodesic_distance(x, y);
+        self.encode();
+        Ok(())
+    }
+}

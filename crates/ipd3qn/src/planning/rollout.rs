@@ -1,0 +1,154 @@
+//! A vessel's planned track: roll a policy out on the `usv` env and measure the track
+//! against the any-angle shortest path. The learned planner and the LOS planner both write
+//! this `path.json`, so they compare in one table.
+
+use serde::Serialize;
+
+use super::any_angle;
+use crate::env::usv::{EndReason, Usv};
+use crate::env::{Env, TimeLimit};
+
+/// One decision's state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrackPoint {
+    pub north: f64,
+    pub east: f64,
+    pub psi: f64,
+    pub delta: f64,
+}
+
+/// `path.json` for the vessel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VesselPath {
+    pub planner: String,
+    /// From the start, one point per decision (and the last where the episode ended).
+    pub trajectory: Vec<TrackPoint>,
+    pub reached_goal: bool,
+    /// `goal`, `collision`, `left_chart` or `step_limit`.
+    pub end_reason: String,
+    /// Sailed over ground, m (the sum of the chords between decisions' positions).
+    pub length_m: f64,
+    pub time_s: f64,
+    /// The any-angle shortest path from the start to the goal's centre, m.
+    pub shortest_length_m: f64,
+    pub shortest_path_m: Vec<[f64; 2]>,
+    /// `length_m / shortest_length_m` when the goal was reached (1 is the shortest possible;
+    /// the goal circle lets it dip just below 1); `None` otherwise.
+    pub length_ratio: Option<f64>,
+    pub start_m: [f64; 2],
+    pub goal_m: [f64; 2],
+}
+
+/// Rolls `policy` out from the env's state after a reset (the caller resets and may place
+/// the vessel), until the episode ends.
+pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&Usv, &[f32]) -> usize) -> VesselPath {
+    let point = |u: &Usv| {
+        let (north, east) = u.position_m();
+        let y = u.yaw();
+        TrackPoint {
+            north,
+            east,
+            psi: y.psi,
+            delta: y.delta,
+        }
+    };
+    let start = env.inner().position_m();
+    let goal = env.inner().goal_m();
+    let mut trajectory = vec![point(env.inner())];
+    let mut observation = env.observation().to_vec();
+    let mut length_m = 0.0;
+    let end = loop {
+        let action = policy(env.inner(), &observation);
+        let step = env.step(action);
+        let (terminated, truncated) = (step.terminated, step.truncated);
+        observation.copy_from_slice(step.observation);
+        let p = point(env.inner());
+        let last = trajectory.last().copied().expect("non-empty");
+        length_m += (p.north - last.north).hypot(p.east - last.east);
+        trajectory.push(p);
+        if terminated {
+            break env.inner().end_reason();
+        }
+        if truncated {
+            break EndReason::Running;
+        }
+    };
+    let u = env.inner();
+    let map = u.map();
+    let cell_m = u.params().cell_m;
+    let h = map.height() as f64;
+    let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
+    let shortest = any_angle::shortest_path_points(map, to_cells(start), to_cells(goal));
+    let (shortest_length_m, shortest_path_m) = match shortest {
+        Some(p) => (
+            p.length * cell_m,
+            p.waypoints
+                .iter()
+                .map(|&(x, y)| [(h - y) * cell_m, x * cell_m])
+                .collect(),
+        ),
+        None => (f64::NAN, Vec::new()),
+    };
+    let reached_goal = end == EndReason::Goal;
+    VesselPath {
+        planner: planner.to_string(),
+        trajectory,
+        reached_goal,
+        end_reason: match end {
+            EndReason::Goal => "goal",
+            EndReason::Collision => "collision",
+            EndReason::LeftChart => "left_chart",
+            EndReason::Running => "step_limit",
+        }
+        .to_string(),
+        length_m,
+        time_s: u.time_s(),
+        shortest_length_m,
+        shortest_path_m,
+        length_ratio: (reached_goal && shortest_length_m > 0.0).then(|| length_m / shortest_length_m),
+        start_m: [start.0, start.1],
+        goal_m: [goal.0, goal.1],
+    }
+}
+
+/// The second classical reference (`--planner search`): at every decision, try every
+/// sequence of `depth` rudder commands on a copy of the env and take the first command of
+/// the best, the one that reaches the goal soonest or else ends nearest to it through free
+/// water; sequences that collide rank last. `5^3 = 125` rollouts a decision by default.
+pub fn search_action(env: &TimeLimit<Usv>, depth: usize) -> usize {
+    fn score(env: &TimeLimit<Usv>, depth: usize) -> f64 {
+        // Higher is better: reaching the goal at step k scores 1e6 - k.
+        let n = env.num_actions();
+        let mut best = f64::NEG_INFINITY;
+        for a in 0..n {
+            let mut e = env.clone();
+            let step = e.step(a);
+            let (terminated, truncated) = (step.terminated, step.truncated);
+            let s = match e.inner().end_reason() {
+                EndReason::Goal => 1e6 + depth as f64,
+                EndReason::Collision | EndReason::LeftChart => -1e6,
+                EndReason::Running if depth <= 1 || truncated || terminated => -e.inner().distance_to_goal_cells(),
+                EndReason::Running => score(&e, depth - 1),
+            };
+            best = best.max(s);
+        }
+        best
+    }
+    let n = env.num_actions();
+    let mut best = (f64::NEG_INFINITY, 0);
+    for a in 0..n {
+        let mut e = env.clone();
+        let step = e.step(a);
+        let (terminated, truncated) = (step.terminated, step.truncated);
+        let s = match e.inner().end_reason() {
+            EndReason::Goal => 1e6 + depth as f64 + 1.0,
+            EndReason::Collision | EndReason::LeftChart => -1e6,
+            EndReason::Running if depth <= 1 || truncated || terminated => -e.inner().distance_to_goal_cells(),
+            EndReason::Running => score(&e, depth - 1),
+        };
+        if s > best.0 {
+            best = (s, a);
+        }
+    }
+    best.1
+}

@@ -1,0 +1,276 @@
+//! The vessel env against Nomoto's closed forms, currents, beams and collisions.
+
+use std::sync::Arc;
+
+use ipd3qn::env::usv::current::{CurrentConfig, Vortex};
+use ipd3qn::env::usv::vessel::Vessel;
+use ipd3qn::env::usv::{EndReason, Usv};
+use ipd3qn::env::{Env, EnvConfig, EnvName, GridMap};
+use rand::SeedableRng;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// An all-water chart of `n` x `n` cells with S at the south-west and G at the north-east.
+fn open_chart(n: usize) -> GridMap {
+    let mut rows = vec![".".repeat(n); n];
+    rows[n - 1].replace_range(0..1, "S");
+    rows[0].replace_range(n - 1..n, "G");
+    let refs: Vec<&str> = rows.iter().map(|s| s.as_str()).collect();
+    GridMap::from_rows(&refs).unwrap()
+}
+
+fn env_on(map: GridMap, configure: impl FnOnce(&mut EnvConfig)) -> Usv {
+    let mut c = EnvConfig::new(EnvName::Usv);
+    c.rudder_commands_deg = Some(vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
+    configure(&mut c);
+    let (s, g) = (map.start.unwrap(), map.goal.unwrap());
+    let params = c.usv_params(&map).unwrap();
+    Usv::new(Arc::new(map), s, g, params).unwrap()
+}
+
+const ZERO: usize = 2;
+const TEN: usize = 3;
+const TWENTY: usize = 4;
+
+#[test]
+fn straight_ahead_in_a_uniform_current() {
+    // Heading north, a 0.5 m/s current toward east: at (7.7175 t, 0.5 t) from the start.
+    let mut env = env_on(open_chart(80), |c| {
+        c.current = Some(CurrentConfig {
+            speed: 0.5,
+            direction_deg: 90.0,
+            ..Default::default()
+        });
+    });
+    let (n0, e0) = (1000.0, 1000.0);
+    env.set_state(&[n0, e0, 0.0, 0.0, 0.0]).unwrap();
+    let dt = env.params().decision_s;
+    for k in 1..=20 {
+        let step = env.step(ZERO);
+        assert!(!step.terminated);
+        let t = k as f64 * dt;
+        let s = env.state();
+        assert!((s[0] - (n0 + 7.7175 * t)).abs() < 1e-6, "north at {t} s: {}", s[0]);
+        assert!((s[1] - (e0 + 0.5 * t)).abs() < 1e-6, "east at {t} s: {}", s[1]);
+    }
+}
+
+#[test]
+fn heading_after_one_time_constant_from_rest() {
+    // From r = 0 with delta = 10 deg held: psi(T) = K delta (T - T (1 - 1/e)) = 73.03 deg.
+    let mut env = env_on(open_chart(80), |c| c.decision_s = Some(107.3));
+    env.set_state(&[10_000.0, 10_000.0, 0.0, 0.0, 10.0 * DEG]).unwrap();
+    let _ = env.step(TEN);
+    let psi = env.state()[2];
+    let v = Vessel::mariner();
+    let expected = v.k * 10.0 * DEG * 107.3 * (-1.0f64).exp();
+    assert!((psi - expected).abs() < 1e-12);
+    assert!((psi / DEG - 73.03).abs() < 0.005);
+}
+
+#[test]
+fn the_rudder_reaches_20_deg_in_4_s() {
+    let mut env = env_on(open_chart(80), |c| c.decision_s = Some(2.0));
+    env.set_state(&[10_000.0, 10_000.0, 0.0, 0.0, 0.0]).unwrap();
+    let _ = env.step(TWENTY);
+    assert!((env.state()[4] - 10.0 * DEG).abs() < 1e-12);
+    let _ = env.step(TWENTY);
+    assert!((env.state()[4] - 20.0 * DEG).abs() < 1e-12);
+    let _ = env.step(TWENTY);
+    assert!(
+        (env.state()[4] - 20.0 * DEG).abs() < 1e-12,
+        "the command is also the limit of the ramp"
+    );
+}
+
+/// A steady turn at 10 deg: a circle of radius U / (K delta) closed after 2 pi / (K delta).
+fn steady_circle(current: Option<CurrentConfig>) -> (Vec<f64>, Vec<f64>) {
+    let v = Vessel::mariner();
+    let r = v.k * 10.0 * DEG;
+    let period = std::f64::consts::TAU / r;
+    let mut env = env_on(open_chart(80), |c| {
+        c.decision_s = Some(period / 6.0);
+        c.current = current;
+    });
+    let start = vec![10_000.0, 10_000.0, 0.0, r, 10.0 * DEG];
+    env.set_state(&start).unwrap();
+    for _ in 0..6 {
+        let step = env.step(TEN);
+        assert!(!step.terminated);
+    }
+    (start, env.state())
+}
+
+#[test]
+fn a_steady_turn_closes_its_circle_and_drifts_with_the_current() {
+    let v = Vessel::mariner();
+    let r = v.k * 10.0 * DEG;
+    assert!((v.speed / r - 239.0).abs() < 0.05, "radius {}", v.speed / r);
+    assert!((std::f64::consts::TAU / r - 194.6).abs() < 0.05);
+    let (start, end) = steady_circle(None);
+    assert!(
+        (end[0] - start[0]).abs() < 1e-3 && (end[1] - start[1]).abs() < 1e-3,
+        "{end:?}"
+    );
+    assert!((end[2] - start[2] - std::f64::consts::TAU).abs() < 1e-9);
+    let (start, end) = steady_circle(Some(CurrentConfig {
+        speed: 0.5,
+        direction_deg: 90.0,
+        ..Default::default()
+    }));
+    let drift = end[1] - start[1];
+    assert!((drift - 97.30).abs() < 0.01, "drift {drift}");
+    assert!((end[0] - start[0]).abs() < 1e-3);
+    // Half way round (3 of 6 decisions) the vessel is 2 U / r to starboard of its start.
+    let mut env = env_on(open_chart(80), |c| c.decision_s = Some(std::f64::consts::TAU / r / 6.0));
+    env.set_state(&[10_000.0, 10_000.0, 0.0, r, 10.0 * DEG]).unwrap();
+    for _ in 0..3 {
+        let _ = env.step(TEN);
+    }
+    let s = env.state();
+    assert!((s[1] - 10_000.0 - 2.0 * v.speed / r).abs() < 1e-3 && (s[0] - 10_000.0).abs() < 1e-3);
+}
+
+#[test]
+fn a_vortex_sets_the_vessel_along_its_profile() {
+    // A vessel held still would be carried at the vortex's speed; here the env's current
+    // observation (body frame, over U) at heading north reads (north, east) / U.
+    let vortex = Vortex {
+        north: 5000.0,
+        east: 5000.0,
+        core_m: 500.0,
+        circulation: 5000.0,
+    };
+    let mut env = env_on(open_chart(40), |c| {
+        c.current = Some(CurrentConfig {
+            vortices: vec![vortex],
+            ..Default::default()
+        });
+    });
+    let beams = env.params().sensors.beams;
+    for d in [250.0, 500.0, 1000.0, 2000.0] {
+        env.set_state(&[5000.0 + d, 5000.0, 0.0, 0.0, 0.0]).unwrap();
+        let obs = env.observation();
+        let (surge, sway) = (obs[beams + 5] as f64, obs[beams + 6] as f64);
+        let expected = vortex.tangential_speed(d) / Vessel::mariner().speed;
+        assert!(surge.abs() < 1e-6, "north of a clockwise vortex the water flows east");
+        assert!((sway - expected).abs() < 1e-6, "d {d}: {sway} vs {expected}");
+    }
+}
+
+#[test]
+fn beams_read_the_chart_by_hand() {
+    // 6x6 cells of 100 m; a reef at row 2, column 4. The vessel at the centre of (2, 1),
+    // heading east: the beam ahead meets the reef's west face at 250 m, the one astern the
+    // chart's west edge at 150 m, the one to port (north) the north edge at 250 m, the one
+    // to starboard the south edge at 350 m; range 400 m.
+    let map = GridMap::from_rows(&["S.....", "......", "....#.", "......", "......", ".....G"]).unwrap();
+    let mut env = env_on(map, |c| {
+        c.cell_m = Some(100.0);
+        c.sensors = Some(ipd3qn::env::usv::SensorConfig {
+            beams: 4,
+            sector_deg: 360.0,
+            range_m: Some(400.0),
+        });
+    });
+    env.set_state(&[350.0, 150.0, 90.0 * DEG, 0.0, 0.0]).unwrap();
+    let obs = env.observation();
+    // Beams at 0, 90, 180, 270 deg from the heading: ahead (east), starboard (south),
+    // astern (west), port (north).
+    let expected = [250.0 / 400.0, 350.0 / 400.0, 150.0 / 400.0, 250.0 / 400.0];
+    for (k, e) in expected.iter().enumerate() {
+        assert!((obs[k] as f64 - e).abs() < 1e-6, "beam {k}: {} vs {e}", obs[k]);
+    }
+}
+
+#[test]
+fn cutting_the_corner_between_two_diagonal_reefs_is_a_collision() {
+    // Reefs at (1, 2) and (2, 1) on a 4x4 chart of 100 m cells: the vessel at the centre of
+    // (1, 1) heading south-east aims exactly at the corner they share.
+    let map = GridMap::from_rows(&["S...", "..#.", ".#..", "...G"]).unwrap();
+    let mut env = env_on(map, |c| {
+        c.cell_m = Some(100.0);
+        c.goal_radius_m = Some(10.0);
+        c.decision_s = Some(20.0);
+    });
+    env.set_state(&[250.0, 150.0, 135.0 * DEG, 0.0, 0.0]).unwrap();
+    let step = env.step(ZERO);
+    assert!(step.terminated);
+    assert_eq!(step.reward, -100.0 - 0.1);
+    assert_eq!(env.end_reason(), EndReason::Collision);
+    // Stopped at the corner (200 m north, 200 m east), not beyond.
+    let s = env.state();
+    assert!((s[0] - 200.0).abs() < 1e-6 && (s[1] - 200.0).abs() < 1e-6, "{s:?}");
+}
+
+#[test]
+fn leaving_the_chart_ends_the_episode() {
+    let mut env = env_on(open_chart(8), |_| {});
+    env.set_state(&[100.0, 1000.0, 180.0 * DEG, 0.0, 0.0]).unwrap();
+    let step = env.step(ZERO);
+    assert!(step.terminated);
+    assert_eq!(env.end_reason(), EndReason::LeftChart);
+    assert!(env.state()[0].abs() < 1e-9);
+}
+
+#[test]
+fn reaching_the_goal_pays_and_ends() {
+    // Start two cells south of the goal, heading north: reached within two decisions.
+    let map = GridMap::from_rows(&["..G..", ".....", "..S..", ".....", "....."]).unwrap();
+    let mut env = env_on(map, |_| {});
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let _ = env.reset(&mut rng);
+    assert!((env.state()[2]).abs() < 1e-12, "initial heading toward the goal: north");
+    let mut total = 0.0;
+    let mut ended = false;
+    for _ in 0..3 {
+        let step = env.step(ZERO);
+        total += step.reward;
+        if step.terminated {
+            ended = true;
+            break;
+        }
+    }
+    assert!(ended);
+    assert_eq!(env.end_reason(), EndReason::Goal);
+    // +100, the progress of the two cells to the goal's centre, and the time penalties.
+    assert!(total > 100.0 + 1.0 && total < 100.0 + 2.0 + 1e-9, "{total}");
+}
+
+#[test]
+fn random_episodes_are_reproducible_from_the_seed() {
+    let run = |seed: u64| {
+        let map = GridMap::from_rows(&[
+            "S.......", "..##....", "..##..#.", "......#.", ".#......", ".#..##..", "....##..", ".......G",
+        ])
+        .unwrap();
+        let mut env = env_on(map, |c| {
+            c.random_start_goal = Some(true);
+            c.current = Some(CurrentConfig {
+                random: Some(ipd3qn::env::usv::current::RandomCurrent {
+                    max_speed: 0.5,
+                    vortices: 2,
+                    core_m: [200.0, 400.0],
+                    max_circulation: 2000.0,
+                }),
+                ..Default::default()
+            });
+        });
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut states = Vec::new();
+        for ep in 0..5 {
+            let _ = env.reset(&mut rng);
+            states.push(env.state());
+            for k in 0..30 {
+                let step = env.step((k + ep) % 5);
+                if step.terminated {
+                    break;
+                }
+                states.push(env.state());
+            }
+        }
+        states
+    };
+    assert_eq!(run(7), run(7));
+    assert_ne!(run(7), run(8));
+}
