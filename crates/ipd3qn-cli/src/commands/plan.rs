@@ -332,22 +332,25 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
             let h = u.map().height() as f64;
             let (s, g) = (u.position_m(), u.goal_m());
             let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
-            let shortest = any_angle::shortest_path_points(u.map(), to_cells(s), to_cells(g)).ok_or_else(|| {
-                anyhow::anyhow!("no free-water path from the start to the goal\n  help: move the start or goal")
-            })?;
-            let waypoints = shortest
+            let gains = los::LosGains::default_for(u.params());
+            // The path to follow keeps a clearance where it can; else the exact one.
+            let path = any_angle::path_with_clearance(u.map(), to_cells(s), to_cells(g), gains.clearance_m / cell_m)
+                .or_else(|| any_angle::shortest_path_points(u.map(), to_cells(s), to_cells(g)))
+                .ok_or_else(|| {
+                    anyhow::anyhow!("no free-water path from the start to the goal\n  help: move the start or goal")
+                })?;
+            let waypoints = path
                 .waypoints
                 .iter()
                 .map(|&(x, y)| ((h - y) * cell_m, x * cell_m))
                 .collect();
-            let gains = los::LosGains::default_for(u.params());
             let mut planner = los::Los::new(gains, waypoints);
             let p = rollout::rollout(&mut env, "los", &mut |u, _| planner.act(u));
             (
                 p,
                 format!(
-                    "LOS guidance (kp {}, kd {} s, lookahead {} m, acceptance {} m)",
-                    gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m
+                    "LOS guidance (kp {}, kd {} s, lookahead {} m, acceptance {} m, clearance {} m)",
+                    gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m, gains.clearance_m
                 ),
             )
         }

@@ -334,7 +334,22 @@ impl EnvConfig {
 
     /// The vessel env this config describes, inside its time limit.
     pub fn make_usv(&self) -> Result<TimeLimit<Usv>> {
-        let (map, start, goal) = self.load_map()?;
+        let (map, start, goal) = if self.random_start_goal == Some(true) {
+            // Every episode draws its own; a chart needs none (a Moving AI map has none).
+            let (map, start, goal) = self.load_map_parts()?;
+            let free = (0..map.height())
+                .flat_map(|r| (0..map.width()).map(move |c| (r, c)))
+                .find(|&cell| !map.is_blocked(cell))
+                .ok_or_else(|| {
+                    Error::invalid(
+                        format!("{}: the chart has no free water", map.source),
+                        "give another chart",
+                    )
+                })?;
+            (Arc::new(map), start.unwrap_or(free), goal.unwrap_or(free))
+        } else {
+            self.load_map()?
+        };
         let params = self.usv_params(&map)?;
         Ok(TimeLimit::new(Usv::new(map, start, goal, params)?, self.max_steps()))
     }
@@ -403,6 +418,15 @@ impl EnvConfig {
     /// Loads the chart and resolves start and goal: flags first, then the `.scen` problem,
     /// then the chart's own `S` and `G`.
     pub fn load_map(&self) -> Result<(Arc<GridMap>, Cell, Cell)> {
+        let (map, start, goal) = self.load_map_parts()?;
+        let how = "give --start ROW,COL and --goal ROW,COL, or a --scen file (Moving AI maps carry no start or goal)";
+        let start = start.ok_or_else(|| Error::invalid(format!("{}: no start is given", map.source), how))?;
+        let goal = goal.ok_or_else(|| Error::invalid(format!("{}: no goal is given", map.source), how))?;
+        Ok((Arc::new(map), start, goal))
+    }
+
+    /// The chart and whatever start and goal the flags, the `.scen` problem or the chart give.
+    fn load_map_parts(&self) -> Result<(GridMap, Option<Cell>, Option<Cell>)> {
         let map = match &self.map {
             Some(path) => GridMap::load(path)?,
             None => GridMap::parse(DEFAULT_MAP, "maps/default-8x8.txt (embedded)")?,
@@ -448,10 +472,7 @@ impl EnvConfig {
         if let Some([r, c]) = self.goal {
             goal = Some((r, c));
         }
-        let how = "give --start ROW,COL and --goal ROW,COL, or a --scen file (Moving AI maps carry no start or goal)";
-        let start = start.ok_or_else(|| Error::invalid(format!("{}: no start is given", map.source), how))?;
-        let goal = goal.ok_or_else(|| Error::invalid(format!("{}: no goal is given", map.source), how))?;
-        Ok((Arc::new(map), start, goal))
+        Ok((map, start, goal))
     }
 
     /// The maze this config describes, inside its time limit.

@@ -160,10 +160,109 @@ pub fn shortest_path_points(map: &GridMap, start: Point, goal: Point) -> Option<
     if !inside(start) || !inside(goal) {
         return None;
     }
-    // Nodes: 0 = start, 1 = goal, then the convex corners. Visibility is computed lazily,
-    // from each node when A* expands it.
+    // Nodes: 0 = start, 1 = goal, then the convex corners.
     let mut nodes = vec![start, goal];
     nodes.extend(convex_corners(map));
+    graph_search(&nodes, &|p, q| visible(map, p, q))
+}
+
+/// The distance from the point `p` to the segment `a`-`b`.
+fn point_segment(p: Point, a: Point, b: Point) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, (a.0 + t * dx, a.1 + t * dy))
+}
+
+/// The distance from the segment `a`-`b` to the unit cell `[c, c + 1] x [r, r + 1]`: 0 when
+/// they meet, else the least of the endpoints' distances to the cell and the cell corners'
+/// distances to the segment (the segment does not cross the cell, so one of these is it).
+fn segment_cell_distance(a: Point, b: Point, col: f64, row: f64) -> f64 {
+    let inside = |p: Point| p.0 >= col && p.0 <= col + 1.0 && p.1 >= row && p.1 <= row + 1.0;
+    if inside(a) || inside(b) {
+        return 0.0;
+    }
+    let corners = [(col, row), (col + 1.0, row), (col + 1.0, row + 1.0), (col, row + 1.0)];
+    // Crossing an edge of the cell: a proper intersection of two segments.
+    let cross = |o: Point, p: Point, q: Point| (p.0 - o.0) * (q.1 - o.1) - (p.1 - o.1) * (q.0 - o.0);
+    for k in 0..4 {
+        let (c, d) = (corners[k], corners[(k + 1) % 4]);
+        let (d1, d2) = (cross(c, d, a), cross(c, d, b));
+        let (d3, d4) = (cross(a, b, c), cross(a, b, d));
+        if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
+            return 0.0;
+        }
+    }
+    let to_cell = |p: Point| {
+        let dx = (col - p.0).max(0.0).max(p.0 - col - 1.0);
+        let dy = (row - p.1).max(0.0).max(p.1 - row - 1.0);
+        dx.hypot(dy)
+    };
+    let mut best = to_cell(a).min(to_cell(b));
+    for c in corners {
+        best = best.min(point_segment(c, a, b));
+    }
+    best
+}
+
+/// Whether the segment keeps at least `clearance` (cells) from every blocked cell and from
+/// the chart's edges.
+pub fn visible_with_clearance(map: &GridMap, a: Point, b: Point, clearance: f64) -> bool {
+    let (w, h) = (map.width() as f64, map.height() as f64);
+    for p in [a, b] {
+        if p.0 < clearance || p.1 < clearance || p.0 > w - clearance || p.1 > h - clearance {
+            return false;
+        }
+    }
+    let lo_c = (a.0.min(b.0) - clearance).floor().max(0.0) as usize;
+    let hi_c = ((a.0.max(b.0) + clearance).floor() as usize).min(map.width() - 1);
+    let lo_r = (a.1.min(b.1) - clearance).floor().max(0.0) as usize;
+    let hi_r = ((a.1.max(b.1) + clearance).floor() as usize).min(map.height() - 1);
+    for r in lo_r..=hi_r {
+        for c in lo_c..=hi_c {
+            if map.is_blocked((r, c)) && segment_cell_distance(a, b, c as f64, r as f64) < clearance - 1e-12 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// The shortest path that keeps `clearance` (cells, below half a cell) from every blocked
+/// cell and the chart's edges: the visibility graph of the convex corners moved `clearance`
+/// along both axes off their blocked cell, with [`visible_with_clearance`] for the edges. Not
+/// exact (the true clearance path runs along arcs around the corners), but a path a hull can
+/// follow; `None` when none keeps the clearance. A planner's waypoints, not the reference.
+pub fn path_with_clearance(map: &GridMap, start: Point, goal: Point, clearance: f64) -> Option<AnyAnglePath> {
+    // `clearance` along both axes: the corners of the obstacles inflated by a square, so a
+    // straight leg from one such corner to the next along a reef's edge keeps the clearance.
+    let offset = clearance * 1.0001;
+    let mut nodes = vec![start, goal];
+    for (vx, vy) in convex_corners(map) {
+        let [nw, ne, sw, _] = around(map, vx as i64, vy as i64);
+        // Away from the one blocked cell.
+        let (ox, oy) = if nw {
+            (1.0, 1.0)
+        } else if ne {
+            (-1.0, 1.0)
+        } else if sw {
+            (1.0, -1.0)
+        } else {
+            (-1.0, -1.0)
+        };
+        nodes.push((vx + ox * offset, vy + oy * offset));
+    }
+    graph_search(&nodes, &|p, q| visible_with_clearance(map, p, q, clearance))
+}
+
+/// A* over `nodes` (0 the start, 1 the goal) with edges where `visible` says so, computed
+/// lazily.
+fn graph_search(nodes: &[Point], visible: &dyn Fn(Point, Point) -> bool) -> Option<AnyAnglePath> {
+    let (start, goal) = (nodes[0], nodes[1]);
     let n = nodes.len();
     let mut g = vec![f64::INFINITY; n];
     let mut parent = vec![usize::MAX; n];
@@ -199,7 +298,7 @@ pub fn shortest_path_points(map: &GridMap, start: Point, goal: Point) -> Option<
             }
             let q = nodes[next];
             let cand = g[node] + dist(p, q);
-            if cand < g[next] - 1e-12 && visible(map, p, q) {
+            if cand < g[next] - 1e-12 && visible(p, q) {
                 g[next] = cand;
                 parent[next] = node;
                 open.push(Open {
@@ -224,6 +323,27 @@ pub fn shortest_path(map: &GridMap, start: Cell, goal: Cell) -> Option<AnyAngleP
 mod tests {
     use super::*;
     use crate::env::{Connectivity, shortest_path as grid_path};
+
+    #[test]
+    fn a_clearance_path_keeps_off_the_reefs() {
+        let m = GridMap::from_rows(&["...", "S#G", "..."]).unwrap();
+        // Around the reef at a quarter cell: longer than the exact path, and every leg keeps
+        // the clearance.
+        let exact = shortest_path(&m, (1, 0), (1, 2)).unwrap();
+        let safe = path_with_clearance(&m, (0.5, 1.5), (2.5, 1.5), 0.25).unwrap();
+        assert!(safe.length > exact.length);
+        for w in safe.waypoints.windows(2) {
+            assert!(visible_with_clearance(&m, w[0], w[1], 0.25 - 1e-9));
+            assert!(visible(&m, w[0], w[1]));
+        }
+        // Half a cell of clearance cannot pass between the reef and the chart's edge.
+        assert!(path_with_clearance(&m, (0.5, 1.5), (2.5, 1.5), 0.5).is_none());
+        // Distances to a cell, by hand: a segment 0.3 above the cell's top edge.
+        assert!((segment_cell_distance((0.0, -0.3), (3.0, -0.3), 1.0, 0.0) - 0.3).abs() < 1e-12);
+        assert_eq!(segment_cell_distance((0.0, 0.5), (3.0, 0.5), 1.0, 0.0), 0.0);
+        // From (0, -1) to (1, -2): nearest the cell's corner (1, 0) at its start, sqrt 2 away.
+        assert!((segment_cell_distance((0.0, -1.0), (1.0, -2.0), 1.0, 0.0) - 2f64.sqrt()).abs() < 1e-12);
+    }
 
     #[test]
     fn open_water_is_a_straight_line() {

@@ -16,13 +16,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::usv::{Usv, UsvParams};
 
-/// The LOS planner's gains (`kp` 1/1, `kd` s; lookahead and acceptance in metres).
+/// The LOS planner's gains (`kp` 1/1, `kd` s; lookahead, acceptance and clearance in
+/// metres).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LosGains {
     pub kp: f64,
     pub kd: f64,
     pub lookahead_m: f64,
     pub acceptance_m: f64,
+    /// The clearance the followed path keeps from reefs and the chart's edge (the exact
+    /// shortest path touches reef corners; a hull cannot): see
+    /// [`any_angle::path_with_clearance`](super::any_angle::path_with_clearance).
+    pub clearance_m: f64,
 }
 
 impl LosGains {
@@ -33,8 +38,9 @@ impl LosGains {
         LosGains {
             kp: 1.0,
             kd: 0.5 * p.vessel.t,
-            lookahead_m: 2.0 * p.cell_m,
-            acceptance_m: p.cell_m,
+            lookahead_m: p.cell_m,
+            acceptance_m: 0.3 * p.cell_m,
+            clearance_m: 0.3 * p.cell_m,
         }
     }
 }
@@ -119,6 +125,7 @@ mod tests {
             kd: 0.0,
             lookahead_m: 100.0,
             acceptance_m: 50.0,
+            clearance_m: 0.0,
         };
         // A leg due north along east = 0.
         let mut los = Los::new(gains, vec![(0.0, 0.0), (1000.0, 0.0), (1000.0, 1000.0)]);
