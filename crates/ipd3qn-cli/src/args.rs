@@ -38,6 +38,9 @@ pub enum Command {
     Bench(crate::commands::bench::BenchArgs),
     /// Path quality over charts, algorithms and seeds.
     PathBench(crate::commands::path_bench::PathBenchArgs),
+    /// The vessel planners on held-out start/goal pairs: IPD3QN against LOS guidance (and
+    /// the 3-decision search).
+    UsvBench(crate::commands::usv_bench::UsvBenchArgs),
 }
 
 /// Which environment, and for the maze which chart.

@@ -1600,3 +1600,54 @@ fn shortest_path_any_angle_is_between_the_line_and_the_grid_path() {
     ]);
     assert_bad_input(&bad, &["--cell-m"]);
 }
+
+#[test]
+fn usv_bench_writes_one_table_and_does_not_depend_on_the_threads() {
+    let dir = temp_dir("usv-bench");
+    let run = |jobs: &str, out: &str| {
+        ipd3qn(&[
+            "usv-bench",
+            "--map",
+            "maps/random-32-32-20.map",
+            "--set",
+            "env.cell_m=1000",
+            "--set",
+            "env.decision_s=32",
+            "--set",
+            "agent.learning_starts=100",
+            "--set",
+            "convergence.window=10",
+            "--episodes",
+            "30",
+            "--seeds",
+            "2",
+            "--pairs",
+            "4",
+            "--validation-pairs",
+            "2",
+            "--jobs",
+            jobs,
+            "--out",
+            out,
+        ])
+    };
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let out = run("1", a.to_str().unwrap());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let out = run("2", b.to_str().unwrap());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rows = std::fs::read_to_string(a.join("pairs.csv")).unwrap();
+    assert_eq!(rows, std::fs::read_to_string(b.join("pairs.csv")).unwrap());
+    // A header, and per pair: 2 learned runs, LOS and the search.
+    assert_eq!(rows.lines().count(), 1 + 4 * 4);
+    let table = std::fs::read_to_string(a.join("USV-BENCH.md")).unwrap();
+    for planner in ["| learned | 8 |", "| los | 4 |", "| search | 4 |"] {
+        assert!(table.contains(planner), "{planner} in {table}");
+    }
+    // A run again reuses the trained models (same plan).
+    let again = run("2", a.to_str().unwrap());
+    assert!(again.status.success());
+    assert_eq!(rows, std::fs::read_to_string(a.join("pairs.csv")).unwrap());
+    let bad = ipd3qn(&["usv-bench", "--env", "maze", "--out", dir.join("c").to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -13,6 +13,7 @@ pub mod shortest_path;
 pub mod sweep;
 pub mod trace;
 pub mod train;
+pub mod usv_bench;
 
 /// Prints each warning about a chart (text ignored after a Moving AI map or scenario list)
 /// once per process, however many runs read the chart.
@@ -40,5 +41,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plan(args) => plan::run(args),
         Command::Bench(args) => bench::run(args),
         Command::PathBench(args) => path_bench::run(args),
+        Command::UsvBench(args) => usv_bench::run(args),
     }
 }

@@ -36,6 +36,12 @@ impl<E: Env> TimeLimit<E> {
     pub fn inner_mut(&mut self) -> &mut E {
         &mut self.env
     }
+
+    /// Zeroes the step count, for an episode the caller started on the inner env itself
+    /// (e.g. the vessel from a given start and goal).
+    pub fn restart_clock(&mut self) {
+        self.elapsed_steps = 0;
+    }
 }
 
 impl<E: Env> Env for TimeLimit<E> {

@@ -4,9 +4,14 @@
 
 use serde::Serialize;
 
+use rand::{Rng, SeedableRng};
+
 use super::any_angle;
+use super::field::DistanceField;
+use super::los::{Los, LosGains};
 use crate::env::usv::{EndReason, Usv};
-use crate::env::{Env, TimeLimit};
+use crate::env::{Cell, Env, GridMap, TimeLimit};
+use crate::nn::{self, QNetwork};
 
 /// One decision's state.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -151,4 +156,72 @@ pub fn search_action(env: &TimeLimit<Usv>, depth: usize) -> usize {
         }
     }
     best.1
+}
+
+/// The greedy policy of a Q-network, from the env's current state.
+pub fn plan_learned(env: &mut TimeLimit<Usv>, net: &QNetwork, params: &[f32]) -> VesselPath {
+    let mut ws = net.workspace(1);
+    rollout(env, "learned", &mut |_, obs| {
+        nn::argmax(net.forward(params, obs, 1, &mut ws))
+    })
+}
+
+/// LOS guidance from the env's current state along the path with clearance (or the exact
+/// path where no path keeps the clearance); `None` when the goal cannot be reached at all.
+pub fn plan_los(env: &mut TimeLimit<Usv>, gains: LosGains) -> Option<VesselPath> {
+    let u = env.inner();
+    let cell_m = u.params().cell_m;
+    let h = u.map().height() as f64;
+    let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
+    let (s, g) = (to_cells(u.position_m()), to_cells(u.goal_m()));
+    let path = any_angle::path_with_clearance(u.map(), s, g, gains.clearance_m / cell_m)
+        .or_else(|| any_angle::shortest_path_points(u.map(), s, g))?;
+    let waypoints = path
+        .waypoints
+        .iter()
+        .map(|&(x, y)| ((h - y) * cell_m, x * cell_m))
+        .collect();
+    let mut planner = Los::new(gains, waypoints);
+    Some(rollout(env, "los", &mut |u, _| planner.act(u)))
+}
+
+/// The 3-decision search from the env's current state.
+pub fn plan_search(env: &mut TimeLimit<Usv>, depth: usize) -> VesselPath {
+    let mut shadow = env.clone();
+    rollout(env, "search", &mut |_, _| {
+        let a = search_action(&shadow, depth);
+        let _ = shadow.step(a);
+        a
+    })
+}
+
+/// `n` start/goal pairs of free cells drawn from `seed`, each reachable through free water
+/// and at least `min_distance_cells` apart in a straight line between the cells' centres.
+pub fn draw_pairs(map: &GridMap, n: usize, min_distance_cells: f64, seed: u64) -> Vec<(Cell, Cell)> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let free: Vec<Cell> = (0..map.height())
+        .flat_map(|r| (0..map.width()).map(move |c| (r, c)))
+        .filter(|&c| !map.is_blocked(c))
+        .collect();
+    let mut out = Vec::with_capacity(n);
+    if free.len() < 2 {
+        return out;
+    }
+    let mut field: Option<DistanceField> = None;
+    let mut tries = 0;
+    while out.len() < n && tries < 1000 * n {
+        tries += 1;
+        let goal = free[rng.random_range(0..free.len())];
+        let start = free[rng.random_range(0..free.len())];
+        let d = ((start.0 as f64 - goal.0 as f64).powi(2) + (start.1 as f64 - goal.1 as f64).powi(2)).sqrt();
+        if d < min_distance_cells {
+            continue;
+        }
+        let f = field.get_or_insert_with(|| DistanceField::new(map, goal));
+        f.refill(map, goal);
+        if f.at(start).is_finite() {
+            out.push((start, goal));
+        }
+    }
+    out
 }

@@ -358,6 +358,38 @@ impl Usv {
         }
     }
 
+    /// Starts an episode from `start` toward `goal` (cell centres, heading toward the goal),
+    /// whatever `random_start_goal` says: for planning from given pairs. The current is the
+    /// fixed part of `[env.current]` unless `rng` is given to draw its random part.
+    pub fn reset_to(&mut self, start: Cell, goal: Cell, rng: Option<&mut dyn RngCore>) -> Result<&[f32]> {
+        self.map.check_free(start, "start")?;
+        self.map.check_free(goal, "goal")?;
+        match rng {
+            Some(rng) => {
+                let (h, w) = (
+                    self.map.height() as f64 * self.p.cell_m,
+                    self.map.width() as f64 * self.p.cell_m,
+                );
+                let mut field = std::mem::take(&mut self.current);
+                self.p.current.draw(rng, h, w, &mut field);
+                self.current = field;
+            }
+            None => self.current = self.p.current.fixed_field(),
+        }
+        self.set_goal(goal);
+        if !self.field.at(start).is_finite() {
+            return Err(Error::invalid(
+                format!(
+                    "{}: the goal {goal:?} cannot be reached from the start {start:?}",
+                    self.map.source
+                ),
+                "give a reachable pair",
+            ));
+        }
+        self.place(start, None);
+        Ok(&self.observation)
+    }
+
     /// A random free cell (rejection sampling: the chart has free water, checked in `new`).
     fn random_free_cell(&self, rng: &mut dyn RngCore) -> Cell {
         loop {
