@@ -282,6 +282,8 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         map.width(),
         params.cell_m
     ));
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    md.push_str(&format!("Command: `ipd3qn {}`\n\n", command.join(" ")));
     md.push_str(&format!(
         "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {:?}.\n\n",
         test.len(),
