@@ -1580,8 +1580,10 @@ fn shortest_path_any_angle_is_between_the_line_and_the_grid_path() {
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let any = v["length"].as_f64().unwrap();
-    let grid = v["length_8way"].as_f64().unwrap();
+    assert_eq!(v["unit"], "m");
+    assert!((v["length"].as_f64().unwrap() - v["length_m"].as_f64().unwrap()).abs() < 1e-9);
+    let any = v["length_cells"].as_f64().unwrap();
+    let grid = v["length_8way_cells"].as_f64().unwrap();
     // S (0, 0) to G (7, 7): the straight line is 7 sqrt 2.
     assert!(any >= 7.0 * 2f64.sqrt() - 1e-9 && any <= grid + 1e-9, "{v}");
     assert!((v["length_m"].as_f64().unwrap() - 250.0 * any).abs() < 1e-6);

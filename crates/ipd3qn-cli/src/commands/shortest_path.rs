@@ -135,17 +135,24 @@ fn any_angle(args: &ShortestPathArgs, map: &GridMap, start: Cell, goal: Cell) ->
     // Beside it, the 8-way grid path (no corner cutting), which it never exceeds.
     let grid = shortest_path(map, start, goal, Connectivity::Eight).map(|p| p.length);
     let waypoints: Vec<[f64; 2]> = path.waypoints.iter().map(|&(x, y)| [y, x]).collect();
+    // `length` is in the unit asked for: cells, or metres with --cell-m (both are given).
     let mut out = json!({
         "length": path.length,
+        "unit": "cells",
+        "length_cells": path.length,
         "length_8way": grid,
+        "length_8way_cells": grid,
         "waypoints": waypoints,
         "waypoints_are": "[row, col] in cells from the chart's north-west corner (a cell centre is +0.5)",
     });
     if let Some(m) = args.cell_m {
         let h = map.height() as f64;
         let metres: Vec<[f64; 2]> = path.waypoints.iter().map(|&(x, y)| [(h - y) * m, x * m]).collect();
+        out["unit"] = json!("m");
         out["cell_m"] = json!(m);
+        out["length"] = json!(path.length * m);
         out["length_m"] = json!(path.length * m);
+        out["length_8way"] = json!(grid.map(|g| g * m));
         out["length_8way_m"] = json!(grid.map(|g| g * m));
         out["waypoints_m"] = json!(metres);
     }

@@ -274,3 +274,43 @@ fn random_episodes_are_reproducible_from_the_seed() {
     assert_eq!(run(7), run(7));
     assert_ne!(run(7), run(8));
 }
+
+#[test]
+fn any_angle_paths_on_the_shipped_charts_lie_between_the_line_and_the_8_way_path() {
+    use ipd3qn::env::{Connectivity, parse_scenarios, shortest_path};
+    use ipd3qn::planning::any_angle;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    type Cell = (usize, usize);
+    let mut problems: Vec<(GridMap, Cell, Cell)> = Vec::new();
+    for name in ["maps/default-8x8.txt", "maps/detour-8x8.txt"] {
+        let m = GridMap::load(&root.join(name)).unwrap();
+        let (s, g) = (m.start.unwrap(), m.goal.unwrap());
+        problems.push((m, s, g));
+    }
+    let m = GridMap::load(&root.join("maps/random-32-32-20.map")).unwrap();
+    let text = std::fs::read_to_string(root.join("maps/random-32-32-20-random-1.scen")).unwrap();
+    for p in parse_scenarios(&text, "scen").unwrap().iter().step_by(8) {
+        problems.push((m.clone(), p.start, p.goal));
+    }
+    assert!(problems.len() > 40);
+    for (m, s, g) in &problems {
+        let grid = shortest_path(m, *s, *g, Connectivity::Eight).unwrap().length;
+        let any = any_angle::shortest_path(m, *s, *g).unwrap();
+        let line = ((s.0 as f64 - g.0 as f64).powi(2) + (s.1 as f64 - g.1 as f64).powi(2)).sqrt();
+        assert!(
+            any.length <= grid + 1e-9 && any.length >= line - 1e-9,
+            "{s:?} -> {g:?}: {} vs {grid} and {line}",
+            any.length
+        );
+        for w in any.waypoints.windows(2) {
+            assert!(any_angle::visible(m, w[0], w[1]));
+        }
+        // Consecutive legs sum to the length.
+        let sum: f64 = any
+            .waypoints
+            .windows(2)
+            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+            .sum();
+        assert!((sum - any.length).abs() < 1e-9);
+    }
+}
