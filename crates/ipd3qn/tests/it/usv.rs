@@ -314,3 +314,21 @@ fn any_angle_paths_on_the_shipped_charts_lie_between_the_line_and_the_8_way_path
         assert!((sum - any.length).abs() < 1e-9);
     }
 }
+
+#[test]
+fn random_pairs_on_a_chart_of_small_islands_of_water_still_reset() {
+    // Free water only in two separate 1x2 pools: no pair is min_distance_m apart within one
+    // pool, so the draw falls back to the farthest reachable cell instead of looping.
+    let map = GridMap::from_rows(&["S.######", "########", "########", "######.G"]).unwrap();
+    let mut env = env_on(map, |c| {
+        c.random_start_goal = Some(true);
+        c.min_distance_m = Some(1000.0);
+    });
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..5 {
+        let _ = env.reset(&mut rng);
+        let (n, e) = env.position_m();
+        let (gn, ge) = env.goal_m();
+        assert!((n - gn).hypot(e - ge) > 0.0, "start and goal differ");
+    }
+}

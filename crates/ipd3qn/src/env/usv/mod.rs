@@ -550,8 +550,11 @@ impl Env for Usv {
         self.current = field;
         if self.p.random_start_goal {
             // A goal, then a start that reaches it and lies at least min_distance_m away
-            // (by the straight line); a new goal if no start qualifies after many draws.
-            'draw: loop {
+            // (by the straight line); a new goal if no start qualifies after many draws. A
+            // chart whose connected water never spans min_distance_m (many islands) would
+            // loop forever: after 100 goals, the last goal's farthest reachable cell.
+            let mut placed = false;
+            'draw: for _ in 0..100 {
                 let goal = self.random_free_cell(rng);
                 self.set_goal(goal);
                 let g = Self::centre_m(&self.map, self.p.cell_m, goal);
@@ -561,9 +564,19 @@ impl Env for Usv {
                     if self.field.at(start).is_finite() && (s.0 - g.0).hypot(s.1 - g.1) >= self.p.min_distance_m {
                         let psi = rng.random::<f64>() * std::f64::consts::TAU;
                         self.place(start, Some(psi));
+                        placed = true;
                         break 'draw;
                     }
                 }
+            }
+            if !placed {
+                let w = self.map.width();
+                let far = (0..self.field.distance.len())
+                    .filter(|&i| self.field.distance[i].is_finite())
+                    .max_by(|&a, &b| self.field.distance[a].total_cmp(&self.field.distance[b]))
+                    .map_or(self.goal_of_field, |i| (i / w, i % w));
+                let psi = rng.random::<f64>() * std::f64::consts::TAU;
+                self.place(far, Some(psi));
             }
         } else {
             self.set_goal(self.chart_goal);
