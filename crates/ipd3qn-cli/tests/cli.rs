@@ -1653,3 +1653,52 @@ fn usv_bench_writes_one_table_and_does_not_depend_on_the_threads() {
     let bad = ipd3qn(&["usv-bench", "--env", "maze", "--out", dir.join("c").to_str().unwrap()]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn plan_for_the_vessel_writes_its_track() {
+    let dir = temp_dir("usv-plan");
+    let out = dir.join("los");
+    let o = ipd3qn(&[
+        "plan",
+        "--env",
+        "usv",
+        "--planner",
+        "los",
+        "--set",
+        "env.vessel.preset=zeefakkel",
+        "--set",
+        "env.decision_s=10",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+    assert_eq!(v["reached_goal"], true, "{v}");
+    assert_eq!(v["end_reason"], "goal");
+    let ratio = v["length_ratio"].as_f64().unwrap();
+    assert!((v["length_m"].as_f64().unwrap() / v["shortest_length_m"].as_f64().unwrap() - ratio).abs() < 1e-12);
+    let track = v["trajectory"].as_array().unwrap();
+    assert!(track.len() > 10);
+    for key in ["north", "east", "psi", "delta"] {
+        assert!(track[0][key].is_number(), "{key}");
+    }
+    assert!(out.join("path.png").exists() && out.join("path.svg").exists());
+    // The learned planner trains first and writes the run beside the track.
+    let learned = dir.join("learned");
+    let o = ipd3qn(&[
+        "plan",
+        "--env",
+        "usv",
+        "--episodes",
+        "20",
+        "--set",
+        "agent.learning_starts=50",
+        "--out",
+        learned.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(learned.join("path.json").exists() && learned.join("model.safetensors").exists());
+    // The maze has no --planner.
+    let bad = ipd3qn(&["plan", "--planner", "los", "--out", dir.join("bad").to_str().unwrap()]);
+    assert_bad_input(&bad, &["--planner is for --env usv"]);
+}
