@@ -242,7 +242,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
 /// `plan --env usv`: train (or load) a model and roll out its greedy policy, or run a
 /// classical planner; write path.json and path.png/svg.
 fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
-    use ipd3qn::planning::{any_angle, los, rollout};
+    use ipd3qn::planning::{los, rollout};
     let env_args = EnvArgs {
         env: Some(EnvName::Usv),
         chart: args.chart.clone(),
@@ -319,33 +319,12 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(args.seed);
     let _ = ipd3qn::env::Env::reset(&mut env, &mut rng);
     let (path, what) = match (args.planner, learned) {
-        (Planner::Learned, Some((net, params, what))) => {
-            let mut ws = net.workspace(1);
-            let p = rollout::rollout(&mut env, "learned", &mut |_, obs| {
-                nn::argmax(net.forward(&params, obs, 1, &mut ws))
-            });
-            (p, what)
-        }
+        (Planner::Learned, Some((net, params, what))) => (rollout::plan_learned(&mut env, &net, &params), what),
         (Planner::Los, _) => {
-            let u = env.inner();
-            let cell_m = u.params().cell_m;
-            let h = u.map().height() as f64;
-            let (s, g) = (u.position_m(), u.goal_m());
-            let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
-            let gains = los::LosGains::default_for(u.params());
-            // The path to follow keeps a clearance where it can; else the exact one.
-            let path = any_angle::path_with_clearance(u.map(), to_cells(s), to_cells(g), gains.clearance_m / cell_m)
-                .or_else(|| any_angle::shortest_path_points(u.map(), to_cells(s), to_cells(g)))
-                .ok_or_else(|| {
-                    anyhow::anyhow!("no free-water path from the start to the goal\n  help: move the start or goal")
-                })?;
-            let waypoints = path
-                .waypoints
-                .iter()
-                .map(|&(x, y)| ((h - y) * cell_m, x * cell_m))
-                .collect();
-            let mut planner = los::Los::new(gains, waypoints);
-            let p = rollout::rollout(&mut env, "los", &mut |u, _| planner.act(u));
+            let gains = los::LosGains::default_for(env.inner().params());
+            let p = rollout::plan_los(&mut env, gains).ok_or_else(|| {
+                anyhow::anyhow!("no free-water path from the start to the goal\n  help: move the start or goal")
+            })?;
             (
                 p,
                 format!(
@@ -354,16 +333,10 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 ),
             )
         }
-        (Planner::Search, _) => {
-            // The search needs the whole env (time limit included) at each decision.
-            let mut shadow = env.clone();
-            let p = rollout::rollout(&mut env, "search", &mut |_, _| {
-                let a = rollout::search_action(&shadow, 3);
-                let _ = ipd3qn::env::Env::step(&mut shadow, a);
-                a
-            });
-            (p, "search over 3 decisions of rudder commands".to_string())
-        }
+        (Planner::Search, _) => (
+            rollout::plan_search(&mut env, 3),
+            "search over 3 decisions of rudder commands".to_string(),
+        ),
         (Planner::Learned, None) => unreachable!("a learned planner has a network"),
     };
     std::fs::create_dir_all(&args.out)
