@@ -179,6 +179,26 @@ impl CurveFigure<'_> {
 
 /// The chart with a planned path and the shortest path (the paper's Figure 1): obstacles
 /// black, water white, the goal yellow, the start marked.
+/// A chart figure's size: cells of about `across / max(side)` pixels (at least `min_cell`,
+/// at most 70), a title above and a legend below.
+fn chart_size(map: &GridMap, across: u32, min_cell: u32) -> (u32, u32) {
+    let cell = (across / map.width().max(map.height()) as u32).clamp(min_cell, 70);
+    (cell * map.width() as u32 + 40, cell * map.height() as u32 + 130)
+}
+
+/// The title lines at the top of a chart figure.
+fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, x0: i32) -> anyhow::Result<()> {
+    for (i, line) in title.lines().enumerate() {
+        root.draw(&Text::new(
+            line.to_string(),
+            (x0, 8 + 22 * i as i32),
+            ("sans-serif", 17).into_font().color(&BLACK),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
 pub struct PathFigure<'a> {
     pub title: String,
     pub map: &'a GridMap,
@@ -190,11 +210,7 @@ pub struct PathFigure<'a> {
 
 impl PathFigure<'_> {
     pub fn size(&self) -> (u32, u32) {
-        let cell = (560 / self.map.width().max(self.map.height()) as u32).clamp(8, 70);
-        (
-            cell * self.map.width() as u32 + 40,
-            cell * self.map.height() as u32 + 130,
-        )
+        chart_size(self.map, 560, 8)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
@@ -203,14 +219,7 @@ impl PathFigure<'_> {
         let (width, _) = self.size();
         let cell = ((width - 40) / w as u32) as i32;
         let (x0, y0) = (20, 70);
-        for (i, line) in self.title.lines().enumerate() {
-            root.draw(&Text::new(
-                line.to_string(),
-                (x0, 8 + 22 * i as i32),
-                ("sans-serif", 17).into_font().color(&BLACK),
-            ))
-            .map_err(err)?;
-        }
+        draw_title(&root, &self.title, x0)?;
         let centre = |(r, c): Cell| (x0 + c as i32 * cell + cell / 2, y0 + r as i32 * cell + cell / 2);
         for r in 0..h {
             for c in 0..w {
@@ -321,11 +330,7 @@ pub struct TrackFigure<'a> {
 
 impl TrackFigure<'_> {
     pub fn size(&self) -> (u32, u32) {
-        let cell = (640 / self.map.width().max(self.map.height()) as u32).clamp(6, 70);
-        (
-            cell * self.map.width() as u32 + 40,
-            cell * self.map.height() as u32 + 130,
-        )
+        chart_size(self.map, 640, 6)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
@@ -334,14 +339,7 @@ impl TrackFigure<'_> {
         let (width, _) = self.size();
         let cell = ((width - 40) / w as u32) as i32;
         let (x0, y0) = (20, 70);
-        for (i, line) in self.title.lines().enumerate() {
-            root.draw(&Text::new(
-                line.to_string(),
-                (x0, 8 + 22 * i as i32),
-                ("sans-serif", 17).into_font().color(&BLACK),
-            ))
-            .map_err(err)?;
-        }
+        draw_title(&root, &self.title, x0)?;
         let px = cell as f64 / self.cell_m;
         let hm = h as f64 * self.cell_m;
         // (north, east) in metres to pixels.

@@ -358,6 +358,18 @@ impl Usv {
         }
     }
 
+    /// This episode's current: the fixed part and a draw of the random part, in the buffers
+    /// of the last one.
+    fn draw_current(&mut self, rng: &mut dyn RngCore) {
+        let (h, w) = (
+            self.map.height() as f64 * self.p.cell_m,
+            self.map.width() as f64 * self.p.cell_m,
+        );
+        let mut field = std::mem::take(&mut self.current);
+        self.p.current.draw(rng, h, w, &mut field);
+        self.current = field;
+    }
+
     /// Starts an episode from `start` toward `goal` (cell centres, heading toward the goal),
     /// whatever `random_start_goal` says: for planning from given pairs. The current is the
     /// fixed part of `[env.current]` unless `rng` is given to draw its random part.
@@ -365,15 +377,7 @@ impl Usv {
         self.map.check_free(start, "start")?;
         self.map.check_free(goal, "goal")?;
         match rng {
-            Some(rng) => {
-                let (h, w) = (
-                    self.map.height() as f64 * self.p.cell_m,
-                    self.map.width() as f64 * self.p.cell_m,
-                );
-                let mut field = std::mem::take(&mut self.current);
-                self.p.current.draw(rng, h, w, &mut field);
-                self.current = field;
-            }
+            Some(rng) => self.draw_current(rng),
             None => self.current = self.p.current.fixed_field(),
         }
         self.set_goal(goal);
@@ -541,13 +545,7 @@ impl Env for Usv {
     }
 
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
-        let (h, w) = (
-            self.map.height() as f64 * self.p.cell_m,
-            self.map.width() as f64 * self.p.cell_m,
-        );
-        let mut field = std::mem::take(&mut self.current);
-        self.p.current.draw(rng, h, w, &mut field);
-        self.current = field;
+        self.draw_current(rng);
         if self.p.random_start_goal {
             // A goal, then a start that reaches it and lies at least min_distance_m away
             // (by the straight line); a new goal if no start qualifies after many draws. A
