@@ -187,23 +187,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                     }
                 }
             };
-            let mut flags = env_args.overrides();
-            flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes as i64)));
-            flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
-            if args.episodes < 50 {
-                flags.push((
-                    "convergence.window".into(),
-                    toml::Value::Integer(args.episodes.max(1) as i64),
-                ));
-            }
-            let plan = Plan::resolve(
-                &source,
-                &Overrides {
-                    flags,
-                    algo: Some(args.algo),
-                    sets: args.sets.clone(),
-                },
-            )?;
+            let plan = training_plan(&args, &source, &env_args)?;
             let mut trainer = Trainer::new(&plan, format!("plan/{}/seed-{}", args.algo, args.seed))?;
             trainer.run(&mut |_| {})?;
             ipd3qn::output::write_plan(&args.out, &plan)?;
@@ -239,6 +223,28 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The plan `plan` trains with: the config, the chart flags, `--episodes`, `--seed`, `--algo`
+/// and `--set` (a window N above a short budget shrinks to it, so that a quick plan runs).
+fn training_plan(args: &PlanArgs, source: &ConfigSource, env_args: &EnvArgs) -> anyhow::Result<Plan> {
+    let mut flags = env_args.overrides();
+    flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes as i64)));
+    flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
+    if args.episodes < 50 {
+        flags.push((
+            "convergence.window".into(),
+            toml::Value::Integer(args.episodes.max(1) as i64),
+        ));
+    }
+    Ok(Plan::resolve(
+        source,
+        &Overrides {
+            flags,
+            algo: Some(args.algo),
+            sets: args.sets.clone(),
+        },
+    )?)
+}
+
 /// `plan --env usv`: train (or load) a model and roll out its greedy policy, or run a
 /// classical planner; write path.json and path.png/svg.
 fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
@@ -256,23 +262,7 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let source = super::train::config_source(&args.config, &env_args)?;
-    let mut flags = env_args.overrides();
-    flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes as i64)));
-    flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
-    if args.episodes < 50 {
-        flags.push((
-            "convergence.window".into(),
-            toml::Value::Integer(args.episodes.max(1) as i64),
-        ));
-    }
-    let plan = Plan::resolve(
-        &source,
-        &Overrides {
-            flags,
-            algo: Some(args.algo),
-            sets: args.sets.clone(),
-        },
-    )?;
+    let plan = training_plan(&args, &source, &env_args)?;
     super::warn_chart(&plan.env);
     let mut env = plan.env.make_usv()?;
     // The network, for the learned planner.

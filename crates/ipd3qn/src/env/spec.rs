@@ -245,19 +245,19 @@ impl EnvConfig {
     /// The vessel env's parameters, checked; `map` for the defaults that depend on the chart.
     pub fn usv_params(&self, map: &GridMap) -> Result<UsvParams> {
         let bad = |what: String, how: &str| Err(Error::invalid(what, how));
-        let cell_m = self.cell_m.unwrap_or(250.0);
+        // One place for the defaults: the same filling that writes them into plan.toml.
+        let mut filled = self.clone();
+        filled.fill_usv_defaults();
+        let cell_m = filled.cell_m.expect("filled");
         if !(cell_m.is_finite() && cell_m > 0.0) {
             return bad(
                 format!("env.cell_m = {cell_m} is not a positive number"),
                 "give metres per cell, e.g. 250",
             );
         }
-        let vessel = Vessel::from_config(&self.vessel.clone().unwrap_or_default())
+        let vessel = Vessel::from_config(filled.vessel.as_ref().expect("filled"))
             .map_err(|e| Error::invalid(e, "see the [env.vessel] keys in the README"))?;
-        let commands = self
-            .rudder_commands_deg
-            .clone()
-            .unwrap_or_else(|| vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
+        let commands = filled.rudder_commands_deg.clone().expect("filled");
         if commands.is_empty() {
             return bad(
                 "env.rudder_commands_deg is empty".into(),
@@ -276,19 +276,19 @@ impl EnvConfig {
                 "give commands within the limit, or raise env.vessel.rudder_max_deg",
             );
         }
-        let decision_s = self.decision_s.unwrap_or(cell_m / vessel.speed);
+        let decision_s = filled.decision_s.unwrap_or(cell_m / vessel.speed);
         if !(decision_s.is_finite() && decision_s > 0.0) {
             return bad(
                 format!("env.decision_s = {decision_s} is not a positive number"),
                 "give seconds per decision",
             );
         }
-        let current = self.current.clone().unwrap_or_default();
+        let current = filled.current.clone().expect("filled");
         current
             .validate()
             .map_err(|e| Error::invalid(e, "see the [env.current] keys in the README"))?;
-        let mut sensors = self.sensors.clone().unwrap_or_default();
-        let range = *sensors.range_m.get_or_insert(4.0 * cell_m);
+        let sensors = filled.sensors.clone().expect("filled");
+        let range = sensors.range_m.expect("filled");
         if !(range.is_finite() && range > 0.0 && sensors.sector_deg > 0.0 && sensors.sector_deg <= 360.0) {
             return bad(
                 format!(
@@ -298,7 +298,7 @@ impl EnvConfig {
                 "e.g. range_m = 1000, sector_deg = 360",
             );
         }
-        let goal_radius_m = self.goal_radius_m.unwrap_or(cell_m);
+        let goal_radius_m = filled.goal_radius_m.expect("filled");
         if !(goal_radius_m.is_finite() && goal_radius_m > 0.0) {
             return bad(
                 format!("env.goal_radius_m = {goal_radius_m} is not a positive number"),
@@ -324,11 +324,11 @@ impl EnvConfig {
             substeps,
             current,
             sensors,
-            guidance: self.guidance.unwrap_or_default(),
+            guidance: filled.guidance.expect("filled"),
             goal_radius_m,
-            random_start_goal: self.random_start_goal.unwrap_or(false),
+            random_start_goal: filled.random_start_goal.expect("filled"),
             min_distance_m,
-            rewards: self.usv_rewards.unwrap_or_default(),
+            rewards: filled.usv_rewards.expect("filled"),
         })
     }
 

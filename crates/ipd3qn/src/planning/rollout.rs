@@ -121,41 +121,30 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
 /// the best, the one that reaches the goal soonest or else ends nearest to it through free
 /// water; sequences that collide rank last. `5^3 = 125` rollouts a decision by default.
 pub fn search_action(env: &TimeLimit<Usv>, depth: usize) -> usize {
-    fn score(env: &TimeLimit<Usv>, depth: usize) -> f64 {
-        // Higher is better: reaching the goal at step k scores 1e6 - k.
-        let n = env.num_actions();
-        let mut best = f64::NEG_INFINITY;
-        for a in 0..n {
-            let mut e = env.clone();
-            let step = e.step(a);
-            let (terminated, truncated) = (step.terminated, step.truncated);
-            let s = match e.inner().end_reason() {
-                EndReason::Goal => 1e6 + depth as f64,
-                EndReason::Collision | EndReason::LeftChart => -1e6,
-                EndReason::Running if depth <= 1 || truncated || terminated => -e.inner().distance_to_goal_cells(),
-                EndReason::Running => score(&e, depth - 1),
-            };
-            best = best.max(s);
-        }
-        best
-    }
-    let n = env.num_actions();
+    best_sequence(env, depth.max(1)).1
+}
+
+/// The best score over all command sequences of `depth` decisions from `env`, and the first
+/// command of a sequence that reaches it (the lowest index on ties). Reaching the goal after
+/// k decisions scores 1e6 + (depth - k) (sooner is better), a collision -1e6, and otherwise
+/// the free-water distance left at the end, negated.
+fn best_sequence(env: &TimeLimit<Usv>, depth: usize) -> (f64, usize) {
     let mut best = (f64::NEG_INFINITY, 0);
-    for a in 0..n {
+    for a in 0..env.num_actions() {
         let mut e = env.clone();
         let step = e.step(a);
-        let (terminated, truncated) = (step.terminated, step.truncated);
+        let over = step.terminated || step.truncated;
         let s = match e.inner().end_reason() {
-            EndReason::Goal => 1e6 + depth as f64 + 1.0,
+            EndReason::Goal => 1e6 + depth as f64,
             EndReason::Collision | EndReason::LeftChart => -1e6,
-            EndReason::Running if depth <= 1 || truncated || terminated => -e.inner().distance_to_goal_cells(),
-            EndReason::Running => score(&e, depth - 1),
+            EndReason::Running if depth == 1 || over => -e.inner().distance_to_goal_cells(),
+            EndReason::Running => best_sequence(&e, depth - 1).0,
         };
         if s > best.0 {
             best = (s, a);
         }
     }
-    best.1
+    best
 }
 
 /// The greedy policy of a Q-network, from the env's current state.

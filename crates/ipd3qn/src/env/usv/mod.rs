@@ -445,13 +445,14 @@ impl Usv {
     fn substep(&mut self, command: f64, h: f64) -> EndReason {
         let v = self.p.vessel;
         let start = self.yaw;
+        let end_yaw = vessel::advance(&v, start, command, h);
         // The vessel's own displacement: composite Simpson over the exact heading.
         let (mut sn, mut se) = (0.0, 0.0);
         for (j, w) in SIMPSON.iter().enumerate() {
-            let psi = if j == 0 {
-                start.psi
-            } else {
-                vessel::advance(&v, start, command, h * j as f64 / 4.0).psi
+            let psi = match j {
+                0 => start.psi,
+                4 => end_yaw.psi,
+                _ => vessel::advance(&v, start, command, h * j as f64 / 4.0).psi,
             };
             sn += w * psi.cos();
             se += w * psi.sin();
@@ -464,14 +465,14 @@ impl Usv {
         let (c0n, c0e) = self.current.at(self.north, self.east);
         let (cn, ce) = self.current.at(mn + 0.5 * h * c0n, me + 0.5 * h * c0e);
         let (n1, e1) = (self.north + own_n + h * cn, self.east + own_e + h * ce);
-        let end = self.yaw_and_move(command, h, n1, e1);
+        let end = self.yaw_and_move(command, h, end_yaw, n1, e1);
         self.time_s += h;
         end
     }
 
     /// Moves along the chord to `(n1, e1)` and checks it; on an event the vessel stops where
     /// it happened (the yaw advanced to that fraction of the substep).
-    fn yaw_and_move(&mut self, command: f64, h: f64, n1: f64, e1: f64) -> EndReason {
+    fn yaw_and_move(&mut self, command: f64, h: f64, end_yaw: Yaw, n1: f64, e1: f64) -> EndReason {
         let v = self.p.vessel;
         let (x0, y0) = self.to_cells(self.north, self.east);
         let (x1, y1) = self.to_cells(n1, e1);
@@ -523,7 +524,7 @@ impl Usv {
         };
         let frac = if len > 0.0 { t_stop / len } else { 1.0 };
         if end == EndReason::Running {
-            self.yaw = vessel::advance(&v, self.yaw, command, h);
+            self.yaw = end_yaw;
             self.north = n1;
             self.east = e1;
         } else {
