@@ -1650,8 +1650,27 @@ fn usv_bench_writes_one_table_and_does_not_depend_on_the_threads() {
     let again = run("2", a.to_str().unwrap());
     assert!(again.status.success());
     assert_eq!(rows, std::fs::read_to_string(a.join("pairs.csv")).unwrap());
-    let bad = ipd3qn(&["usv-bench", "--env", "maze", "--out", dir.join("c").to_str().unwrap()]);
-    assert_eq!(bad.status.code(), Some(2));
+    // A config of another env, and a chart with too few connected pairs: clear errors, exit 2.
+    let maze = ipd3qn(&[
+        "usv-bench",
+        "--config",
+        "configs/maze.toml",
+        "--out",
+        dir.join("c").to_str().unwrap(),
+    ]);
+    assert_bad_input(&maze, &["usv-bench is for the vessel env", "maze"]);
+    let tiny = ipd3qn(&[
+        "usv-bench",
+        "--map",
+        "maps/default-8x8.txt",
+        "--pairs",
+        "5000",
+        "--out",
+        dir.join("d").to_str().unwrap(),
+    ]);
+    // 52 free cells give fewer than 5000 distinct ordered pairs.
+    assert_bad_input(&tiny, &["start/goal pairs", "of 5000"]);
+    assert!(!dir.join("d").join("pairs.csv").exists());
 }
 
 #[test]

@@ -130,6 +130,10 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
     };
     let source = super::train::config_source(&args.config, &env_args)?;
     let mut flags = env_args.overrides();
+    // A --config names its own env (checked below); only the embedded default is made usv.
+    if args.config.is_some() {
+        flags.retain(|(k, _)| k != "env.name");
+    }
     flags.push(("env.random_start_goal".into(), toml::Value::Boolean(true)));
     if let Some(e) = args.episodes {
         flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));

@@ -184,8 +184,9 @@ pub fn plan_search(env: &mut TimeLimit<Usv>, depth: usize) -> VesselPath {
     })
 }
 
-/// `n` start/goal pairs of free cells drawn from `seed`, each reachable through free water
-/// and at least `min_distance_cells` apart in a straight line between the cells' centres.
+/// `n` distinct start/goal pairs of free cells drawn from `seed`, each reachable through
+/// free water and at least `min_distance_cells` apart in a straight line between the cells'
+/// centres; fewer when the chart does not have them (after `200 n + 10,000` draws).
 pub fn draw_pairs(map: &GridMap, n: usize, min_distance_cells: f64, seed: u64) -> Vec<(Cell, Cell)> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let free: Vec<Cell> = (0..map.height())
@@ -196,19 +197,22 @@ pub fn draw_pairs(map: &GridMap, n: usize, min_distance_cells: f64, seed: u64) -
     if free.len() < 2 {
         return out;
     }
-    let mut field: Option<DistanceField> = None;
-    let mut tries = 0;
-    while out.len() < n && tries < 1000 * n {
-        tries += 1;
+    let mut taken = std::collections::HashSet::new();
+    // One distance field per goal drawn, kept: a goal comes up again and again.
+    let mut fields: std::collections::HashMap<Cell, DistanceField> = std::collections::HashMap::new();
+    for _ in 0..200 * n + 10_000 {
+        if out.len() == n {
+            break;
+        }
         let goal = free[rng.random_range(0..free.len())];
         let start = free[rng.random_range(0..free.len())];
         let d = ((start.0 as f64 - goal.0 as f64).powi(2) + (start.1 as f64 - goal.1 as f64).powi(2)).sqrt();
-        if d < min_distance_cells {
+        if d < min_distance_cells || taken.contains(&(start, goal)) {
             continue;
         }
-        let f = field.get_or_insert_with(|| DistanceField::new(map, goal));
-        f.refill(map, goal);
-        if f.at(start).is_finite() {
+        let field = fields.entry(goal).or_insert_with(|| DistanceField::new(map, goal));
+        if field.at(start).is_finite() {
+            taken.insert((start, goal));
             out.push((start, goal));
         }
     }
