@@ -22,6 +22,8 @@ pub enum Command {
     Trace(crate::commands::trace::TraceArgs),
     /// The exact shortest path on a chart (BFS for 4-way, A* for 8-way moves).
     ShortestPath(crate::commands::shortest_path::ShortestPathArgs),
+    /// A georeferenced text chart from coastline polygons (GeoJSON land, lon/lat).
+    Chart(crate::commands::chart::ChartArgs),
     /// Train one agent on one environment and write its results.
     Train(crate::commands::train::TrainArgs),
     /// Compare algorithms over many seeds: tables and learning curves.
@@ -81,6 +83,12 @@ pub struct ChartArgs {
     /// Goal cell ROW,COL (overrides the chart's G).
     #[arg(long, value_parser = parse_cell)]
     pub goal: Option<[usize; 2]>,
+    /// Start as LON,LAT on a georeferenced chart (one made by `ipd3qn chart`).
+    #[arg(long, value_parser = parse_lonlat, allow_hyphen_values = true)]
+    pub start_lonlat: Option<[f64; 2]>,
+    /// Goal as LON,LAT on a georeferenced chart.
+    #[arg(long, value_parser = parse_lonlat, allow_hyphen_values = true)]
+    pub goal_lonlat: Option<[f64; 2]>,
 }
 
 impl EnvArgs {
@@ -101,6 +109,12 @@ impl EnvArgs {
         }
         if self.chart.goal.is_some() {
             config.goal = self.chart.goal;
+        }
+        if self.chart.start_lonlat.is_some() {
+            config.start_lonlat = self.chart.start_lonlat;
+        }
+        if self.chart.goal_lonlat.is_some() {
+            config.goal_lonlat = self.chart.goal_lonlat;
         }
         if let Some(c) = self.connectivity {
             config.connectivity = c;
@@ -143,6 +157,13 @@ impl EnvArgs {
         if let Some(c) = self.chart.goal {
             out.push(("env.goal".into(), cell(c)));
         }
+        let lonlat = |p: [f64; 2]| Value::Array(vec![Value::Float(p[0]), Value::Float(p[1])]);
+        if let Some(p) = self.chart.start_lonlat {
+            out.push(("env.start_lonlat".into(), lonlat(p)));
+        }
+        if let Some(p) = self.chart.goal_lonlat {
+            out.push(("env.goal_lonlat".into(), lonlat(p)));
+        }
         if let Some(c) = self.connectivity {
             out.push(("env.connectivity".into(), Value::Integer(i64::from(u8::from(c)))));
         }
@@ -175,6 +196,23 @@ pub fn parse_cell(s: &str) -> Result<[usize; 2], String> {
             )),
         },
         _ => Err(format!("{s:?} is not a cell; write ROW,COL, e.g. 0,7")),
+    }
+}
+
+pub fn parse_lonlat(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<Option<f64>> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect();
+    match parts.as_slice() {
+        [Some(lon), Some(lat)] if lat.abs() > 90.0 && lon.abs() <= 90.0 => Err(format!(
+            "{s:?}: latitude {lat} is beyond 90 degrees; the order is LON,LAT (longitude first)"
+        )),
+        [Some(lon), Some(lat)] if lon.abs() <= 180.0 && lat.abs() <= 90.0 => Ok([*lon, *lat]),
+        [Some(_), Some(_)] => Err(format!("{s:?} is not a longitude (-180..180) and a latitude (-90..90)")),
+        _ => Err(format!(
+            "{s:?} is not a position; write LON,LAT in degrees, e.g. 122.1,30.0"
+        )),
     }
 }
 

@@ -53,6 +53,7 @@ pub mod config;
 pub mod env;
 pub mod error;
 pub mod experiment;
+pub mod map;
 pub mod metrics;
 pub mod nn;
 pub mod output;

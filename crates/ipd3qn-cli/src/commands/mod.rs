@@ -3,6 +3,7 @@ use std::process::ExitCode;
 use crate::args::{Cli, Command};
 
 pub mod bench;
+pub mod chart;
 pub mod compare;
 pub mod experiment;
 pub mod path_bench;
@@ -33,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Trace(args) => trace::run(args),
         Command::ShortestPath(args) => shortest_path::run(args),
+        Command::Chart(args) => chart::run(args),
         Command::Train(args) => train::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Sweep(args) => sweep::run(args),

@@ -30,13 +30,20 @@ pub struct ShortestPathArgs {
     /// Goal cell ROW,COL (overrides the chart's G).
     #[arg(long, value_parser = parse_cell)]
     pub goal: Option<[usize; 2]>,
+    /// Start as LON,LAT on a georeferenced chart (one made by `ipd3qn chart`).
+    #[arg(long, value_parser = crate::args::parse_lonlat, allow_hyphen_values = true)]
+    pub start_lonlat: Option<[f64; 2]>,
+    /// Goal as LON,LAT on a georeferenced chart.
+    #[arg(long, value_parser = crate::args::parse_lonlat, allow_hyphen_values = true)]
+    pub goal_lonlat: Option<[f64; 2]>,
     /// The exact Euclidean shortest path between the cells' centres among the blocked cells
     /// (a visibility graph over their corners and A*; cells that touch only diagonally are
     /// closed), with its waypoints. The reference for the vessel env.
     #[arg(long, conflicts_with_all = ["connectivity", "scen"])]
     pub any_angle: bool,
     /// With --any-angle: also give the lengths and waypoints in metres at this cell size
-    /// (waypoints as north,east from the chart's south-west corner, as the vessel env).
+    /// (waypoints as north,east from the chart's south-west corner, as the vessel env). A
+    /// georeferenced chart's own cell size when absent.
     #[arg(long, requires = "any_angle", allow_hyphen_values = true)]
     pub cell_m: Option<f64>,
 }
@@ -97,6 +104,8 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
     config.map = Some(args.map.clone());
     config.start = args.start;
     config.goal = args.goal;
+    config.start_lonlat = args.start_lonlat;
+    config.goal_lonlat = args.goal_lonlat;
     super::warn_chart(&config);
     let (map, start, goal) = config.load_map()?;
     map.check_free(start, "start")?;
@@ -113,15 +122,28 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
         )
     })?;
     let cells: Vec<[usize; 2]> = path.cells.iter().map(|&(r, c)| [r, c]).collect();
-    println!(
-        "{}",
-        json!({ "length": path.length, "moves": cells.len() - 1, "path": cells })
-    );
+    let mut out = json!({ "length": path.length, "moves": cells.len() - 1, "path": cells });
+    if let Some(g) = &map.georef {
+        let lonlat: Vec<[f64; 2]> = path.cells.iter().map(|&c| g.cell_centre(c).into()).collect();
+        out["length_m"] = json!(path.length * g.cell_m);
+        out["path_lonlat"] = json!(lonlat);
+    }
+    println!("{out}");
     Ok(ExitCode::SUCCESS)
 }
 
 fn any_angle(args: &ShortestPathArgs, map: &GridMap, start: Cell, goal: Cell) -> anyhow::Result<ExitCode> {
-    if let Some(m) = args.cell_m
+    let cell_m = args.cell_m.or(map.georef.as_ref().map(|g| g.cell_m));
+    if let (Some(m), Some(g)) = (args.cell_m, &map.georef)
+        && m != g.cell_m
+    {
+        anyhow::bail!(
+            "--cell-m {m}, but {} is georeferenced with cells of {} m\n  help: leave out --cell-m on a georeferenced chart",
+            map.source,
+            g.cell_m
+        );
+    }
+    if let Some(m) = cell_m
         && !(m.is_finite() && m > 0.0)
     {
         anyhow::bail!("--cell-m {m} is not a positive number\n  help: give metres per cell, e.g. --cell-m 250");
@@ -145,7 +167,15 @@ fn any_angle(args: &ShortestPathArgs, map: &GridMap, start: Cell, goal: Cell) ->
         "waypoints": waypoints,
         "waypoints_are": "[row, col] in cells from the chart's north-west corner (a cell centre is +0.5)",
     });
-    if let Some(m) = args.cell_m {
+    if let Some(g) = &map.georef {
+        let lonlat: Vec<[f64; 2]> = path
+            .waypoints
+            .iter()
+            .map(|&(x, y)| g.from_xy(x * g.cell_m, y * g.cell_m).into())
+            .collect();
+        out["waypoints_lonlat"] = json!(lonlat);
+    }
+    if let Some(m) = cell_m {
         let h = map.height() as f64;
         let metres: Vec<[f64; 2]> = path.waypoints.iter().map(|&(x, y)| [(h - y) * m, x * m]).collect();
         out["unit"] = json!("m");

@@ -3,9 +3,9 @@ use std::sync::Arc;
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
-use super::map::{Cell, GridMap};
 use super::{Env, Step, check_arity};
 use crate::error::{Error, Result};
+use crate::map::{Cell, GridMap};
 
 /// Which moves the vessel has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -13,7 +13,6 @@
 //! (Definition 1) reads, which is separate from the shaped training reward.
 
 mod cartpole;
-mod map;
 mod maze;
 mod mountain_car;
 pub mod seeding;
@@ -22,8 +21,8 @@ mod spec;
 mod time_limit;
 pub mod usv;
 
+pub use crate::map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};
 pub use cartpole::CartPole;
-pub use map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};
 pub use maze::{Connectivity, Encoding, Maze, MazeRewards};
 pub use mountain_car::MountainCar;
 pub use shortest_path::{ShortestPath, shortest_path};

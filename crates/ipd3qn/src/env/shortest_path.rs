@@ -1,8 +1,8 @@
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, VecDeque};
 
-use super::map::{Cell, GridMap};
 use super::maze::Connectivity;
+use crate::map::{Cell, GridMap};
 
 /// An optimal path: its cells from start to goal (both included) and its length (moves for
 /// 4-way; 1 straight and sqrt(2) diagonal for 8-way).

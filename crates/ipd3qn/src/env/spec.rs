@@ -5,13 +5,13 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::map::{Cell, GridMap, parse_scenarios};
 use super::maze::{Connectivity, Encoding, Maze, MazeRewards};
 use super::usv::current::CurrentConfig;
 use super::usv::vessel::{Vessel, VesselConfig};
 use super::usv::{Guidance, SensorConfig, Usv, UsvParams, UsvRewards};
 use super::{CartPole, Env, MountainCar, RewardScheme, TimeLimit};
 use crate::error::{Error, Result};
+use crate::map::{Cell, GridMap, parse_scenarios};
 
 /// The default chart (12 reefs, shortest path 14), embedded so that the main job runs from
 /// a bare checkout.
@@ -123,6 +123,12 @@ pub struct EnvConfig {
     /// `[row, column]`, overriding the chart's `G`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal: Option<[usize; 2]>,
+    /// `[lon, lat]` of the start on a georeferenced chart: its cell overrides `start`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_lonlat: Option<[f64; 2]>,
+    /// `[lon, lat]` of the goal on a georeferenced chart: its cell overrides `goal`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_lonlat: Option<[f64; 2]>,
     #[serde(default)]
     pub encoding: Encoding,
     #[serde(default)]
@@ -178,6 +184,8 @@ impl EnvConfig {
             scen_index: 0,
             start: None,
             goal: None,
+            start_lonlat: None,
+            goal_lonlat: None,
             encoding: Encoding::default(),
             connectivity: Connectivity::default(),
             max_steps: None,
@@ -224,7 +232,18 @@ impl EnvConfig {
 
     /// Fills in every vessel key with its default (for `usv`), so that the plan states them.
     pub fn fill_usv_defaults(&mut self) {
-        let cell_m = *self.cell_m.get_or_insert(250.0);
+        // A georeferenced chart's cells have the size it was made with.
+        let charted = || {
+            self.map
+                .as_ref()
+                .and_then(|p| GridMap::load(p).ok())
+                .and_then(|m| m.georef)
+                .map(|g| g.cell_m)
+        };
+        if self.cell_m.is_none() {
+            self.cell_m = Some(charted().unwrap_or(250.0));
+        }
+        let cell_m = self.cell_m.expect("just set");
         let vessel_cfg = self.vessel.get_or_insert_with(VesselConfig::default).clone();
         self.rudder_commands_deg
             .get_or_insert_with(|| vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
@@ -249,6 +268,17 @@ impl EnvConfig {
         let mut filled = self.clone();
         filled.fill_usv_defaults();
         let cell_m = filled.cell_m.expect("filled");
+        if let Some(g) = &map.georef
+            && g.cell_m != cell_m
+        {
+            return bad(
+                format!(
+                    "env.cell_m = {cell_m}, but {} is georeferenced with cells of {} m",
+                    map.source, g.cell_m
+                ),
+                "remove env.cell_m (a georeferenced chart's cell size is its own), or remake the chart with `ipd3qn chart --cell-m`",
+            );
+        }
         if !(cell_m.is_finite() && cell_m > 0.0) {
             return bad(
                 format!("env.cell_m = {cell_m} is not a positive number"),
@@ -408,7 +438,7 @@ impl EnvConfig {
         };
         if let Some(scen) = &self.scen
             && let Ok(text) = std::fs::read_to_string(scen)
-            && let Ok((_, warnings)) = super::map::parse_scenarios_with_warnings(&text, &scen.display().to_string())
+            && let Ok((_, warnings)) = crate::map::parse_scenarios_with_warnings(&text, &scen.display().to_string())
         {
             out.extend(warnings);
         }
@@ -419,7 +449,7 @@ impl EnvConfig {
     /// then the chart's own `S` and `G`.
     pub fn load_map(&self) -> Result<(Arc<GridMap>, Cell, Cell)> {
         let (map, start, goal) = self.load_map_parts()?;
-        let how = "give --start ROW,COL and --goal ROW,COL, or a --scen file (Moving AI maps carry no start or goal)";
+        let how = "give --start ROW,COL and --goal ROW,COL (or --start-lonlat LON,LAT and --goal-lonlat on a georeferenced chart), or a --scen file; this chart has no S or G";
         let start = start.ok_or_else(|| Error::invalid(format!("{}: no start is given", map.source), how))?;
         let goal = goal.ok_or_else(|| Error::invalid(format!("{}: no goal is given", map.source), how))?;
         Ok((Arc::new(map), start, goal))
@@ -471,6 +501,12 @@ impl EnvConfig {
         }
         if let Some([r, c]) = self.goal {
             goal = Some((r, c));
+        }
+        if let Some([lon, lat]) = self.start_lonlat {
+            start = Some(map.cell_at_lonlat(lon, lat, "start")?);
+        }
+        if let Some([lon, lat]) = self.goal_lonlat {
+            goal = Some(map.cell_at_lonlat(lon, lat, "goal")?);
         }
         Ok((map, start, goal))
     }

@@ -1,5 +1,6 @@
 //! The library's integration tests, as one binary.
 
+mod charts;
 mod learning;
 mod maze;
 mod parity;

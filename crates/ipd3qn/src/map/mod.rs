@@ -1,4 +1,12 @@
+//! Sea charts: [`GridMap`], whatever it was made from (a text chart, a Moving AI map, or
+//! coastline polygons through [`coast`]), with its [`GeoRef`] when it has one.
+
+pub mod coast;
+pub mod georef;
+
 use std::path::Path;
+
+pub use georef::GeoRef;
 
 use crate::error::{Error, ParseError, Result};
 
@@ -10,7 +18,7 @@ pub type Cell = (usize, usize);
 pub const MAX_SIDE: usize = 4096;
 
 /// A sea chart on a grid: free water or obstacles (reefs), with a start and a goal.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GridMap {
     height: usize,
     width: usize,
@@ -26,9 +34,79 @@ pub struct GridMap {
     /// What was read past and ignored (text after a Moving AI map's rows), for the command
     /// to show once.
     pub warnings: Vec<String>,
+    /// Where the chart lies on the Earth, when its comment lines say (`ipd3qn chart`).
+    pub georef: Option<GeoRef>,
 }
 
 impl GridMap {
+    /// A chart of `blocked` cells (row-major), without start or goal.
+    pub fn from_blocked(height: usize, width: usize, blocked: Vec<bool>, source: impl Into<String>) -> Self {
+        assert_eq!(blocked.len(), height * width, "one flag a cell");
+        GridMap {
+            height,
+            width,
+            blocked,
+            start: None,
+            goal: None,
+            source: source.into(),
+            start_at: None,
+            goal_at: None,
+            warnings: Vec::new(),
+            georef: None,
+        }
+    }
+
+    /// The chart as text: `;` lines of its georeference (if any), then one row a line.
+    pub fn to_text(&self, header: &str) -> String {
+        let mut out = String::with_capacity(header.len() + self.height * (self.width + 1));
+        out.push_str(header);
+        for row in 0..self.height {
+            for col in 0..self.width {
+                out.push(match (self.start == Some((row, col)), self.goal == Some((row, col))) {
+                    (true, _) => 'S',
+                    (_, true) => 'G',
+                    _ if self.is_blocked((row, col)) => '#',
+                    _ => '.',
+                });
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The fraction of cells that are blocked.
+    pub fn land_fraction(&self) -> f64 {
+        self.obstacle_count() as f64 / (self.height * self.width) as f64
+    }
+
+    /// A cell given as lon/lat, on a georeferenced chart; `what` names it in messages.
+    pub fn cell_at_lonlat(&self, lon: f64, lat: f64, what: &str) -> Result<Cell> {
+        let Some(georef) = &self.georef else {
+            return Err(Error::invalid(
+                format!(
+                    "{}: the {what} is given in lon/lat, but the chart is not georeferenced",
+                    self.source
+                ),
+                "give it as a cell ROW,COL, or use a chart made by `ipd3qn chart` (its ';' lines carry a bbox)",
+            ));
+        };
+        let [w, _, e, n] = georef.bbox;
+        let cell = georef.cell_of(lon, lat).ok_or_else(|| {
+            Error::invalid(
+                format!(
+                    "{}: the {what} {lon},{lat} is outside the chart ({}x{} cells over lon {w}..{e}, lat {}..{n})",
+                    self.source,
+                    self.width,
+                    self.height,
+                    georef.from_xy(0.0, self.height as f64 * georef.cell_m).1
+                ),
+                "give a position inside the chart, as LON,LAT",
+            )
+        })?;
+        self.check_free(cell, what)?;
+        Ok(cell)
+    }
+
     /// A chart from rows of `.`, `#`, `S`, `G` (for tests and generated charts).
     pub fn from_rows(rows: &[&str]) -> Result<Self> {
         Self::parse(&rows.join("\n"), "<rows>")
@@ -127,10 +205,15 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
     let mut height = 0;
     let mut start: Option<(Cell, (usize, usize))> = None;
     let mut goal: Option<(Cell, (usize, usize))> = None;
+    let mut comments = Vec::new();
     for (index, raw) in text.split('\n').enumerate() {
         let line_no = index + 1;
         let line = raw.strip_suffix('\r').unwrap_or(raw);
-        if line.trim().is_empty() || line.starts_with(';') {
+        if line.starts_with(';') {
+            comments.push((line_no, line));
+            continue;
+        }
+        if line.trim().is_empty() {
             continue;
         }
         let mut len = 0;
@@ -203,22 +286,36 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
     let Some((width, _)) = width else {
         return Err(ParseError::file(source, "the chart has no rows", HELP).into());
     };
-    let Some((start, start_at)) = start else {
-        return Err(ParseError::file(source, "the chart has no start 'S'", "mark the start cell with 'S'").into());
-    };
-    let Some((goal, goal_at)) = goal else {
-        return Err(ParseError::file(source, "the chart has no goal 'G'", "mark the goal cell with 'G'").into());
+    // A chart without S or G is whole: the start and goal then come from --start/--goal.
+    let georef = match GeoRef::from_comments(&comments, source) {
+        Some(Ok(g)) => {
+            if g.size() != (height, width) {
+                let (rows, cols) = g.size();
+                return Err(ParseError::file(
+                    source,
+                    format!(
+                        "the georeference gives {cols}x{rows} cells but the chart has {width}x{height} (columns x rows)"
+                    ),
+                    "remake the chart with `ipd3qn chart`, or fix its bbox or cell size",
+                )
+                .into());
+            }
+            Some(g)
+        }
+        Some(Err(e)) => return Err(e),
+        None => None,
     };
     Ok(GridMap {
         height,
         width,
         blocked,
-        start: Some(start),
-        goal: Some(goal),
+        start: start.map(|s| s.0),
+        goal: goal.map(|g| g.0),
         source: source.to_string(),
-        start_at: Some(start_at),
-        goal_at: Some(goal_at),
+        start_at: start.map(|s| s.1),
+        goal_at: goal.map(|g| g.1),
         warnings: Vec::new(),
+        georef,
     })
 }
 
@@ -332,6 +429,7 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
         start_at: None,
         goal_at: None,
         warnings,
+        georef: None,
     })
 }
 
