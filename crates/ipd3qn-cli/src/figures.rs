@@ -183,7 +183,159 @@ impl CurveFigure<'_> {
 /// at most 70), a title above and a legend below.
 fn chart_size(map: &GridMap, across: u32, min_cell: u32) -> (u32, u32) {
     let cell = (across / map.width().max(map.height()) as u32).clamp(min_cell, 70);
-    (cell * map.width() as u32 + 40, cell * map.height() as u32 + 130)
+    let (dx, dy) = chart_margin(map);
+    (
+        cell * map.width() as u32 + 40 + dx as u32,
+        cell * map.height() as u32 + 130 + dy as u32,
+    )
+}
+
+/// The chart's left edge and the legend's extra drop: a georeferenced chart leaves room for
+/// its latitude labels on the left and longitude labels below.
+fn chart_margin(map: &GridMap) -> (i32, i32) {
+    if map.georef.is_some() { (52, 22) } else { (0, 0) }
+}
+
+/// The land polygons of a georeferenced chart, read from the file its `;` lines name
+/// (relative to the chart's folder first), in the grid's metres. `None`, with a warning,
+/// when they cannot be read: the figure then shows the cells alone.
+pub fn coast_of(map: &GridMap) -> Option<geo::MultiPolygon<f64>> {
+    let georef = map.georef.as_ref()?;
+    let land = georef.land.as_ref()?;
+    let beside = Path::new(&map.source).parent().map(|d| d.join(land));
+    let path = beside
+        .filter(|p| p.exists())
+        .unwrap_or_else(|| Path::new(land).to_path_buf());
+    match ipd3qn::map::coast::Land::load(&path) {
+        Ok(l) => Some(l.projected(georef)),
+        Err(e) => {
+            eprintln!("warning: the figure shows the chart's cells only: {e}");
+            None
+        }
+    }
+}
+
+/// Draws the coastline polygons over the cells, the lon/lat ticks around the chart and a
+/// scale bar in km. `(x0, y0)` is the chart's top-left pixel and `px` pixels per metre.
+fn draw_coast<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    map: &GridMap,
+    coast: Option<&geo::MultiPolygon<f64>>,
+    (x0, y0): (i32, i32),
+    px: f64,
+) -> anyhow::Result<()> {
+    let Some(georef) = &map.georef else { return Ok(()) };
+    let at = |x: f64, y: f64| (x0 + (x * px).round() as i32, y0 + (y * px).round() as i32);
+    let (wm, hm) = (map.width() as f64 * georef.cell_m, map.height() as f64 * georef.cell_m);
+    let clip = |(x, y): (i32, i32)| (x.clamp(x0, at(wm, 0.0).0), y.clamp(y0, at(0.0, hm).1));
+    if let Some(coast) = coast {
+        let land = RGBColor(205, 190, 150);
+        let water = RGBColor(222, 235, 247);
+        for polygon in &coast.0 {
+            let ring =
+                |r: &geo::LineString<f64>| -> Vec<(i32, i32)> { r.0.iter().map(|c| clip(at(c.x, c.y))).collect() };
+            root.draw(&Polygon::new(ring(polygon.exterior()), land.mix(0.85).filled()))
+                .map_err(err)?;
+            for hole in polygon.interiors() {
+                root.draw(&Polygon::new(ring(hole), water.filled())).map_err(err)?;
+            }
+            root.draw(&PathElement::new(
+                ring(polygon.exterior()),
+                RGBColor(90, 70, 40).stroke_width(1),
+            ))
+            .map_err(err)?;
+        }
+    }
+    let font = ("sans-serif", 12).into_font().color(&BLACK);
+    let frame = RGBColor(40, 40, 40);
+    root.draw(&Rectangle::new([at(0.0, 0.0), at(wm, hm)], frame.stroke_width(1)))
+        .map_err(err)?;
+    // Ticks at a round step giving 3 to 6 of them.
+    let step_for = |span: f64| {
+        [0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 5.0]
+            .into_iter()
+            .find(|s| span / s <= 6.0)
+            .unwrap_or(10.0)
+    };
+    let (lon_w, lat_n) = georef.from_xy(0.0, 0.0);
+    let (lon_e, lat_s) = georef.from_xy(wm, hm);
+    let decimals = |s: f64| {
+        if s >= 1.0 {
+            0
+        } else if s >= 0.1 {
+            1
+        } else {
+            2
+        }
+    };
+    let step = step_for(lon_e - lon_w);
+    let mut lon = (lon_w / step).ceil() * step;
+    while lon <= lon_e + 1e-9 {
+        let (x, _) = georef.to_xy(lon, lat_n);
+        let (px_x, py) = at(x, hm);
+        root.draw(&PathElement::new(
+            vec![(px_x, py), (px_x, py + 5)],
+            frame.stroke_width(1),
+        ))
+        .map_err(err)?;
+        let label = format!(
+            "{:.*}°{}",
+            decimals(step),
+            lon.abs(),
+            if lon >= 0.0 { "E" } else { "W" }
+        );
+        root.draw(&Text::new(label, (px_x - 18, py + 7), font.clone()))
+            .map_err(err)?;
+        lon += step;
+    }
+    let step = step_for(lat_n - lat_s);
+    let mut lat = (lat_s / step).ceil() * step;
+    while lat <= lat_n + 1e-9 {
+        let (_, y) = georef.to_xy(lon_w, lat);
+        let (px_x, py) = at(0.0, y);
+        root.draw(&PathElement::new(
+            vec![(px_x - 5, py), (px_x, py)],
+            frame.stroke_width(1),
+        ))
+        .map_err(err)?;
+        let label = format!(
+            "{:.*}°{}",
+            decimals(step),
+            lat.abs(),
+            if lat >= 0.0 { "N" } else { "S" }
+        );
+        root.draw(&Text::new(label, (px_x - 50, py - 6), font.clone()))
+            .map_err(err)?;
+        lat += step;
+    }
+    // A scale bar of a round length near a quarter of the chart's width, bottom left.
+    let km = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0]
+        .into_iter()
+        .rev()
+        .find(|k| k * 1000.0 <= 0.3 * wm)
+        .unwrap_or(0.5);
+    let (bx, by) = at(0.04 * wm, 0.95 * hm);
+    let len = (km * 1000.0 * px).round() as i32;
+    root.draw(&Rectangle::new(
+        [(bx - 4, by - 20), (bx + len + 4, by + 6)],
+        WHITE.mix(0.8).filled(),
+    ))
+    .map_err(err)?;
+    root.draw(&Rectangle::new([(bx, by - 3), (bx + len, by + 3)], BLACK.filled()))
+        .map_err(err)?;
+    root.draw(&Rectangle::new(
+        [(bx + len / 2, by - 3), (bx + len, by + 3)],
+        WHITE.filled(),
+    ))
+    .map_err(err)?;
+    root.draw(&Rectangle::new(
+        [(bx, by - 3), (bx + len, by + 3)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(err)?;
+    root.draw(&Text::new(format!("{km} km"), (bx, by - 18), font))
+        .map_err(err)?;
+    Ok(())
 }
 
 /// The title lines at the top of a chart figure.
@@ -202,6 +354,8 @@ fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, x0
 pub struct PathFigure<'a> {
     pub title: String,
     pub map: &'a GridMap,
+    /// The coastline, in the grid's metres, on a georeferenced chart ([`coast_of`]).
+    pub coast: Option<&'a geo::MultiPolygon<f64>>,
     pub start: Cell,
     pub goal: Cell,
     pub path: &'a [Cell],
@@ -217,9 +371,10 @@ impl PathFigure<'_> {
         root.fill(&WHITE).map_err(err)?;
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
         let (width, _) = self.size();
-        let cell = ((width - 40) / w as u32) as i32;
-        let (x0, y0) = (20, 70);
-        draw_title(&root, &self.title, x0)?;
+        let (dx, dy) = chart_margin(self.map);
+        let cell = ((width - 40 - dx as u32) / w as u32) as i32;
+        let (x0, y0) = (20 + dx, 70);
+        draw_title(&root, &self.title, 20)?;
         let centre = |(r, c): Cell| (x0 + c as i32 * cell + cell / 2, y0 + r as i32 * cell + cell / 2);
         for r in 0..h {
             for c in 0..w {
@@ -240,6 +395,9 @@ impl PathFigure<'_> {
                 ))
                 .map_err(err)?;
             }
+        }
+        if let Some(g) = &self.map.georef {
+            draw_coast(&root, self.map, self.coast, (x0, y0), cell as f64 / g.cell_m)?;
         }
         let shortest: Vec<(i32, i32)> = self.shortest.iter().map(|&p| centre(p)).collect();
         // The shortest path dashed, drawn segment by segment.
@@ -275,7 +433,7 @@ impl PathFigure<'_> {
         ))
         .map_err(err)?;
         // Legend under the chart.
-        let ly = y0 + h * cell + 14;
+        let ly = y0 + h * cell + 14 + dy;
         let items: [(&str, RGBColor, bool); 4] = [
             ("learned path", RGBColor(213, 94, 0), false),
             ("shortest path", RGBColor(0, 114, 178), true),
@@ -326,6 +484,8 @@ pub struct TrackFigure<'a> {
     pub goal_radius_m: f64,
     pub path: &'a ipd3qn::planning::rollout::VesselPath,
     pub current: &'a ipd3qn::env::usv::current::CurrentField,
+    /// The coastline, in the grid's metres, on a georeferenced chart ([`coast_of`]).
+    pub coast: Option<&'a geo::MultiPolygon<f64>>,
 }
 
 impl TrackFigure<'_> {
@@ -337,9 +497,10 @@ impl TrackFigure<'_> {
         root.fill(&WHITE).map_err(err)?;
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
         let (width, _) = self.size();
-        let cell = ((width - 40) / w as u32) as i32;
-        let (x0, y0) = (20, 70);
-        draw_title(&root, &self.title, x0)?;
+        let (dx, dy) = chart_margin(self.map);
+        let cell = ((width - 40 - dx as u32) / w as u32) as i32;
+        let (x0, y0) = (20 + dx, 70);
+        draw_title(&root, &self.title, 20)?;
         let px = cell as f64 / self.cell_m;
         let hm = h as f64 * self.cell_m;
         // (north, east) in metres to pixels.
@@ -356,6 +517,7 @@ impl TrackFigure<'_> {
                     .map_err(err)?;
             }
         }
+        draw_coast(&root, self.map, self.coast, (x0, y0), px)?;
         // The current on a coarse lattice of arrows (length: 1 m/s = one lattice spacing).
         let every = (w.max(h) / 12).max(1);
         let spacing = every as f64 * self.cell_m;
@@ -428,7 +590,7 @@ impl TrackFigure<'_> {
             root.draw(&PathElement::new(vec![a, b], RGBColor(213, 94, 0).stroke_width(1)))
                 .map_err(err)?;
         }
-        let ly = y0 + h * cell + 14;
+        let ly = y0 + h * cell + 14 + dy;
         let items: [(&str, RGBColor); 5] = [
             ("track", RGBColor(213, 94, 0)),
             ("any-angle shortest path", RGBColor(0, 114, 178)),

@@ -1843,3 +1843,137 @@ fn chart_reproduces_a_shipped_coast_chart_and_refuses_bad_input_writing_nothing(
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("has no land in it"), "{}", stderr(&o));
 }
+
+/// A LineString's positions (lon, lat) and its properties.
+type GeoLine = (Vec<[f64; 2]>, serde_json::Map<String, serde_json::Value>);
+
+/// The LineStrings of a `path.geojson`, parsed back with the `geojson` crate.
+fn geojson_lines(path: &Path) -> Vec<GeoLine> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let geojson::GeoJson::FeatureCollection(fc) = text.parse::<geojson::GeoJson>().unwrap() else {
+        panic!("not a FeatureCollection: {text}")
+    };
+    fc.features
+        .into_iter()
+        .map(|f| {
+            let geojson::GeometryValue::LineString { coordinates } = f.geometry.unwrap().value else {
+                panic!("not a LineString")
+            };
+            let points = coordinates.iter().map(|p| [p.as_slice()[0], p.as_slice()[1]]).collect();
+            (points, f.properties.unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn plan_on_a_georeferenced_chart_writes_the_route_in_lonlat() {
+    let chart = root().join("maps/coast/zhoushan-1000m.txt");
+    let georef = ipd3qn::env::GridMap::load(&chart).unwrap().georef.unwrap();
+    let (start, goal) = ((3, 2), (3, 12));
+    let ll = |c| {
+        let (lon, lat) = georef.cell_centre(c);
+        format!("{lon},{lat}")
+    };
+    let close = |a: [f64; 2], b: (f64, f64)| (a[0] - b.0).abs() < 1e-9 && (a[1] - b.1).abs() < 1e-9;
+    // The maze: the route from the start's centre, the shortest path from start to goal.
+    let dir = temp_dir("plan-geo");
+    let out = dir.join("maze");
+    let o = ipd3qn(&[
+        "plan",
+        "--map",
+        &chart.display().to_string(),
+        "--start-lonlat",
+        &ll(start),
+        "--goal-lonlat",
+        &ll(goal),
+        "--episodes",
+        "40",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = geojson_lines(&out.join("path.geojson"));
+    assert_eq!(lines.len(), 2);
+    let (route, props) = &lines[0];
+    assert!(close(route[0], georef.cell_centre(start)), "{route:?}");
+    assert_eq!(props["algorithm"], "IPD3QN");
+    assert_eq!(props["seed"], 0);
+    let reached = props["reached_goal"].as_bool().unwrap();
+    if reached {
+        assert!(close(*route.last().unwrap(), georef.cell_centre(goal)));
+    }
+    let (shortest, sprops) = &lines[1];
+    assert!(
+        close(shortest[0], georef.cell_centre(start)) && close(*shortest.last().unwrap(), georef.cell_centre(goal))
+    );
+    // Ten cells east along open water: 10 km.
+    assert!(
+        (sprops["length_m"].as_f64().unwrap() - 10_000.0).abs() < 1e-6,
+        "{sprops:?}"
+    );
+    let planned: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+    assert_eq!(planned["reached_goal"].as_bool(), Some(reached));
+
+    // The vessel with LOS guidance: the track starts at the start and ends in the goal circle.
+    let out = dir.join("usv");
+    let o = ipd3qn(&[
+        "plan",
+        "--env",
+        "usv",
+        "--planner",
+        "los",
+        "--map",
+        &chart.display().to_string(),
+        "--start-lonlat",
+        &ll(start),
+        "--goal-lonlat",
+        &ll(goal),
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = geojson_lines(&out.join("path.geojson"));
+    let (route, props) = &lines[0];
+    assert!(close(route[0], georef.cell_centre(start)), "{route:?}");
+    assert_eq!(props["reached_goal"], true, "{props:?}");
+    let end = route.last().unwrap();
+    let (gx, gy) = georef.to_xy(georef.cell_centre(goal).0, georef.cell_centre(goal).1);
+    let (ex, ey) = georef.to_xy(end[0], end[1]);
+    assert!(
+        (gx - ex).hypot(gy - ey) <= 1000.0 + 1e-6,
+        "ends {} m from the goal",
+        (gx - ex).hypot(gy - ey)
+    );
+    let (shortest, _) = &lines[1];
+    assert!(
+        close(shortest[0], georef.cell_centre(start)) && close(*shortest.last().unwrap(), georef.cell_centre(goal))
+    );
+    assert!(out.join("path.png").exists() && out.join("path.svg").exists());
+
+    // A start on land or off the chart: exit 2, nothing written.
+    let land = (0..55)
+        .flat_map(|r| (0..57).map(move |c| (r, c)))
+        .find(|&c| ipd3qn::env::GridMap::load(&chart).unwrap().is_blocked(c));
+    for (bad, needle) in [
+        (ll(land.unwrap()), "is on an obstacle".to_string()),
+        ("121.0,30.0".into(), "outside the chart".into()),
+    ] {
+        let out = dir.join("bad");
+        let o = ipd3qn(&[
+            "plan",
+            "--map",
+            &chart.display().to_string(),
+            "--start-lonlat",
+            &bad,
+            "--goal-lonlat",
+            &ll(goal),
+            "--episodes",
+            "5",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert_bad_input(&o, &[needle.as_str()]);
+        assert!(!out.exists(), "{bad} wrote {}", out.display());
+    }
+}

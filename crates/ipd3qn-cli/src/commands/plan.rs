@@ -78,6 +78,8 @@ pub fn write_path_outputs(
     net: &QNetwork,
     params: &[f32],
     what: &str,
+    algorithm: &str,
+    seed: Option<u64>,
 ) -> anyhow::Result<PlannedPath> {
     let mut ws = net.workspace(1);
     let planned = greedy_path(env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
@@ -95,9 +97,31 @@ pub fn write_path_outputs(
             planned.end_reason, planned.shortest_length
         )
     };
+    if let Some(georef) = &maze.map().georef {
+        use ipd3qn::map::route::{RouteLine, routes_geojson};
+        let cell_m = georef.cell_m;
+        let route = RouteLine::through_cells(georef, &planned.cells)
+            .with("role", "route")
+            .with("env", "maze")
+            .with("algorithm", algorithm)
+            .with("seed", seed)
+            .with("reached_goal", planned.reached_goal)
+            .with("end_reason", format!("{:?}", planned.end_reason))
+            .with("length_m", planned.length * cell_m)
+            .with("shortest_length_m", planned.shortest_length * cell_m)
+            .with("optimality", planned.optimality);
+        let moves = format!("{}-way grid moves", u8::from(maze.connectivity()));
+        let shortest = RouteLine::through_cells(georef, &planned.shortest_path)
+            .with("role", "shortest path")
+            .with("method", format!("exact shortest path, {moves}"))
+            .with("length_m", planned.shortest_length * cell_m);
+        atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
+    }
+    let coast = crate::figures::coast_of(maze.map());
     PathFigure {
         title: format!("{what}\n{verdict}"),
         map: maze.map(),
+        coast: coast.as_ref(),
         start: maze.start(),
         goal: maze.goal(),
         path: &planned.cells,
@@ -209,7 +233,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             )
         }
     };
-    let planned = write_path_outputs(&args.out, &mut env, &net, &params, &what)?;
+    let (algorithm, seed) = match &args.model {
+        Some(m) => (format!("model {}", m.display()), None),
+        None => (args.algo.label().to_string(), Some(args.seed)),
+    };
+    let planned = write_path_outputs(&args.out, &mut env, &net, &params, &what, &algorithm, seed)?;
     print!("{}", render_text(env.inner(), &planned.cells));
     println!(
         "reached_goal {}, length {}, shortest {}, optimality {:.3}, end {:?} -> {}",
@@ -343,6 +371,39 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
         ),
     };
     let u = env.inner();
+    if let Some(georef) = &u.map().georef {
+        use ipd3qn::map::route::{RouteLine, routes_geojson};
+        let algorithm = match (args.planner, &args.model) {
+            (Planner::Learned, Some(m)) => format!("model {}", m.display()),
+            (Planner::Learned, None) => args.algo.label().to_string(),
+            (Planner::Los, _) => "LOS guidance".into(),
+            (Planner::Search, _) => "search over 3 decisions".into(),
+        };
+        let route = RouteLine::through_ned(georef, path.trajectory.iter().map(|p| [p.north, p.east]))
+            .with("role", "route")
+            .with("env", "usv")
+            .with("algorithm", algorithm)
+            .with("seed", args.seed)
+            .with("reached_goal", path.reached_goal)
+            .with("end_reason", path.end_reason.clone())
+            .with("length_m", path.length_m)
+            .with("time_s", path.time_s)
+            .with("shortest_length_m", path.shortest_length_m)
+            .with("length_ratio", path.length_ratio)
+            .with("optimality", path.length_ratio.map(|r| 1.0 / r));
+        let shortest = RouteLine::through_ned(georef, path.shortest_path_m.iter().copied())
+            .with("role", "shortest path")
+            .with(
+                "method",
+                "exact any-angle shortest path among the land cells (visibility graph, A*)",
+            )
+            .with("length_m", path.shortest_length_m);
+        atomic_write(
+            &args.out.join("path.geojson"),
+            routes_geojson(&[route, shortest]).as_bytes(),
+        )?;
+    }
+    let coast = crate::figures::coast_of(u.map());
     crate::figures::TrackFigure {
         title: format!("{what}\n{verdict}"),
         map: u.map(),
@@ -350,6 +411,7 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
         goal_radius_m: u.params().goal_radius_m,
         path: &path,
         current: u.current_field(),
+        coast: coast.as_ref(),
     }
     .write(&args.out.join("path"))?;
     println!(

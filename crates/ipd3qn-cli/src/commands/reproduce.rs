@@ -223,6 +223,8 @@ fn path_figure(out: &Path) -> anyhow::Result<()> {
         &net,
         &params,
         "IPD3QN on the default 8x8 chart (paper's coords encoding, seed 0)",
+        "IPD3QN",
+        Some(0),
     )?;
     Ok(())
 }

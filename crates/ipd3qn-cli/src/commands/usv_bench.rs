@@ -420,6 +420,7 @@ fn write_failure_figures(
         };
         std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
         let u = env.inner();
+        let coast = crate::figures::coast_of(u.map());
         crate::figures::TrackFigure {
             title: format!(
                 "{key}: test pair {} {:?} -> {:?}\n{} after {:.0} m",
@@ -430,6 +431,7 @@ fn write_failure_figures(
             goal_radius_m: u.params().goal_radius_m,
             path: &path,
             current: u.current_field(),
+            coast: coast.as_ref(),
         }
         .write(&dir.join(&key))?;
         done.push(key);

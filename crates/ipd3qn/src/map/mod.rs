@@ -3,6 +3,7 @@
 
 pub mod coast;
 pub mod georef;
+pub mod route;
 
 use std::path::Path;
 
