@@ -56,6 +56,14 @@ pub struct PathBenchArgs {
     pub sets: Vec<String>,
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Plan between this many start/goal pairs per chart instead of its S and G (needed for
+    /// charts without them, such as `maps/coast/`): free cells, reachable, at least a quarter
+    /// of the chart's diagonal apart, drawn from --pair-seed. Each pair is its own training.
+    #[arg(long, default_value_t = 0)]
+    pub pairs: usize,
+    /// The seed the pairs are drawn from.
+    #[arg(long, default_value_t = 0)]
+    pub pair_seed: u64,
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -63,6 +71,10 @@ pub struct PathBenchArgs {
 #[derive(Debug, Clone, Serialize)]
 struct RunRow {
     map: String,
+    /// Which of the drawn pairs (with --pairs), and its cells as `row col`.
+    pair: Option<usize>,
+    start: String,
+    goal: String,
     algo: String,
     seed: u64,
     reached_goal: bool,
@@ -142,43 +154,79 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
     };
     let mut jobs_list = Vec::new();
     for map in &maps {
-        for &algo in &algos {
-            for seed in 0..args.seeds {
-                let mut flags = vec![
-                    ("env.map".to_string(), toml::Value::String(map.display().to_string())),
-                    (
-                        "env.encoding".to_string(),
-                        toml::Value::String(
-                            format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase(),
+        // The chart's own S and G, or the drawn pairs.
+        let pairs: Vec<Option<(usize, (usize, usize), (usize, usize))>> = if args.pairs == 0 {
+            vec![None]
+        } else {
+            let chart = GridMap::load(map)?;
+            let diagonal = ((chart.height().pow(2) + chart.width().pow(2)) as f64).sqrt();
+            let drawn = ipd3qn::planning::rollout::draw_pairs(&chart, args.pairs, 0.25 * diagonal, args.pair_seed);
+            if drawn.len() < args.pairs {
+                anyhow::bail!(
+                    "{}: only {} start/goal pairs a quarter of the diagonal apart could be drawn, not {}\n  help: ask for fewer --pairs",
+                    map.display(),
+                    drawn.len(),
+                    args.pairs
+                );
+            }
+            drawn
+                .into_iter()
+                .enumerate()
+                .map(|(k, (s, g))| Some((k, s, g)))
+                .collect()
+        };
+        for pair in pairs {
+            for &algo in &algos {
+                for seed in 0..args.seeds {
+                    let mut flags = vec![
+                        ("env.map".to_string(), toml::Value::String(map.display().to_string())),
+                        (
+                            "env.encoding".to_string(),
+                            toml::Value::String(
+                                format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase(),
+                            ),
                         ),
-                    ),
-                    ("train.episodes".to_string(), toml::Value::Integer(args.episodes as i64)),
-                    ("train.seed".to_string(), toml::Value::Integer(seed as i64)),
-                    (
-                        "convergence.window".to_string(),
-                        toml::Value::Integer(args.episodes.min(50) as i64),
-                    ),
-                ];
-                if let Some(c) = args.connectivity {
-                    flags.push(("env.connectivity".into(), toml::Value::Integer(i64::from(u8::from(c)))));
+                        ("train.episodes".to_string(), toml::Value::Integer(args.episodes as i64)),
+                        ("train.seed".to_string(), toml::Value::Integer(seed as i64)),
+                        (
+                            "convergence.window".to_string(),
+                            toml::Value::Integer(args.episodes.min(50) as i64),
+                        ),
+                    ];
+                    if let Some(c) = args.connectivity {
+                        flags.push(("env.connectivity".into(), toml::Value::Integer(i64::from(u8::from(c)))));
+                    }
+                    if let Some((_, s, g)) = pair {
+                        let cell = |c: (usize, usize)| {
+                            toml::Value::Array(vec![toml::Value::Integer(c.0 as i64), toml::Value::Integer(c.1 as i64)])
+                        };
+                        flags.push(("env.start".into(), cell(s)));
+                        flags.push(("env.goal".into(), cell(g)));
+                    }
+                    if let Some(scen) = &args.scen
+                        && map.extension().and_then(|e| e.to_str()) == Some("map")
+                    {
+                        flags.push(("env.scen".into(), toml::Value::String(scen.display().to_string())));
+                        flags.push(("env.scen_index".into(), toml::Value::Integer(args.scen_index as i64)));
+                    }
+                    let plan = Plan::resolve(
+                        &source,
+                        &Overrides {
+                            flags,
+                            algo: Some(algo),
+                            sets: args.sets.clone(),
+                        },
+                    )?;
+                    super::warn_chart(&plan.env);
+                    plan.env.make_maze().map_err(|e| {
+                        if args.pairs == 0 {
+                            anyhow::anyhow!("{e}\n  help: a chart without S and G needs --pairs N")
+                        } else {
+                            e.into()
+                        }
+                    })?;
+                    jobs_list.push((map.clone(), pair.map(|p| p.0), algo, seed, plan));
                 }
-                if let Some(scen) = &args.scen
-                    && map.extension().and_then(|e| e.to_str()) == Some("map")
-                {
-                    flags.push(("env.scen".into(), toml::Value::String(scen.display().to_string())));
-                    flags.push(("env.scen_index".into(), toml::Value::Integer(args.scen_index as i64)));
-                }
-                let plan = Plan::resolve(
-                    &source,
-                    &Overrides {
-                        flags,
-                        algo: Some(algo),
-                        sets: args.sets.clone(),
-                    },
-                )?;
-                super::warn_chart(&plan.env);
-                plan.env.make_maze()?;
-                jobs_list.push((map.clone(), algo, seed, plan));
             }
         }
     }
@@ -189,12 +237,18 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
     let rows: Vec<RunRow> = pool.install(|| {
         jobs_list
             .par_iter()
-            .map(|(map, algo, seed, plan)| -> anyhow::Result<RunRow> {
+            .map(|(map, pair, algo, seed, plan)| -> anyhow::Result<RunRow> {
                 let stem = map
                     .file_stem()
                     .map_or("map".into(), |s| s.to_string_lossy().into_owned());
-                let mut trainer = Trainer::new(plan, format!("{stem}/{algo}/seed-{seed}"))?;
+                let run = match pair {
+                    Some(k) => format!("{stem}/pair-{k}/{algo}/seed-{seed}"),
+                    None => format!("{stem}/{algo}/seed-{seed}"),
+                };
+                let mut trainer = Trainer::new(plan, run.clone())?;
                 let mut probe = plan.env.make_maze()?;
+                let cell = |c: (usize, usize)| format!("{} {}", c.0, c.1);
+                let (start, goal) = (cell(probe.inner().start()), cell(probe.inner().goal()));
                 let mut first_optimal = None;
                 let mut ws = trainer.agent().network().workspace(1);
                 while !trainer.is_done() {
@@ -214,6 +268,9 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
                 let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
                 let row = RunRow {
                     map: stem,
+                    pair: *pair,
+                    start,
+                    goal,
                     algo: algo.to_string(),
                     seed: *seed,
                     reached_goal: p.reached_goal,
@@ -225,8 +282,8 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
                     end_reason: format!("{:?}", p.end_reason).to_lowercase(),
                 };
                 eprintln!(
-                    "{}/{}/seed-{}: reached {} optimality {:.3} first optimal {:?}",
-                    row.map, row.algo, row.seed, row.reached_goal, row.optimality, row.first_optimal_episode
+                    "{run}: reached {} optimality {:.3} first optimal {:?}",
+                    row.reached_goal, row.optimality, row.first_optimal_episode
                 );
                 Ok(row)
             })
@@ -243,19 +300,29 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
         "map",
         "algo",
         "encoding",
-        "seeds",
+        "runs",
         "success_rate",
         "optimal_rate",
         "mean_optimality",
         "median_first_optimal_episode",
     ])?;
     let encoding = format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase();
+    let pairs = if args.pairs > 0 {
+        format!(
+            " on each of {} start/goal pairs (drawn from seed {}; cells in path_bench_runs.csv)",
+            args.pairs, args.pair_seed
+        )
+    } else {
+        String::new()
+    };
     let mut md = format!(
-        "Encoding `{encoding}`, {} episodes, {} seeds per chart and algorithm.\n\n| chart | algorithm | success rate | optimal rate | mean optimality | median episodes to the first optimal path |\n|---|---|---|---|---|---|\n",
+        "Encoding `{encoding}`, {} episodes, {} seeds per chart and algorithm{pairs}. Success and optimality are the final greedy path's, against the exact shortest path.\n\n| chart | algorithm | success rate | optimal rate | mean optimality | median episodes to the first optimal path |\n|---|---|---|---|---|---|\n",
         args.episodes, args.seeds
     );
     let mut keys: Vec<(String, String)> = rows.iter().map(|r| (r.map.clone(), r.algo.clone())).collect();
-    keys.dedup();
+    // First-seen order, each (chart, algorithm) once: a chart's pairs interleave its algorithms.
+    let mut seen = std::collections::HashSet::new();
+    keys.retain(|k| seen.insert(k.clone()));
     for (map, algo) in keys {
         let group: Vec<&RunRow> = rows.iter().filter(|r| r.map == map && r.algo == algo).collect();
         let n = group.len() as f64;
@@ -288,7 +355,7 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
             group.iter().filter(|r| r.optimal).count(),
             group.len(),
             median.map_or("never".into(), |m| format!(
-                "{m:.0} ({} of {} seeds)",
+                "{m:.0} ({} of {} runs)",
                 firsts.len(),
                 group.len()
             ))
