@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
-use ipd3qn::env::{Connectivity, EnvName, GridMap, shortest_path};
+use ipd3qn::env::{Cell, Connectivity, EnvName, GridMap, shortest_path};
 use ipd3qn::nn;
 use ipd3qn::output::atomic_write;
 use ipd3qn::path_planning::greedy_path;
@@ -155,7 +155,7 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
     let mut jobs_list = Vec::new();
     for map in &maps {
         // The chart's own S and G, or the drawn pairs.
-        let pairs: Vec<Option<(usize, (usize, usize), (usize, usize))>> = if args.pairs == 0 {
+        let pairs: Vec<Option<(usize, Cell, Cell)>> = if args.pairs == 0 {
             vec![None]
         } else {
             let chart = GridMap::load(map)?;
