@@ -1766,6 +1766,38 @@ fn chart_reproduces_a_shipped_coast_chart_and_refuses_bad_input_writing_nothing(
         "121.90,30.15",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let grid: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        grid["length_m"].as_f64().unwrap(),
+        1000.0 * grid["length"].as_f64().unwrap()
+    );
+    assert_eq!(
+        grid["path_lonlat"].as_array().unwrap().len(),
+        grid["path"].as_array().unwrap().len()
+    );
+    // Any angle on a georeferenced chart: `length` stays in cells, the metres come beside it.
+    let o = ipd3qn(&[
+        "shortest-path",
+        "--any-angle",
+        "--map",
+        &out,
+        "--start-lonlat",
+        "121.86,30.24",
+        "--goal-lonlat",
+        "121.90,30.15",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let any: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(any["unit"], "cells");
+    assert_eq!(
+        any["length_m"].as_f64().unwrap(),
+        1000.0 * any["length"].as_f64().unwrap()
+    );
+    let ends = any["waypoints_lonlat"].as_array().unwrap();
+    let first = [ends[0][0].as_f64().unwrap(), ends[0][1].as_f64().unwrap()];
+    let georef = ipd3qn::env::GridMap::load(Path::new(&out)).unwrap().georef.unwrap();
+    assert_eq!(georef.cell_of(first[0], first[1]), georef.cell_of(121.86, 30.24));
+    assert!(any["length"].as_f64().unwrap() <= grid["length"].as_f64().unwrap());
 
     let bad = dir.join("bad.txt");
     let bad_s = bad.display().to_string();

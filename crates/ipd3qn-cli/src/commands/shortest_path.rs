@@ -178,11 +178,15 @@ fn any_angle(args: &ShortestPathArgs, map: &GridMap, start: Cell, goal: Cell) ->
     if let Some(m) = cell_m {
         let h = map.height() as f64;
         let metres: Vec<[f64; 2]> = path.waypoints.iter().map(|&(x, y)| [(h - y) * m, x * m]).collect();
-        out["unit"] = json!("m");
+        // `length` turns to metres only when --cell-m asks; a georeferenced chart alone adds
+        // the metre keys and leaves `length` in cells.
+        if args.cell_m.is_some() {
+            out["unit"] = json!("m");
+            out["length"] = json!(path.length * m);
+            out["length_8way"] = json!(grid.map(|g| g * m));
+        }
         out["cell_m"] = json!(m);
-        out["length"] = json!(path.length * m);
         out["length_m"] = json!(path.length * m);
-        out["length_8way"] = json!(grid.map(|g| g * m));
         out["length_8way_m"] = json!(grid.map(|g| g * m));
         out["waypoints_m"] = json!(metres);
     }
