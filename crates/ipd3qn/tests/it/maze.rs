@@ -131,11 +131,10 @@ fn moving_ai_scenarios_all_409_optimal_lengths() {
 
 #[test]
 fn parse_errors_say_where() {
-    let cases: [(&str, &str); 6] = [
+    let cases: [(&str, &str); 5] = [
         ("S..\n.x.\n..G", "<t>:2:2: unknown character 'x'"),
         ("S..\n..\n..G", "<t>:2:3: this row has 2 cells"),
         ("S..\n...\nG.G", "<t>:3:3: a second goal 'G' (the first is at 3:1)"),
-        ("...\n..G", "<t>: the chart has no start 'S'"),
         ("", "<t>: the chart has no rows"),
         ("; only a comment\n\n", "<t>: the chart has no rows"),
     ];
@@ -144,6 +143,10 @@ fn parse_errors_say_where() {
         assert!(err.starts_with(want), "{text:?}: got {err:?}");
         assert!(err.contains("help:"), "{err}");
     }
+    // A chart without S is whole (the flags give the start); without one, loading it for an
+    // env says what to give.
+    let map = GridMap::parse("...\n..G", "<t>").unwrap();
+    assert_eq!((map.start, map.goal), (None, Some((1, 2))));
     // Blank lines and comments are skipped, and line numbers still count them.
     let err = GridMap::parse("; chart\n\nS.\n.?G", "<t>").unwrap_err().to_string();
     assert!(err.starts_with("<t>:4:2:"), "{err}");

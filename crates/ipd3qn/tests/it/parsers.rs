@@ -16,7 +16,13 @@ proptest! {
     fn map_parser_on_chart_like_input(text in "[.#SG;\n\r x]{0,120}") {
         if let Ok(map) = GridMap::parse(&text, "fuzz") {
             prop_assert!(map.height() > 0 && map.width() > 0);
-            prop_assert!(map.start.is_some() && map.goal.is_some());
+            // S and G are optional (the flags can give them), but found when there.
+            let rows = || text.split('\n').filter(|l| !l.starts_with(';'));
+            prop_assert_eq!(map.start.is_some(), rows().any(|l| l.contains('S')));
+            prop_assert_eq!(map.goal.is_some(), rows().any(|l| l.contains('G')));
+            if let Some(s) = map.start {
+                prop_assert!(s.0 < map.height() && s.1 < map.width() && !map.is_blocked(s));
+            }
         }
     }
 
