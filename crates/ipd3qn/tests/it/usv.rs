@@ -332,3 +332,44 @@ fn random_pairs_on_a_chart_of_small_islands_of_water_still_reset() {
         assert!((n - gn).hypot(e - ge) > 0.0, "start and goal differ");
     }
 }
+
+#[test]
+fn geodesic_guidance_points_the_free_water_way_relative_to_heading_and_course() {
+    use ipd3qn::env::usv::Guidance;
+    // Open water, the goal due east of the vessel, which heads north in a 2 m/s current
+    // toward east: the way is 90 deg off the heading, and 90 - atan(2 / 7.7175) = 75.47 deg
+    // off the course over ground.
+    let mut rows = vec![".".repeat(20); 20];
+    rows[10].replace_range(2..3, "S");
+    rows[10].replace_range(17..18, "G");
+    let refs: Vec<&str> = rows.iter().map(|s| s.as_str()).collect();
+    let current = CurrentConfig {
+        speed: 2.0,
+        direction_deg: 90.0,
+        ..Default::default()
+    };
+    let obs_with = |guidance: Guidance| {
+        let mut env = env_on(GridMap::from_rows(&refs).unwrap(), |c| {
+            c.guidance = Some(guidance);
+            c.current = Some(current.clone());
+        });
+        let (n, e) = env.position_m();
+        env.set_state(&[n, e, 0.0, 0.0, 0.0]).unwrap();
+        env.observation().to_vec()
+    };
+    let plain = obs_with(Guidance::None);
+    let geodesic = obs_with(Guidance::Geodesic);
+    let course = obs_with(Guidance::GeodesicCourse);
+    assert_eq!((geodesic.len(), course.len()), (plain.len() + 2, plain.len() + 4));
+    assert_eq!(&geodesic[..plain.len()], &plain[..]);
+    let k = plain.len();
+    assert!(
+        (geodesic[k] - 1.0).abs() < 1e-6 && geodesic[k + 1].abs() < 1e-6,
+        "{:?}",
+        &geodesic[k..]
+    );
+    assert_eq!(&course[..k + 2], &geodesic[..]);
+    let off = (90.0 - (2.0f64 / 7.7175).atan().to_degrees()) * DEG;
+    assert!((course[k + 2] as f64 - off.sin()).abs() < 1e-6, "{:?}", &course[k..]);
+    assert!((course[k + 3] as f64 - off.cos()).abs() < 1e-6, "{:?}", &course[k..]);
+}

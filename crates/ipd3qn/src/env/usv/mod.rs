@@ -77,6 +77,22 @@ pub enum Guidance {
     /// Also the direction in which the free-water distance to the goal falls fastest
     /// (from the distance field): a global plan handed to a local policy.
     Geodesic,
+    /// `geodesic`, and that direction also relative to the course over ground (Fossen 2021,
+    /// Sec. 2.5: the course chi = psi + beta, with beta the crab angle the current makes): in
+    /// a current the vessel must steer off the way it wants to go, and this says how far.
+    #[serde(rename = "geodesic_course")]
+    GeodesicCourse,
+}
+
+impl Guidance {
+    /// How many observation entries it adds.
+    pub fn inputs(self) -> usize {
+        match self {
+            Guidance::None => 0,
+            Guidance::Geodesic => 2,
+            Guidance::GeodesicCourse => 4,
+        }
+    }
 }
 
 /// `[env.usv_rewards]`.
@@ -233,7 +249,7 @@ impl Usv {
     }
 
     fn dim(p: &UsvParams) -> usize {
-        p.sensors.beams + 7 + if p.guidance == Guidance::Geodesic { 2 } else { 0 }
+        p.sensors.beams + 7 + p.guidance.inputs()
     }
 
     /// The centre of a cell, m `(north, east)`.
@@ -433,10 +449,18 @@ impl Usv {
         let (s, c) = psi.sin_cos();
         self.observation[i + 5] = ((cn * c + ce * s) / v.speed) as f32;
         self.observation[i + 6] = ((-cn * s + ce * c) / v.speed) as f32;
-        if self.p.guidance == Guidance::Geodesic {
-            let g = self.geodesic_bearing(x, y) - psi;
+        if self.p.guidance != Guidance::None {
+            let way = self.geodesic_bearing(x, y);
+            let g = way - psi;
             self.observation[i + 7] = g.sin() as f32;
             self.observation[i + 8] = g.cos() as f32;
+            if self.p.guidance == Guidance::GeodesicCourse {
+                // The course over ground: the vessel's own velocity plus the current.
+                let chi = (v.speed * s + ce).atan2(v.speed * c + cn);
+                let g = way - chi;
+                self.observation[i + 9] = g.sin() as f32;
+                self.observation[i + 10] = g.cos() as f32;
+            }
         }
     }
 
