@@ -43,6 +43,8 @@ pub enum Command {
     /// The vessel planners on held-out start/goal pairs: IPD3QN against LOS guidance (and
     /// the 3-decision search).
     UsvBench(crate::commands::usv_bench::UsvBenchArgs),
+    /// A trained maze model on charts it never saw (files and generated), against A*.
+    Generalize(crate::commands::generalize::GeneralizeArgs),
 }
 
 /// Which environment, and for the maze which chart.
@@ -57,7 +59,7 @@ pub struct EnvArgs {
     /// Maze moves: 4 (the paper's) or 8 (diagonals, no corner cutting).
     #[arg(long, value_parser = parse_connectivity)]
     pub connectivity: Option<Connectivity>,
-    /// Maze observation: coords, onehot or local.
+    /// Maze observation: coords, onehot, local or patch.
     #[arg(long, value_parser = parse_encoding)]
     pub encoding: Option<Encoding>,
     /// Step limit (the variant's own when absent).
@@ -172,6 +174,7 @@ impl EnvArgs {
                 Encoding::Coords => "coords",
                 Encoding::Onehot => "onehot",
                 Encoding::Local => "local",
+                Encoding::Patch => "patch",
             };
             out.push(("env.encoding".into(), Value::String(name.into())));
         }
@@ -227,8 +230,9 @@ pub fn parse_encoding(s: &str) -> Result<Encoding, String> {
         "coords" => Ok(Encoding::Coords),
         "onehot" => Ok(Encoding::Onehot),
         "local" => Ok(Encoding::Local),
+        "patch" => Ok(Encoding::Patch),
         _ => Err(format!(
-            "unknown encoding {s:?}; the encodings are coords, onehot, local"
+            "unknown encoding {s:?}; the encodings are coords, onehot, local, patch"
         )),
     }
 }

@@ -39,6 +39,7 @@ pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> 
     let mut observation = env.reset(&mut rng).to_vec();
     let mut cells = vec![env.inner().position()];
     let mut visited = std::collections::HashSet::from([cells[0]]);
+    let mut states = std::collections::HashSet::from([(cells[0], 1)]);
     let mut length = 0.0;
     let end_reason = loop {
         let step = env.step(policy(&observation));
@@ -61,7 +62,17 @@ pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> 
                 EndReason::Obstacle
             };
         }
-        if !visited.insert(here) || here == last {
+        // A memoryless policy that revisits a cell goes round forever. With the patch's
+        // memory channel the state is the cell and the set of cells visited; along one
+        // rollout that set only grows, so its size names it, and a (cell, size) seen before
+        // is a state seen before: a loop.
+        let first_visit = visited.insert(here);
+        let looped = if env.inner().view().memory {
+            !states.insert((here, visited.len()))
+        } else {
+            !first_visit
+        };
+        if looped || here == last {
             break EndReason::Loop;
         }
         if truncated {

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod chart;
 pub mod compare;
 pub mod experiment;
+pub mod generalize;
 pub mod path_bench;
 pub mod plan;
 pub mod plot;
@@ -44,5 +45,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(args) => bench::run(args),
         Command::PathBench(args) => path_bench::run(args),
         Command::UsvBench(args) => usv_bench::run(args),
+        Command::Generalize(args) => generalize::run(args),
     }
 }

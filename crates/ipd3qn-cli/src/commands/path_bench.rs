@@ -108,7 +108,7 @@ fn random_chart(size: usize, fraction: f64, seed: u64) -> String {
     }
 }
 
-fn chart_files(list: &str) -> anyhow::Result<Vec<PathBuf>> {
+pub fn chart_files(list: &str) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let p = PathBuf::from(item);

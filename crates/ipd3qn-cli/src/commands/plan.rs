@@ -181,6 +181,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 config.encoding = plan.env.encoding;
                 config.connectivity = plan.env.connectivity;
                 config.rewards = plan.env.rewards;
+                // The observation's extras too: a patch model sees its patch size, memory and
+                // guidance on any chart.
+                config.patch_size = plan.env.patch_size;
+                config.patch_memory = plan.env.patch_memory;
+                config.guidance = plan.env.guidance;
             }
             let mut flags_only = env_args.clone();
             flags_only.encoding = args.encoding;

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::{Env, Step, check_arity};
 use crate::error::{Error, Result};
 use crate::map::{Cell, GridMap};
+use crate::planning::generator::ChartGenerator;
 
 /// Which moves the vessel has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -89,14 +90,51 @@ pub enum Encoding {
     /// Coords plus the 8 neighbours' obstacle flags (1 for a reef or the chart's edge),
     /// clockwise from north: a USV's short-range sensing.
     Local,
+    /// A k x k window of obstacle flags centred on the vessel (outside the chart counts as
+    /// blocked), row by row from the north-west, then the goal's direction (a unit vector,
+    /// rows then columns) and its distance `d / (d + k)`: nothing depends on the chart's
+    /// size, so one model plans on any chart (issue #14).
+    Patch,
 }
 
 impl Encoding {
+    /// The observation's length on `map` with the view's extras.
     pub fn observation_dim(self, map: &GridMap) -> usize {
-        match self {
+        self.observation_dim_with(map, MazeView::default())
+    }
+
+    pub fn observation_dim_with(self, map: &GridMap, view: MazeView) -> usize {
+        let base = match self {
             Encoding::Coords => 2,
             Encoding::Onehot => map.height() * map.width(),
             Encoding::Local => 10,
+            Encoding::Patch => {
+                let k2 = view.patch_size * view.patch_size;
+                k2 * (1 + usize::from(view.memory)) + 3
+            }
+        };
+        base + if view.guidance { 2 } else { 0 }
+    }
+}
+
+/// What the observation holds beyond the encoding's core.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MazeView {
+    /// The patch's side (odd), for `Encoding::Patch`.
+    pub patch_size: usize,
+    /// An episodic-memory channel in the patch: 1 on the cells visited this episode.
+    pub memory: bool,
+    /// `env.guidance = "geodesic"`: the unit vector of the move along which the free-water
+    /// distance to the goal falls fastest (from a distance field over the chart).
+    pub guidance: bool,
+}
+
+impl Default for MazeView {
+    fn default() -> Self {
+        MazeView {
+            patch_size: 7,
+            memory: false,
+            guidance: false,
         }
     }
 }
@@ -135,6 +173,13 @@ pub struct Maze {
     rewards: MazeRewards,
     observation: Vec<f32>,
     episode_return: f64,
+    view: MazeView,
+    /// The cells visited this episode (for the memory channel).
+    visited: Vec<bool>,
+    /// The free-water distance to the goal from every cell (for the guidance), in moves.
+    field: Vec<f64>,
+    /// A new chart, start and goal at every reset, when set.
+    generator: Option<ChartGenerator>,
 }
 
 impl Maze {
@@ -181,9 +226,75 @@ impl Maze {
             encoding,
             rewards,
             episode_return: 0.0,
+            view: MazeView::default(),
+            visited: Vec::new(),
+            field: Vec::new(),
+            generator: None,
         };
+        maze.load_chart_parts();
         maze.encode();
         Ok(maze)
+    }
+
+    /// The observation's extras (patch size, memory, guidance).
+    pub fn with_view(mut self, view: MazeView) -> Result<Self> {
+        if view.patch_size.is_multiple_of(2) || view.patch_size < 3 || view.patch_size > 31 {
+            return Err(Error::invalid(
+                format!("env.patch_size = {} is not an odd number from 3 to 31", view.patch_size),
+                "give an odd side, e.g. 7, so that the vessel sits at the patch's centre",
+            ));
+        }
+        self.view = view;
+        self.observation = vec![0.0; self.encoding.observation_dim_with(&self.map, view)];
+        self.load_chart_parts();
+        self.encode();
+        Ok(self)
+    }
+
+    /// Draws a new chart, start and goal from `generator` at every reset. The encoding must
+    /// not depend on the chart's size.
+    pub fn with_generator(mut self, generator: ChartGenerator) -> Result<Self> {
+        generator.validate("env.chart_generator")?;
+        if self.encoding == Encoding::Onehot {
+            return Err(Error::invalid(
+                "env.chart_generator draws charts of many sizes, but the onehot encoding has one input per cell of one chart",
+                "use encoding = \"patch\" (or local, or coords)",
+            ));
+        }
+        self.generator = Some(generator);
+        Ok(self)
+    }
+
+    /// Plans on another chart, start and goal (the observation's size must not change).
+    pub fn set_chart(&mut self, map: Arc<GridMap>, start: Cell, goal: Cell) -> Result<()> {
+        if self.encoding.observation_dim_with(&map, self.view) != self.observation.len() {
+            return Err(Error::invalid(
+                format!("{}: the onehot encoding's input size is tied to the chart", map.source),
+                "use a size-free encoding (patch, local, coords)",
+            ));
+        }
+        let fresh = Maze::new(map, start, goal, self.connectivity, self.encoding, self.rewards)?;
+        self.map = fresh.map;
+        self.start = start;
+        self.goal = goal;
+        self.position = start;
+        self.load_chart_parts();
+        self.encode();
+        Ok(())
+    }
+
+    /// The per-chart parts: the visited flags and, with guidance, the distance field.
+    fn load_chart_parts(&mut self) {
+        let n = self.map.height() * self.map.width();
+        self.visited.clear();
+        self.visited.resize(n, false);
+        if self.view.guidance {
+            self.field = distance_field(&self.map, self.goal, self.connectivity);
+        }
+    }
+
+    pub fn view(&self) -> MazeView {
+        self.view
     }
 
     pub fn map(&self) -> &GridMap {
@@ -234,7 +345,39 @@ impl Maze {
     fn encode(&mut self) {
         let (r, c) = self.position;
         let scale = |v: usize, n: usize| if n > 1 { v as f32 / (n - 1) as f32 } else { 0.0 };
+        let w = self.map.width();
+        if !self.visited.is_empty() {
+            self.visited[r * w + c] = true;
+        }
         match self.encoding {
+            Encoding::Patch => {
+                let k = self.view.patch_size;
+                let half = (k / 2) as isize;
+                let mut i = 0;
+                for dr in -half..=half {
+                    for dc in -half..=half {
+                        let flag = self.blocked_or_edge(r as isize + dr, c as isize + dc);
+                        self.observation[i] = if flag { 1.0 } else { 0.0 };
+                        i += 1;
+                    }
+                }
+                if self.view.memory {
+                    for dr in -half..=half {
+                        for dc in -half..=half {
+                            let (nr, nc) = (r as isize + dr, c as isize + dc);
+                            let seen = self.map.in_bounds(nr, nc) && self.visited[nr as usize * w + nc as usize];
+                            self.observation[i] = if seen { 1.0 } else { 0.0 };
+                            i += 1;
+                        }
+                    }
+                }
+                let (gr, gc) = (self.goal.0 as f64 - r as f64, self.goal.1 as f64 - c as f64);
+                let d = gr.hypot(gc);
+                let (ur, uc) = if d > 0.0 { (gr / d, gc / d) } else { (0.0, 0.0) };
+                self.observation[i] = ur as f32;
+                self.observation[i + 1] = uc as f32;
+                self.observation[i + 2] = (d / (d + k as f64)) as f32;
+            }
             Encoding::Coords | Encoding::Local => {
                 self.observation[0] = scale(r, self.map.height());
                 self.observation[1] = scale(c, self.map.width());
@@ -250,7 +393,55 @@ impl Maze {
                 self.observation[r * self.map.width() + c] = 1.0;
             }
         }
+        if self.view.guidance {
+            let (gr, gc) = self.guidance();
+            let n = self.observation.len();
+            self.observation[n - 2] = gr;
+            self.observation[n - 1] = gc;
+        }
     }
+
+    /// The unit vector of the allowed move that lowers the distance to the goal the most
+    /// (the first such in action order), `(0, 0)` at the goal or where no move lowers it.
+    fn guidance(&self) -> (f32, f32) {
+        let w = self.map.width();
+        let here = self.field[self.position.0 * w + self.position.1];
+        let mut best = (here, (0.0, 0.0));
+        for ((nr, nc), _) in self.connectivity.neighbours(&self.map, self.position) {
+            let d = self.field[nr * w + nc];
+            if d < best.0 {
+                let (dr, dc) = (nr as f64 - self.position.0 as f64, nc as f64 - self.position.1 as f64);
+                let len = dr.hypot(dc);
+                best = (d, ((dr / len) as f32, (dc / len) as f32));
+            }
+        }
+        best.1
+    }
+}
+
+/// The free-water distance to `goal` from every cell in moves (1 straight, sqrt(2)
+/// diagonal), by Dijkstra over the maze's own moves; infinite where the goal cannot be
+/// reached.
+fn distance_field(map: &GridMap, goal: Cell, connectivity: Connectivity) -> Vec<f64> {
+    use std::cmp::Reverse;
+    let w = map.width();
+    let mut dist = vec![f64::INFINITY; map.height() * w];
+    let mut heap = std::collections::BinaryHeap::new();
+    dist[goal.0 * w + goal.1] = 0.0;
+    // Distances as integer milli-moves in the heap, so that it orders exactly.
+    heap.push(Reverse((0u64, goal)));
+    while let Some(Reverse((_, cell))) = heap.pop() {
+        let d = dist[cell.0 * w + cell.1];
+        // Moves are symmetric, so the neighbours from a cell are the cells it is reached from.
+        for (next, cost) in connectivity.neighbours(map, cell) {
+            let k = next.0 * w + next.1;
+            if d + cost < dist[k] - 1e-12 {
+                dist[k] = d + cost;
+                heap.push(Reverse((((d + cost) * 1e6) as u64, next)));
+            }
+        }
+    }
+    dist
 }
 
 impl Env for Maze {
@@ -262,9 +453,21 @@ impl Env for Maze {
         self.connectivity.num_actions()
     }
 
-    fn reset(&mut self, _rng: &mut dyn RngCore) -> &[f32] {
+    fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
+        // A fixed chart reads nothing from the generator; a generated one draws a new chart.
+        if let Some(g) = &self.generator {
+            let drawn = g.generate(rng);
+            self.map = Arc::new(drawn.map);
+            self.start = drawn.start;
+            self.goal = drawn.goal;
+        }
         self.position = self.start;
         self.episode_return = 0.0;
+        if self.generator.is_some() {
+            self.load_chart_parts();
+        } else {
+            self.visited.fill(false);
+        }
         self.encode();
         &self.observation
     }

@@ -23,7 +23,7 @@ pub mod usv;
 
 pub use crate::map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};
 pub use cartpole::CartPole;
-pub use maze::{Connectivity, Encoding, Maze, MazeRewards};
+pub use maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 pub use mountain_car::MountainCar;
 pub use shortest_path::{ShortestPath, shortest_path};
 pub use spec::{EnvConfig, EnvName, make};

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::maze::{Connectivity, Encoding, Maze, MazeRewards};
+use super::maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 use super::usv::current::CurrentConfig;
 use super::usv::vessel::{Vessel, VesselConfig};
 use super::usv::{Guidance, SensorConfig, Usv, UsvParams, UsvRewards};
@@ -142,6 +142,15 @@ pub struct EnvConfig {
     pub reset_bounds: Option<[f64; 2]>,
     #[serde(default)]
     pub rewards: MazeRewards,
+    /// The side of the `patch` encoding's window (odd; default 7).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub patch_size: Option<usize>,
+    /// An episodic-memory channel in the patch: the cells visited this episode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub patch_memory: Option<bool>,
+    /// A new chart, start and goal every episode (the maze; issue #14).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chart_generator: Option<crate::planning::generator::ChartGenerator>,
     // The vessel's keys (`usv` only; absent for the other envs, so their plans read as
     // before). `Plan::resolve` fills them in for `usv`, so a run's plan.toml says every value.
     /// Metres per cell (default 250).
@@ -186,6 +195,9 @@ impl EnvConfig {
             goal: None,
             start_lonlat: None,
             goal_lonlat: None,
+            patch_size: None,
+            patch_memory: None,
+            chart_generator: None,
             encoding: Encoding::default(),
             connectivity: Connectivity::default(),
             max_steps: None,
@@ -209,14 +221,13 @@ impl EnvConfig {
     /// `usv`).
     pub fn usv_keys_set(&self) -> Vec<&'static str> {
         let mut out = Vec::new();
-        let keys: [(&str, bool); 11] = [
+        let keys: [(&str, bool); 10] = [
             ("cell_m", self.cell_m.is_some()),
             ("vessel", self.vessel.is_some()),
             ("rudder_commands_deg", self.rudder_commands_deg.is_some()),
             ("decision_s", self.decision_s.is_some()),
             ("current", self.current.is_some()),
             ("sensors", self.sensors.is_some()),
-            ("guidance", self.guidance.is_some()),
             ("goal_radius_m", self.goal_radius_m.is_some()),
             ("random_start_goal", self.random_start_goal.is_some()),
             ("min_distance_m", self.min_distance_m.is_some()),
@@ -511,10 +522,66 @@ impl EnvConfig {
         Ok((map, start, goal))
     }
 
-    /// The maze this config describes, inside its time limit.
+    /// The maze's observation extras, checked against the encoding.
+    pub fn maze_view(&self) -> Result<MazeView> {
+        let guidance = match self.guidance {
+            None | Some(Guidance::None) => false,
+            Some(Guidance::Geodesic) => true,
+            Some(Guidance::GeodesicCourse) => {
+                return Err(Error::invalid(
+                    "env.guidance = \"geodesic_course\" is the vessel's (its course over ground); the maze has no current",
+                    "use env.guidance = \"geodesic\" on the maze",
+                ));
+            }
+        };
+        if self.encoding != Encoding::Patch && (self.patch_size.is_some() || self.patch_memory.is_some()) {
+            return Err(Error::invalid(
+                format!(
+                    "env.patch_size and env.patch_memory are for encoding = \"patch\", but the encoding is {:?}",
+                    self.encoding
+                ),
+                "set env.encoding = \"patch\", or remove them",
+            ));
+        }
+        Ok(MazeView {
+            patch_size: self.patch_size.unwrap_or(MazeView::default().patch_size),
+            memory: self.patch_memory.unwrap_or(false),
+            guidance,
+        })
+    }
+
+    /// The maze this config describes, inside its time limit. With a chart generator, the
+    /// first chart is a draw from seed 0 (each reset draws a new one from the episode's
+    /// generator) and `map`, `start` and `goal` must not be given.
     pub fn make_maze(&self) -> Result<TimeLimit<Maze>> {
-        let (map, start, goal) = self.load_map()?;
-        let maze = Maze::new(map, start, goal, self.connectivity, self.encoding, self.rewards)?;
+        let view = self.maze_view()?;
+        let maze = match &self.chart_generator {
+            Some(g) => {
+                if self.map.is_some() || self.scen.is_some() || self.start.is_some() || self.goal.is_some() {
+                    return Err(Error::invalid(
+                        "env.chart_generator draws each episode's chart, start and goal, but env.map, scen, start or goal is given too",
+                        "remove env.map (and start, goal, scen), or remove [env.chart_generator]",
+                    ));
+                }
+                g.validate("env.chart_generator")?;
+                let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+                let first = g.generate(&mut rng);
+                Maze::new(
+                    Arc::new(first.map),
+                    first.start,
+                    first.goal,
+                    self.connectivity,
+                    self.encoding,
+                    self.rewards,
+                )?
+                .with_view(view)?
+                .with_generator(g.clone())?
+            }
+            None => {
+                let (map, start, goal) = self.load_map()?;
+                Maze::new(map, start, goal, self.connectivity, self.encoding, self.rewards)?.with_view(view)?
+            }
+        };
         Ok(TimeLimit::new(maze, self.max_steps()))
     }
 }

@@ -211,3 +211,73 @@ fn a_resumed_run_ends_exactly_as_one_never_stopped() {
         assert_eq!(strip(&second), strip(&whole), "{algo}");
     }
 }
+
+#[test]
+fn a_model_trained_on_generated_charts_beats_a_random_policy_on_unseen_ones() {
+    use ipd3qn::planning::generator::ChartGenerator;
+    let mut plan = Plan::default_for(EnvName::Maze, Algo::Ipd3qn).unwrap();
+    let generator = ChartGenerator {
+        size: [6, 6],
+        reef_fraction: [0.2, 0.3],
+        style: Default::default(),
+    };
+    plan.env.encoding = Encoding::Patch;
+    plan.env.patch_size = Some(5);
+    plan.env.guidance = Some(ipd3qn::env::usv::Guidance::Geodesic);
+    plan.env.chart_generator = Some(generator.clone());
+    plan.env.max_steps = Some(50);
+    plan.env.rewards = MazeRewards {
+        goal: 100.0,
+        obstacle: -10.0,
+        step: -1.0,
+    };
+    plan.agent.hidden = vec![32];
+    plan.agent.gamma = 0.95;
+    plan.agent.buffer_capacity = 5000;
+    plan.train.episodes = 600;
+    plan.train.seed = 5;
+    let mut trainer = Trainer::new(&plan, "general").unwrap();
+    trainer.run(&mut |_| {}).unwrap();
+    // 100 charts the training never drew (another seed), each with its own start and goal.
+    let mut charts = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(99);
+    let mut policy_rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+    let (mut learned, mut random) = (0, 0);
+    let agent = trainer.agent_mut();
+    for _ in 0..100 {
+        let c = generator.generate(&mut charts);
+        let make = || {
+            let maze = Maze::new(
+                Arc::new(c.map.clone()),
+                c.start,
+                c.goal,
+                Connectivity::Four,
+                Encoding::Patch,
+                plan.env.rewards,
+            )
+            .unwrap()
+            .with_view(plan.env.maze_view().unwrap())
+            .unwrap();
+            TimeLimit::new(maze, 50)
+        };
+        let run = |choose: &mut dyn FnMut(&[f32]) -> usize| -> bool {
+            let mut env = make();
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+            let mut obs = env.reset(&mut rng).to_vec();
+            loop {
+                let step = env.step(choose(&obs));
+                obs.copy_from_slice(step.observation);
+                if step.terminated || step.truncated {
+                    return step.terminated && step.reward > 0.0;
+                }
+            }
+        };
+        learned += usize::from(run(&mut |o| agent.greedy_action(o)));
+        random += usize::from(run(&mut |_| policy_rng.random_range(0..4)));
+    }
+    eprintln!("generated 6x6 charts: learned {learned} of 100, random {random} of 100");
+    // The margin asked for is 40 points (measured: see the line above with --nocapture).
+    assert!(
+        learned >= random + 40,
+        "learned {learned} of 100, random {random} of 100"
+    );
+}

@@ -178,3 +178,124 @@ fn an_unreachable_goal_is_an_error_before_training() {
     .unwrap_err();
     assert!(err.to_string().contains("cannot be reached"), "{err}");
 }
+
+fn patch_maze(rows: &[&str], view: env::MazeView) -> Maze {
+    maze(rows, Connectivity::Four, Encoding::Patch).with_view(view).unwrap()
+}
+
+#[test]
+fn the_patch_sees_reefs_and_the_charts_edge_as_blocked_around_the_vessel() {
+    // The vessel at the north-west corner: the patch's top row and left column are off the
+    // chart; the reef at (1, 2) is two columns right and one row down of the centre.
+    let rows = ["S.#.", "..#.", "...G"];
+    let view = env::MazeView {
+        patch_size: 3,
+        memory: false,
+        guidance: false,
+    };
+    let mut m = patch_maze(&rows, view);
+    let obs = m.reset(&mut rng()).to_vec();
+    assert_eq!(obs.len(), 9 + 3);
+    #[rustfmt::skip]
+    let want = [
+        1.0, 1.0, 1.0,
+        1.0, 0.0, 0.0,
+        1.0, 0.0, 0.0,
+    ];
+    assert_eq!(&obs[..9], &want);
+    // The goal at (2, 3): offset (2, 3), distance sqrt(13), squashed d / (d + 3).
+    let d = 13f64.sqrt();
+    assert!((obs[9] as f64 - 2.0 / d).abs() < 1e-6 && (obs[10] as f64 - 3.0 / d).abs() < 1e-6);
+    assert!((obs[11] as f64 - d / (d + 3.0)).abs() < 1e-6);
+    // One step right: the reef enters the patch's right column.
+    let obs = m.step(3).observation.to_vec();
+    #[rustfmt::skip]
+    let want = [
+        1.0, 1.0, 1.0,
+        0.0, 0.0, 1.0,
+        0.0, 0.0, 1.0,
+    ];
+    assert_eq!(&obs[..9], &want);
+}
+
+#[test]
+fn the_memory_channel_marks_visited_cells_and_resets_with_the_episode() {
+    let rows = ["S...", "....", "...G"];
+    let view = env::MazeView {
+        patch_size: 3,
+        memory: true,
+        guidance: false,
+    };
+    let mut m = patch_maze(&rows, view);
+    m.reset(&mut rng());
+    assert!(!m.step(3).terminated); // right, to (0, 1)
+    let obs = m.step(1).observation.to_vec(); // down, to (1, 1)
+    // Memory patch around (1, 1): (0, 0) and (0, 1) visited, and the vessel's own cell.
+    #[rustfmt::skip]
+    let want = [
+        1.0, 1.0, 0.0,
+        0.0, 1.0, 0.0,
+        0.0, 0.0, 0.0,
+    ];
+    assert_eq!(&obs[9..18], &want);
+    let obs = m.reset(&mut rng()).to_vec();
+    assert_eq!(obs[9..18].iter().sum::<f32>(), 1.0, "only the start after a reset");
+}
+
+#[test]
+fn geodesic_guidance_points_along_the_free_water_way_not_the_straight_line() {
+    // The goal is straight down, but the reef wall sends the way right around it.
+    let rows = ["..S..", "####.", ".....", "..G.."];
+    let view = env::MazeView {
+        patch_size: 3,
+        memory: false,
+        guidance: true,
+    };
+    let mut m = patch_maze(&rows, view);
+    let obs = m.reset(&mut rng()).to_vec();
+    let n = obs.len();
+    assert_eq!((obs[n - 2], obs[n - 1]), (0.0, 1.0), "east, toward the gap");
+    // Guidance works with the paper's encodings too.
+    let mut m = maze(&rows, Connectivity::Four, Encoding::Coords)
+        .with_view(view)
+        .unwrap();
+    let obs = m.reset(&mut rng()).to_vec();
+    assert_eq!(obs.len(), 4);
+    assert_eq!((obs[2], obs[3]), (0.0, 1.0));
+}
+
+#[test]
+fn a_generated_maze_draws_a_new_chart_each_reset_from_the_episode_generator() {
+    let mut config = EnvConfig::new(EnvName::Maze);
+    config.encoding = Encoding::Patch;
+    config.chart_generator = Some(ipd3qn::planning::generator::ChartGenerator {
+        size: [6, 12],
+        reef_fraction: [0.2, 0.3],
+        style: Default::default(),
+    });
+    let mut m = config.make_maze().unwrap();
+    let mut r = rng();
+    let mut sizes = std::collections::HashSet::new();
+    for _ in 0..20 {
+        m.reset(&mut r);
+        let map = m.inner().map();
+        sizes.insert((map.height(), map.width()));
+        assert_eq!(m.inner().position(), m.inner().start());
+    }
+    assert!(sizes.len() > 3, "{sizes:?}");
+    // The same generator state, the same charts.
+    let mut again = config.make_maze().unwrap();
+    let (mut r1, mut r2) = (rng(), rng());
+    for _ in 0..5 {
+        let a = m.reset(&mut r1).to_vec();
+        let b = again.reset(&mut r2).to_vec();
+        assert_eq!(a, b);
+        assert_eq!(m.inner().map(), again.inner().map());
+    }
+    // Onehot cannot follow a chart that changes size; a map beside the generator is an error.
+    config.encoding = Encoding::Onehot;
+    assert!(config.make_maze().unwrap_err().to_string().contains("onehot"));
+    config.encoding = Encoding::Patch;
+    config.map = Some("maps/default-8x8.txt".into());
+    assert!(config.make_maze().unwrap_err().to_string().contains("env.map"));
+}

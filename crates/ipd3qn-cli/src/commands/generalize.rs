@@ -1,0 +1,286 @@
+//! `ipd3qn generalize`: a trained maze model on charts it never saw, against A*.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use ipd3qn::config::Plan;
+use ipd3qn::env::{Cell, EnvConfig, EnvName, GridMap, shortest_path};
+use ipd3qn::nn;
+use ipd3qn::output::atomic_write;
+use ipd3qn::path_planning::{EndReason, greedy_path};
+use ipd3qn::planning::generator::{ChartGenerator, ChartStyle};
+use serde::Serialize;
+
+#[derive(Debug, Args)]
+pub struct GeneralizeArgs {
+    /// The trained model (`model.safetensors`); its plan gives the encoding, patch, guidance,
+    /// moves and rewards.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Chart files or directories of them (`.txt`, `.map`), comma-separated.
+    #[arg(long, default_value = "")]
+    pub maps: String,
+    /// Start/goal pairs per chart file (free, reachable, at least a quarter of the diagonal
+    /// apart); 0 uses each chart's own S and G.
+    #[arg(long, default_value_t = 20)]
+    pub pairs: usize,
+    /// Also this many generated charts (one start/goal pair each).
+    #[arg(long, default_value_t = 0)]
+    pub random_maps: usize,
+    /// Their side, cells.
+    #[arg(long, default_value_t = 16)]
+    pub random_size: usize,
+    /// Their reef fraction.
+    #[arg(long, default_value_t = 0.25)]
+    pub reef_fraction: f64,
+    /// Their style: scattered or islands.
+    #[arg(long, default_value = "scattered", value_parser = parse_style)]
+    pub style: ChartStyle,
+    /// The seed of the pairs and of the generated charts (held out: training draws from the
+    /// run's own seeds).
+    #[arg(long, default_value_t = 1_000_000)]
+    pub pair_seed: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+fn parse_style(s: &str) -> Result<ChartStyle, String> {
+    match s {
+        "scattered" => Ok(ChartStyle::Scattered),
+        "islands" => Ok(ChartStyle::Islands),
+        _ => Err(format!("unknown style {s:?}; the styles are scattered, islands")),
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Row {
+    group: String,
+    chart: String,
+    pair: usize,
+    start: String,
+    goal: String,
+    reached_goal: bool,
+    end_reason: String,
+    length: f64,
+    shortest_length: f64,
+    optimality: f64,
+    /// The greedy rollout, microseconds (without its reference A*).
+    policy_us: f64,
+    /// A* (BFS for 4-way moves) on the same pair, microseconds.
+    astar_us: f64,
+}
+
+/// One chart to plan on, with its group for the table.
+struct Job {
+    group: String,
+    name: String,
+    map: Arc<GridMap>,
+    pairs: Vec<(Cell, Cell)>,
+}
+
+pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
+    let bytes =
+        std::fs::read(&args.model).with_context(|| format!("{}: cannot read the model", args.model.display()))?;
+    let (net, params, meta) = nn::load_safetensors(&bytes, &args.model)?;
+    let plan: Plan = meta.get("plan").and_then(|t| toml::from_str(t).ok()).ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: the model carries no training plan\n  help: give a model written by `ipd3qn train` or `plan`",
+            args.model.display()
+        )
+    })?;
+    if plan.env.name != EnvName::Maze {
+        anyhow::bail!(
+            "{}: a model of the {} env; generalize plans the maze\n  help: give a maze model",
+            args.model.display(),
+            plan.env.name
+        );
+    }
+    let mut jobs = Vec::new();
+    for path in super::path_bench::chart_files(&args.maps)? {
+        let map = GridMap::load(&path)?;
+        let name = path
+            .file_stem()
+            .map_or("chart".into(), |s| s.to_string_lossy().into_owned());
+        let pairs = if args.pairs == 0 {
+            match (map.start, map.goal) {
+                (Some(s), Some(g)) => vec![(s, g)],
+                _ => anyhow::bail!("{}: no S and G on the chart\n  help: give --pairs N", path.display()),
+            }
+        } else {
+            let diagonal = ((map.height().pow(2) + map.width().pow(2)) as f64).sqrt();
+            ipd3qn::planning::rollout::draw_pairs(&map, args.pairs, 0.25 * diagonal, args.pair_seed)
+        };
+        jobs.push(Job {
+            group: name.clone(),
+            name,
+            map: Arc::new(map),
+            pairs,
+        });
+    }
+    if args.random_maps > 0 {
+        let generator = ChartGenerator {
+            size: [args.random_size, args.random_size],
+            reef_fraction: [args.reef_fraction, args.reef_fraction],
+            style: args.style,
+        };
+        generator.validate("--random-size/--reef-fraction")?;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(args.pair_seed);
+        let group = format!(
+            "generated {0}x{0}, {1:.0}% reefs ({2:?})",
+            args.random_size,
+            100.0 * args.reef_fraction,
+            args.style
+        )
+        .to_lowercase();
+        for k in 0..args.random_maps {
+            let c = generator.generate(&mut rng);
+            jobs.push(Job {
+                group: group.clone(),
+                name: format!("generated-{k}"),
+                map: Arc::new(c.map),
+                pairs: vec![(c.start, c.goal)],
+            });
+        }
+    }
+    if jobs.is_empty() {
+        anyhow::bail!("no charts: give --maps FILES_OR_DIRS or --random-maps N");
+    }
+    // The model's maze, with the first chart; each pair then swaps its chart in.
+    let mut config = EnvConfig::new(EnvName::Maze);
+    config.encoding = plan.env.encoding;
+    config.connectivity = plan.env.connectivity;
+    config.rewards = plan.env.rewards;
+    config.patch_size = plan.env.patch_size;
+    config.patch_memory = plan.env.patch_memory;
+    config.guidance = plan.env.guidance;
+    config.max_steps = plan.env.max_steps;
+    let mut ws = net.workspace(1);
+    let mut rows = Vec::new();
+    for job in &jobs {
+        for (k, &(start, goal)) in job.pairs.iter().enumerate() {
+            let mut env = maze_on(&config, &job.map, start, goal)?;
+            if k == 0 && rows.is_empty() {
+                let dim = ipd3qn::env::Env::observation_dim(&env);
+                if dim != net.spec().input {
+                    anyhow::bail!(
+                        "{}: the model takes {} inputs but its plan's encoding gives {dim} on {}\n  help: the chart-size-free encodings are patch, local and coords",
+                        args.model.display(),
+                        net.spec().input,
+                        job.name
+                    );
+                }
+            }
+            let t = Instant::now();
+            let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.forward(&params, obs, 1, &mut ws)));
+            let total = t.elapsed().as_secs_f64();
+            // A* alone, timed over enough repeats to rise above the clock's resolution.
+            let reps = 20;
+            let t = Instant::now();
+            for _ in 0..reps {
+                std::hint::black_box(shortest_path(&job.map, start, goal, config.connectivity));
+            }
+            let astar = t.elapsed().as_secs_f64() / reps as f64;
+            rows.push(Row {
+                group: job.group.clone(),
+                chart: job.name.clone(),
+                pair: k,
+                start: format!("{} {}", start.0, start.1),
+                goal: format!("{} {}", goal.0, goal.1),
+                reached_goal: p.reached_goal,
+                end_reason: format!("{:?}", p.end_reason).to_lowercase(),
+                length: p.length,
+                shortest_length: p.shortest_length,
+                optimality: p.optimality,
+                policy_us: 1e6 * (total - astar).max(0.0),
+                astar_us: 1e6 * astar,
+            });
+        }
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in &rows {
+        w.serialize(r)?;
+    }
+    atomic_write(&args.out.join("generalize_pairs.csv"), &w.into_inner()?)?;
+    let md = table(&args, &plan, &rows);
+    atomic_write(&args.out.join("GENERALIZE.md"), md.as_bytes())?;
+    print!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn maze_on(
+    config: &EnvConfig,
+    map: &Arc<GridMap>,
+    start: Cell,
+    goal: Cell,
+) -> anyhow::Result<ipd3qn::env::TimeLimit<ipd3qn::env::Maze>> {
+    let view = config.maze_view()?;
+    let maze = ipd3qn::env::Maze::new(
+        map.clone(),
+        start,
+        goal,
+        config.connectivity,
+        config.encoding,
+        config.rewards,
+    )?
+    .with_view(view)?;
+    // The step limit grows with the chart: a path on a 64x64 chart is longer than the
+    // training charts' limit allows.
+    let limit = config.max_steps().max(4 * (map.height() + map.width()) as u32);
+    Ok(ipd3qn::env::TimeLimit::new(maze, limit))
+}
+
+fn table(args: &GeneralizeArgs, plan: &Plan, rows: &[Row]) -> String {
+    let mut md = format!(
+        "# generalize: {} on charts it never saw\n\nModel `{}`: encoding {:?}, patch {} (memory {}), guidance {:?}, {}-way moves. Pairs drawn from seed {}. Optimality = A*'s length / the greedy path's (1 is optimal), over the paths that reached the goal; policy time is the greedy rollout's, A*'s the exact search on the same pair.\n\n| charts | pairs | reached the goal | mean optimality | optimal | loops | collisions | step limit | policy time (us) | A* time (us) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        args.model.display(),
+        args.model.display(),
+        plan.env.encoding,
+        plan.env.patch_size.unwrap_or(7),
+        plan.env.patch_memory.unwrap_or(false),
+        plan.env.guidance.unwrap_or_default(),
+        u8::from(plan.env.connectivity),
+        args.pair_seed
+    );
+    let mut groups: Vec<&str> = Vec::new();
+    for r in rows {
+        if !groups.contains(&r.group.as_str()) {
+            groups.push(&r.group);
+        }
+    }
+    for g in groups {
+        let rs: Vec<&Row> = rows.iter().filter(|r| r.group == g).collect();
+        let n = rs.len();
+        let reached: Vec<&&Row> = rs.iter().filter(|r| r.reached_goal).collect();
+        let count = |e: EndReason| {
+            rs.iter()
+                .filter(|r| r.end_reason == format!("{e:?}").to_lowercase())
+                .count()
+        };
+        let mean_opt = if reached.is_empty() {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.3}",
+                reached.iter().map(|r| r.optimality).sum::<f64>() / reached.len() as f64
+            )
+        };
+        let pct = |k: usize| format!("{k} ({:.1}%)", 100.0 * k as f64 / n as f64);
+        let mean = |f: &dyn Fn(&Row) -> f64| rs.iter().map(|r| f(r)).sum::<f64>() / n as f64;
+        md.push_str(&format!(
+            "| {g} | {n} | {} | {mean_opt} | {} | {} | {} | {} | {:.0} | {:.0} |\n",
+            pct(reached.len()),
+            pct(rs.iter().filter(|r| r.optimality == 1.0).count()),
+            pct(count(EndReason::Loop)),
+            pct(count(EndReason::Obstacle)),
+            pct(count(EndReason::StepLimit)),
+            mean(&|r| r.policy_us),
+            mean(&|r| r.astar_us),
+        ));
+    }
+    md
+}
