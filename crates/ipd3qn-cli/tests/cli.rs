@@ -2074,3 +2074,106 @@ fn path_bench_plans_between_drawn_pairs_on_a_chart_without_s_and_g() {
     // Seeded: the same pairs and results again.
     assert_eq!(run(&dir.join("b")), a);
 }
+
+#[test]
+fn a_patch_model_plans_on_charts_of_any_size_and_generalize_measures_it() {
+    let dir = temp_dir("general");
+    let run = dir.join("train");
+    let o = ipd3qn(&[
+        "train",
+        "--config",
+        "configs/maze-general.toml",
+        "--algo",
+        "ipd3qn",
+        "--set",
+        "train.episodes=30",
+        "--set",
+        "agent.hidden=[16]",
+        "--set",
+        "agent.learning_starts=100",
+        "--set",
+        "convergence.window=10",
+        "--out",
+        &run.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let model = run.join("maze/ipd3qn/seed-0/model.safetensors");
+    let model = if model.exists() {
+        model
+    } else {
+        run.join("model.safetensors")
+    };
+    let model_s = model.display().to_string();
+    // Charts of other sizes than the training's 8-16 cells: 8x8 with S/G, and 38x45.
+    for (i, extra) in [
+        vec!["--map", "maps/default-8x8.txt"],
+        vec![
+            "--map",
+            "maps/coast/stockholm-1000m.txt",
+            "--start",
+            "34,18",
+            "--goal",
+            "7,43",
+        ],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let out = dir.join(format!("plan-{i}"));
+        let mut args = vec!["plan", "--model", &model_s];
+        args.extend(extra);
+        let out_s = out.display().to_string();
+        args.extend(["--out", &out_s]);
+        let o = ipd3qn(&args);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        let p: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+        assert!(p["shortest_length"].as_f64().unwrap() > 0.0);
+    }
+    // Another encoding than the model's: a clear error.
+    let o = ipd3qn(&[
+        "plan",
+        "--model",
+        &model_s,
+        "--encoding",
+        "local",
+        "--out",
+        &dir.join("bad").display().to_string(),
+    ]);
+    assert_bad_input(&o, &["env.patch_size"]);
+    // generalize: rows for every pair, a table per group, and the same numbers again.
+    let generalize = |name: &str| {
+        let out = dir.join(name);
+        let o = ipd3qn(&[
+            "generalize",
+            "--model",
+            &model_s,
+            "--maps",
+            "maps/coast/stockholm-1000m.txt",
+            "--pairs",
+            "3",
+            "--random-maps",
+            "5",
+            "--random-size",
+            "12",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out.join("generalize_pairs.csv")).unwrap()
+    };
+    let a = generalize("gen-a");
+    assert_eq!(a.lines().count(), 1 + 3 + 5, "{a}");
+    let md = std::fs::read_to_string(dir.join("gen-a/GENERALIZE.md")).unwrap();
+    assert!(
+        md.contains("| stockholm-1000m | 3 |") && md.contains("| generated 12x12, 25% reefs (scattered) | 5 |"),
+        "{md}"
+    );
+    // The timings differ between runs; everything else is the same.
+    let strip = |csv: &str| -> Vec<String> {
+        csv.lines()
+            .map(|l| l.rsplitn(3, ',').nth(2).unwrap_or("").to_string())
+            .collect()
+    };
+    assert_eq!(strip(&a), strip(&generalize("gen-b")));
+}
