@@ -55,6 +55,10 @@ pub struct UsvBenchArgs {
     /// Skip the 3-decision search planner.
     #[arg(long)]
     pub no_search: bool,
+    /// Plan with these trained models (comma-separated) instead of training: e.g. one model
+    /// trained over generated charts, on a chart it never saw. Each is a "seed" of the table.
+    #[arg(long, value_delimiter = ',')]
+    pub model: Vec<PathBuf>,
     /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -184,12 +188,35 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
 
     // 1. Train (or reuse) one model per seed.
     let started = std::time::Instant::now();
-    let models: Vec<(QNetwork, Vec<f32>, f64)> = pool.install(|| {
-        (0..args.seeds)
-            .into_par_iter()
-            .map(|seed| train_one(&base, seed, &args.out))
-            .collect::<anyhow::Result<Vec<_>>>()
-    })?;
+    let models: Vec<(QNetwork, Vec<f32>, f64)> = if args.model.is_empty() {
+        pool.install(|| {
+            (0..args.seeds)
+                .into_par_iter()
+                .map(|seed| train_one(&base, seed, &args.out))
+                .collect::<anyhow::Result<Vec<_>>>()
+        })?
+    } else {
+        let (dim, actions) = (
+            ipd3qn::env::Env::observation_dim(&probe),
+            ipd3qn::env::Env::num_actions(&probe),
+        );
+        args.model
+            .iter()
+            .map(|m| -> anyhow::Result<(QNetwork, Vec<f32>, f64)> {
+                let bytes = std::fs::read(m).with_context(|| format!("{}: cannot read the model", m.display()))?;
+                let (net, params, _) = ipd3qn::nn::load_safetensors(&bytes, m)?;
+                if net.spec().input != dim || net.spec().outputs != actions {
+                    anyhow::bail!(
+                        "{}: the model takes {} inputs and gives {} actions, but this vessel env needs {dim} and {actions}\n  help: give the env keys the model was trained with (beams, guidance, rudder commands)",
+                        m.display(),
+                        net.spec().input,
+                        net.spec().outputs
+                    );
+                }
+                Ok((net, params, 0.0))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?
+    };
     let train_wall = started.elapsed().as_secs_f64();
 
     // 2. Tune LOS on the validation pairs: success first, then the mean length ratio.
@@ -302,14 +329,22 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         params.decision_s,
         params.current
     ));
-    md.push_str(&format!(
-        "Training: {} seeds x {} episodes with random starts, headings and goals, {:.0} s wall on {} threads (per seed: {}).\n\n",
-        args.seeds,
-        base.train.episodes,
-        train_wall,
-        pool.current_num_threads(),
-        models.iter().map(|m| format!("{:.0} s", m.2)).collect::<Vec<_>>().join(", ")
-    ));
+    if args.model.is_empty() {
+        md.push_str(&format!(
+            "Training: {} seeds x {} episodes with random starts, headings and goals, {:.0} s wall on {} threads (per seed: {}).\n\n",
+            args.seeds,
+            base.train.episodes,
+            train_wall,
+            pool.current_num_threads(),
+            models.iter().map(|m| format!("{:.0} s", m.2)).collect::<Vec<_>>().join(", ")
+        ));
+    } else {
+        let names: Vec<String> = args.model.iter().map(|m| format!("`{}`", m.display())).collect();
+        md.push_str(&format!(
+            "No training: the learned planner is {} (seed k of the rows is the k-th model), trained elsewhere and never on this chart.\n\n",
+            names.join(", ")
+        ));
+    }
     md.push_str(&format!(
         "LOS gains tuned on the validation pairs (grid of {}: kp, kd, lookahead, clearance): kp {}, kd {:.1} s, lookahead {:.0} m, acceptance {:.0} m, clearance {:.0} m; {} of {} validation pairs reached, mean length ratio {:.3}.\n\n",
         grid.len(),

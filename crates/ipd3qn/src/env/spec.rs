@@ -369,12 +369,28 @@ impl EnvConfig {
             goal_radius_m,
             random_start_goal: filled.random_start_goal.expect("filled"),
             min_distance_m,
+            generator: filled.chart_generator.clone(),
             rewards: filled.usv_rewards.expect("filled"),
         })
     }
 
     /// The vessel env this config describes, inside its time limit.
     pub fn make_usv(&self) -> Result<TimeLimit<Usv>> {
+        if let Some(g) = &self.chart_generator {
+            if self.map.is_some() || self.scen.is_some() || self.start.is_some() || self.goal.is_some() {
+                return Err(Error::invalid(
+                    "env.chart_generator draws each episode's chart, start and goal, but env.map, scen, start or goal is given too",
+                    "remove env.map (and start, goal, scen), or remove [env.chart_generator]",
+                ));
+            }
+            g.validate("env.chart_generator")?;
+            // The first chart is a draw from seed 0; every reset draws a new one.
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+            let first = g.generate(&mut rng);
+            let map = Arc::new(first.map);
+            let params = self.usv_params(&map)?;
+            return Ok(TimeLimit::new(Usv::new(map, first.start, first.goal, params)?, self.max_steps()));
+        }
         let (map, start, goal) = if self.random_start_goal == Some(true) {
             // Every episode draws its own; a chart needs none (a Moving AI map has none).
             let (map, start, goal) = self.load_map_parts()?;

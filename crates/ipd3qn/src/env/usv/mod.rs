@@ -136,6 +136,9 @@ pub struct UsvParams {
     pub random_start_goal: bool,
     pub min_distance_m: f64,
     pub rewards: UsvRewards,
+    /// A new generated chart every episode (issue #14), with its own start and goal a
+    /// quarter of its diagonal or more apart and a random heading.
+    pub generator: Option<crate::planning::generator::ChartGenerator>,
 }
 
 impl UsvParams {
@@ -570,6 +573,18 @@ impl Env for Usv {
     }
 
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
+        if let Some(g) = &self.p.generator {
+            // A new chart, then its current (vortices placed over it), start and goal.
+            let drawn = g.generate(rng);
+            self.map = Arc::new(drawn.map);
+            self.draw_current(rng);
+            self.field.refill(&self.map, drawn.goal);
+            self.goal_of_field = drawn.goal;
+            self.set_goal(drawn.goal);
+            let psi = rng.random::<f64>() * std::f64::consts::TAU;
+            self.place(drawn.start, Some(psi));
+            return &self.observation;
+        }
         self.draw_current(rng);
         if self.p.random_start_goal {
             // A goal, then a start that reaches it and lies at least min_distance_m away
