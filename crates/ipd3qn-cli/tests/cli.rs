@@ -2177,3 +2177,69 @@ fn a_patch_model_plans_on_charts_of_any_size_and_generalize_measures_it() {
     };
     assert_eq!(strip(&a), strip(&generalize("gen-b")));
 }
+
+#[test]
+fn usv_bench_plans_with_a_model_trained_over_generated_charts() {
+    let dir = temp_dir("usv-general");
+    let run = dir.join("train");
+    let o = ipd3qn(&[
+        "train",
+        "--config",
+        "configs/usv-general.toml",
+        "--set",
+        "train.episodes=4",
+        "--set",
+        "convergence.window=2",
+        "--set",
+        "agent.learning_starts=50",
+        "--set",
+        "env.max_steps=60",
+        "--out",
+        &run.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let model = run.join("model.safetensors").display().to_string();
+    // On a chart it never saw, with the keys it was trained with; no training here.
+    let bench = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "usv-bench",
+            "--map",
+            "maps/random-32-32-20.map",
+            "--model",
+            &model,
+            "--set",
+            "env.cell_m=1000",
+            "--set",
+            "env.decision_s=16",
+            "--set",
+            "env.goal_radius_m=500",
+            "--set",
+            "env.sensors.range_m=4000",
+            "--set",
+            "env.guidance=geodesic",
+            "--set",
+            "env.max_steps=60",
+            "--pairs",
+            "2",
+            "--validation-pairs",
+            "1",
+            "--no-search",
+            "--out",
+        ];
+        let out_s = out.display().to_string();
+        args.push(&out_s);
+        args.extend(extra);
+        ipd3qn(&args)
+    };
+    let out = dir.join("bench");
+    let o = bench(&out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = std::fs::read_to_string(out.join("USV-BENCH.md")).unwrap();
+    assert!(md.contains("No training") && md.contains(&model), "{md}");
+    assert!(!out.join("train").exists(), "it trained");
+    let rows = std::fs::read_to_string(out.join("pairs.csv")).unwrap();
+    assert_eq!(rows.lines().filter(|l| l.starts_with("learned")).count(), 2, "{rows}");
+    // A model of another shape: a clear error.
+    let o = bench(&dir.join("bad"), &["--set", "env.sensors.beams=8"]);
+    assert_bad_input(&o, &["the model takes", "inputs"]);
+}

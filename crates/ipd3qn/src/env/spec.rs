@@ -389,7 +389,10 @@ impl EnvConfig {
             let first = g.generate(&mut rng);
             let map = Arc::new(first.map);
             let params = self.usv_params(&map)?;
-            return Ok(TimeLimit::new(Usv::new(map, first.start, first.goal, params)?, self.max_steps()));
+            return Ok(TimeLimit::new(
+                Usv::new(map, first.start, first.goal, params)?,
+                self.max_steps(),
+            ));
         }
         let (map, start, goal) = if self.random_start_goal == Some(true) {
             // Every episode draws its own; a chart needs none (a Moving AI map has none).

@@ -51,11 +51,13 @@ impl DistanceField {
         field
     }
 
-    /// Recomputes the field for another goal on the same chart, reusing the buffers.
+    /// Recomputes the field for another goal, reusing the buffers (on another chart, a
+    /// generated one say, they are resized).
     pub fn refill(&mut self, map: &GridMap, goal: Cell) {
+        (self.height, self.width) = (map.height(), map.width());
         let w = self.width;
-        assert_eq!((map.height(), map.width()), (self.height, self.width), "same chart");
-        self.distance.fill(f64::INFINITY);
+        self.distance.clear();
+        self.distance.resize(map.height() * w, f64::INFINITY);
         self.heap.clear();
         if !map.is_blocked(goal) {
             self.distance[goal.0 * w + goal.1] = 0.0;

@@ -373,3 +373,45 @@ fn geodesic_guidance_points_the_free_water_way_relative_to_heading_and_course() 
     assert!((course[k + 2] as f64 - off.sin()).abs() < 1e-6, "{:?}", &course[k..]);
     assert!((course[k + 3] as f64 - off.cos()).abs() < 1e-6, "{:?}", &course[k..]);
 }
+
+#[test]
+fn a_generated_chart_every_episode_keeps_the_observation_and_is_reproducible() {
+    use ipd3qn::planning::generator::{ChartGenerator, ChartStyle};
+    let mut c = EnvConfig::new(EnvName::Usv);
+    c.cell_m = Some(1000.0);
+    c.decision_s = Some(16.0);
+    c.chart_generator = Some(ChartGenerator {
+        size: [10, 20],
+        reef_fraction: [0.1, 0.3],
+        style: ChartStyle::Islands,
+    });
+    let mut a = c.make_usv().unwrap();
+    let mut b = c.make_usv().unwrap();
+    let dim = a.observation_dim();
+    let (mut ra, mut rb) = (
+        rand_chacha::ChaCha8Rng::seed_from_u64(4),
+        rand_chacha::ChaCha8Rng::seed_from_u64(4),
+    );
+    let mut sizes = std::collections::HashSet::new();
+    for _ in 0..10 {
+        let oa = a.reset(&mut ra).to_vec();
+        let ob = b.reset(&mut rb).to_vec();
+        assert_eq!(oa, ob);
+        assert_eq!(oa.len(), dim);
+        let map = a.inner().map().clone();
+        assert_eq!(&map, b.inner().map());
+        sizes.insert((map.height(), map.width()));
+        // The vessel starts on free water of this chart, and a few steps run on it.
+        let (n, e) = a.inner().position_m();
+        let cell = ((map.height() as f64 - n / 1000.0) as usize, (e / 1000.0) as usize);
+        assert!(!map.is_blocked(cell));
+        for _ in 0..5 {
+            let (sa, sb) = (a.step(2).reward, b.step(2).reward);
+            assert_eq!(sa, sb);
+        }
+    }
+    assert!(sizes.len() > 3, "{sizes:?}");
+    // A chart beside a generator is an error.
+    c.map = Some("maps/default-8x8.txt".into());
+    assert!(c.make_usv().unwrap_err().to_string().contains("env.map"));
+}
