@@ -150,13 +150,7 @@ pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("no charts: give --maps FILES_OR_DIRS or --random-maps N");
     }
     // The model's maze, with the first chart; each pair then swaps its chart in.
-    let mut config = EnvConfig::new(EnvName::Maze);
-    config.encoding = plan.env.encoding;
-    config.connectivity = plan.env.connectivity;
-    config.rewards = plan.env.rewards;
-    config.patch_size = plan.env.patch_size;
-    config.patch_memory = plan.env.patch_memory;
-    config.guidance = plan.env.guidance;
+    let mut config = EnvConfig::maze_as_trained(&plan.env);
     config.max_steps = plan.env.max_steps;
     let mut ws = net.workspace(1);
     let mut rows = Vec::new();

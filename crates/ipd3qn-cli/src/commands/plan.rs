@@ -175,18 +175,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         Some(model) => {
             let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
             let (net, params, meta) = nn::load_safetensors(&bytes, model)?;
-            let mut config = EnvConfig::new(EnvName::Maze);
-            // The model's own encoding and moves unless the flags say otherwise.
-            if let Some(plan) = meta.get("plan").and_then(|t| toml::from_str::<Plan>(t).ok()) {
-                config.encoding = plan.env.encoding;
-                config.connectivity = plan.env.connectivity;
-                config.rewards = plan.env.rewards;
-                // The observation's extras too: a patch model sees its patch size, memory and
-                // guidance on any chart.
-                config.patch_size = plan.env.patch_size;
-                config.patch_memory = plan.env.patch_memory;
-                config.guidance = plan.env.guidance;
-            }
+            // The model's own encoding, moves, patch and guidance unless the flags say otherwise.
+            let mut config = match meta.get("plan").and_then(|t| toml::from_str::<Plan>(t).ok()) {
+                Some(plan) => EnvConfig::maze_as_trained(&plan.env),
+                None => EnvConfig::new(EnvName::Maze),
+            };
             let mut flags_only = env_args.clone();
             flags_only.encoding = args.encoding;
             flags_only.apply(&mut config);

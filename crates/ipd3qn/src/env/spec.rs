@@ -377,16 +377,7 @@ impl EnvConfig {
     /// The vessel env this config describes, inside its time limit.
     pub fn make_usv(&self) -> Result<TimeLimit<Usv>> {
         if let Some(g) = &self.chart_generator {
-            if self.map.is_some() || self.scen.is_some() || self.start.is_some() || self.goal.is_some() {
-                return Err(Error::invalid(
-                    "env.chart_generator draws each episode's chart, start and goal, but env.map, scen, start or goal is given too",
-                    "remove env.map (and start, goal, scen), or remove [env.chart_generator]",
-                ));
-            }
-            g.validate("env.chart_generator")?;
-            // The first chart is a draw from seed 0; every reset draws a new one.
-            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-            let first = g.generate(&mut rng);
+            let first = self.first_generated_chart(g)?;
             let map = Arc::new(first.map);
             let params = self.usv_params(&map)?;
             return Ok(TimeLimit::new(
@@ -541,6 +532,36 @@ impl EnvConfig {
         Ok((map, start, goal))
     }
 
+    /// A maze config that sees the chart as `trained` did: its encoding, moves, rewards,
+    /// patch, memory and guidance (for planning with a saved model on another chart).
+    pub fn maze_as_trained(trained: &EnvConfig) -> EnvConfig {
+        let mut config = EnvConfig::new(EnvName::Maze);
+        config.encoding = trained.encoding;
+        config.connectivity = trained.connectivity;
+        config.rewards = trained.rewards;
+        config.patch_size = trained.patch_size;
+        config.patch_memory = trained.patch_memory;
+        config.guidance = trained.guidance;
+        config
+    }
+
+    /// With a chart generator: checks that no chart is given beside it and draws the first
+    /// chart from seed 0 (each reset then draws a new one from the episode's generator).
+    fn first_generated_chart(
+        &self,
+        g: &crate::planning::generator::ChartGenerator,
+    ) -> Result<crate::planning::generator::GeneratedChart> {
+        if self.map.is_some() || self.scen.is_some() || self.start.is_some() || self.goal.is_some() {
+            return Err(Error::invalid(
+                "env.chart_generator draws each episode's chart, start and goal, but env.map, scen, start or goal is given too",
+                "remove env.map (and start, goal, scen), or remove [env.chart_generator]",
+            ));
+        }
+        g.validate("env.chart_generator")?;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        Ok(g.generate(&mut rng))
+    }
+
     /// The maze's observation extras, checked against the encoding.
     pub fn maze_view(&self) -> Result<MazeView> {
         let guidance = match self.guidance {
@@ -576,15 +597,7 @@ impl EnvConfig {
         let view = self.maze_view()?;
         let maze = match &self.chart_generator {
             Some(g) => {
-                if self.map.is_some() || self.scen.is_some() || self.start.is_some() || self.goal.is_some() {
-                    return Err(Error::invalid(
-                        "env.chart_generator draws each episode's chart, start and goal, but env.map, scen, start or goal is given too",
-                        "remove env.map (and start, goal, scen), or remove [env.chart_generator]",
-                    ));
-                }
-                g.validate("env.chart_generator")?;
-                let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-                let first = g.generate(&mut rng);
+                let first = self.first_generated_chart(g)?;
                 Maze::new(
                     Arc::new(first.map),
                     first.start,
