@@ -265,24 +265,6 @@ impl Maze {
         Ok(self)
     }
 
-    /// Plans on another chart, start and goal (the observation's size must not change).
-    pub fn set_chart(&mut self, map: Arc<GridMap>, start: Cell, goal: Cell) -> Result<()> {
-        if self.encoding.observation_dim_with(&map, self.view) != self.observation.len() {
-            return Err(Error::invalid(
-                format!("{}: the onehot encoding's input size is tied to the chart", map.source),
-                "use a size-free encoding (patch, local, coords)",
-            ));
-        }
-        let fresh = Maze::new(map, start, goal, self.connectivity, self.encoding, self.rewards)?;
-        self.map = fresh.map;
-        self.start = start;
-        self.goal = goal;
-        self.position = start;
-        self.load_chart_parts();
-        self.encode();
-        Ok(())
-    }
-
     /// The per-chart parts: the visited flags and, with guidance, the distance field.
     fn load_chart_parts(&mut self) {
         let n = self.map.height() * self.map.width();

@@ -276,13 +276,7 @@ mod tests {
     }
 
     fn rows(map: &GridMap) -> Vec<String> {
-        (0..map.height())
-            .map(|r| {
-                (0..map.width())
-                    .map(|c| if map.is_blocked((r, c)) { '#' } else { '.' })
-                    .collect()
-            })
-            .collect()
+        map.to_text("").lines().map(String::from).collect()
     }
 
     #[test]

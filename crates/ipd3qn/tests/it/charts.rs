@@ -12,13 +12,7 @@ fn root() -> PathBuf {
 }
 
 fn cells(map: &GridMap) -> Vec<String> {
-    (0..map.height())
-        .map(|r| {
-            (0..map.width())
-                .map(|c| if map.is_blocked((r, c)) { '#' } else { '.' })
-                .collect()
-        })
-        .collect()
+    map.to_text("").lines().map(String::from).collect()
 }
 
 /// An area: its GeoJSON's stem, bbox, cell size, chart's stem and `(rows, columns)`.
