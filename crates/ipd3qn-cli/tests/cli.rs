@@ -2243,3 +2243,12 @@ fn usv_bench_plans_with_a_model_trained_over_generated_charts() {
     let o = bench(&dir.join("bad"), &["--set", "env.sensors.beams=8"]);
     assert_bad_input(&o, &["the model takes", "inputs"]);
 }
+
+#[test]
+fn a_file_that_cannot_be_read_is_named_once_with_its_os_error_and_a_help() {
+    let o = ipd3qn(&["trace", "--env", "maze", "--map", "maps/no-such-chart.txt", "--actions", "0"]);
+    assert_bad_input(&o, &["maps/no-such-chart.txt: cannot read the map", "help: check the path"]);
+    // The OS error was printed twice: once in the message and once as its source.
+    let err = stderr(&o);
+    assert_eq!(err.matches("(os error ").count(), 1, "{err}");
+}

@@ -122,6 +122,36 @@ pub struct ConfigSource {
     pub name: String,
 }
 
+impl ConfigSource {
+    /// The config a command starts from: the file `config`, else the embedded default of
+    /// `env` (as `train --config FILE` and `train --env NAME` choose; the CLI and the Python
+    /// package both call this).
+    pub fn load(config: Option<&std::path::Path>, env: Option<EnvName>) -> Result<ConfigSource> {
+        match (config, env) {
+            (Some(path), _) => {
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    Error::invalid(
+                        format!("{}: cannot read the config: {e}", path.display()),
+                        "check the path",
+                    )
+                })?;
+                Ok(ConfigSource {
+                    text,
+                    name: path.display().to_string(),
+                })
+            }
+            (None, Some(name)) => {
+                let (text, source) = default_config(name);
+                Ok(ConfigSource {
+                    text: text.to_string(),
+                    name: source.to_string(),
+                })
+            }
+            (None, None) => Err(Error::invalid("give --env NAME or --config FILE", "e.g. --env maze")),
+        }
+    }
+}
+
 /// What the command line adds on top of a config file.
 #[derive(Debug, Clone, Default)]
 pub struct Overrides {
@@ -321,6 +351,17 @@ impl Plan {
                 algo: Some(algo),
                 sets: Vec::new(),
             },
+        )
+    }
+
+    /// A single run's name, `env/algo/seed-N` (`custom` for a plan no preset names), as
+    /// `train` reports it and `summary.json` records it.
+    pub fn run_name(&self) -> String {
+        format!(
+            "{}/{}/seed-{}",
+            self.env.name,
+            self.algo.map_or("custom".to_string(), |a| a.to_string()),
+            self.train.seed
         )
     }
 

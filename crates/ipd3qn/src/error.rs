@@ -72,13 +72,13 @@ pub enum Error {
     #[error("{what}\n  help: {help}")]
     Invalid { what: String, help: String },
 
-    /// A file could not be read or written.
-    #[error("{}: {action}: {source}", path.display())]
+    /// A file could not be read or written. The OS error is part of the message rather than
+    /// a `source`, so that a printed error chain (`{:#}`) says it once.
+    #[error("{}: {action}: {cause}\n  help: check the path and its permissions", path.display())]
     Io {
         path: PathBuf,
         action: &'static str,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 
     /// Training diverged: a loss or Q-value became NaN or infinite.
@@ -101,11 +101,11 @@ impl Error {
         }
     }
 
-    pub fn io(path: impl Into<PathBuf>, action: &'static str, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, action: &'static str, cause: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
             action,
-            source,
+            cause,
         }
     }
 

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use ipd3qn::agent::Algo;
-use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
+use ipd3qn::config::{ConfigSource, Overrides, Plan};
 use ipd3qn::output;
 use ipd3qn::train::Trainer;
 
@@ -57,28 +57,7 @@ pub struct TrainArgs {
 
 /// The config text a command starts from: --config, or the embedded default of --env.
 pub fn config_source(config: &Option<PathBuf>, env: &EnvArgs) -> anyhow::Result<ConfigSource> {
-    match (config, env.env) {
-        (Some(path), _) => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: cannot read the config: {e}\n  help: check the path",
-                    path.display()
-                )
-            })?;
-            Ok(ConfigSource {
-                text,
-                name: path.display().to_string(),
-            })
-        }
-        (None, Some(name)) => {
-            let (text, source) = default_config(name);
-            Ok(ConfigSource {
-                text: text.to_string(),
-                name: source.to_string(),
-            })
-        }
-        (None, None) => anyhow::bail!("give --env NAME or --config FILE\n  help: e.g. --env maze"),
-    }
+    Ok(ConfigSource::load(config.as_deref(), env.env)?)
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
@@ -107,12 +86,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
                     sets: args.sets.clone(),
                 },
             )?;
-            let run_name = format!(
-                "{}/{}/seed-{}",
-                plan.env.name,
-                plan.algo.map_or("custom".to_string(), |a| a.to_string()),
-                plan.train.seed
-            );
+            let run_name = plan.run_name();
             // Build the env (and check the chart) before anything is written.
             super::warn_chart(&plan.env);
             let trainer = Trainer::new(&plan, &run_name)?;
@@ -121,12 +95,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         }
     };
     let plan = trainer.plan().clone();
-    let run_name = format!(
-        "{}/{}/seed-{}",
-        plan.env.name,
-        plan.algo.map_or("custom".to_string(), |a| a.to_string()),
-        plan.train.seed
-    );
+    let run_name = plan.run_name();
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::SeqCst));
     let bar = ProgressBar::new(plan.train.episodes as u64);
     bar.set_style(

@@ -67,6 +67,18 @@ impl Env for CartPole {
         2
     }
 
+    /// Gymnasium's: `high = [2 x_threshold, inf, 2 theta_threshold, inf]` as f32, and
+    /// `low = -high`.
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let high = vec![
+            (X_THRESHOLD * 2.0) as f32,
+            f32::INFINITY,
+            (Self::theta_threshold_radians() * 2.0) as f32,
+            f32::INFINITY,
+        ];
+        (high.iter().map(|v| -v).collect(), high)
+    }
+
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         // numpy's uniform(size=4) draws in the order x, x_dot, theta, theta_dot.
         for v in &mut self.state {

@@ -435,6 +435,24 @@ impl Env for Maze {
         self.connectivity.num_actions()
     }
 
+    /// Flags, scaled coordinates and the patch's distance term lie in [0, 1]; the unit
+    /// vectors (the patch's goal direction, the guidance) in [-1, 1].
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let n = self.observation.len();
+        let mut low = vec![0.0; n];
+        let mut signed = |i: usize| low[i] = -1.0;
+        if self.encoding == Encoding::Patch {
+            let at = n - 3 - 2 * usize::from(self.view.guidance);
+            signed(at);
+            signed(at + 1);
+        }
+        if self.view.guidance {
+            signed(n - 2);
+            signed(n - 1);
+        }
+        (low, vec![1.0; n])
+    }
+
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         // A fixed chart reads nothing from the generator; a generated one draws a new chart.
         if let Some(g) = &self.generator {
@@ -514,5 +532,16 @@ impl Env for Maze {
             ));
         }
         self.set_position((state[0] as usize, state[1] as usize))
+    }
+
+    fn scene(&self) -> Option<super::render::Scene<'_>> {
+        let centre = |(r, c): Cell| (c as f64 + 0.5, r as f64 + 0.5);
+        Some(super::render::Scene {
+            map: &self.map,
+            goal: centre(self.goal),
+            goal_radius: 0.5,
+            vessel: centre(self.position),
+            heading: None,
+        })
     }
 }

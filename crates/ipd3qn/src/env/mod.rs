@@ -15,6 +15,7 @@
 mod cartpole;
 mod maze;
 mod mountain_car;
+pub mod render;
 pub mod seeding;
 mod shortest_path;
 mod spec;
@@ -56,6 +57,13 @@ pub trait Env: Send {
     /// Number of discrete actions, `0..num_actions()`.
     fn num_actions(&self) -> usize;
 
+    /// The observation space as Gymnasium's `Box(low, high)`: a bound per component that
+    /// every observation of every episode lies within. Unbounded unless an env says more.
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let n = self.observation_dim();
+        (vec![f32::NEG_INFINITY; n], vec![f32::INFINITY; n])
+    }
+
     /// Starts a new episode and returns its first observation. Randomness (the initial
     /// state) comes from `rng`, so a run is reproducible from its seed.
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32];
@@ -77,6 +85,11 @@ pub trait Env: Send {
 
     /// Overwrites the internal state (as Gymnasium's `env.unwrapped.state = ...`).
     fn set_state(&mut self, state: &[f64]) -> Result<()>;
+
+    /// What a rendered frame shows, for the envs on a chart ([`render::rgb`]).
+    fn scene(&self) -> Option<render::Scene<'_>> {
+        None
+    }
 }
 
 impl<E: Env + ?Sized> Env for Box<E> {
@@ -85,6 +98,9 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn num_actions(&self) -> usize {
         (**self).num_actions()
+    }
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        (**self).observation_bounds()
     }
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         (**self).reset(rng)
@@ -103,6 +119,9 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn set_state(&mut self, state: &[f64]) -> Result<()> {
         (**self).set_state(state)
+    }
+    fn scene(&self) -> Option<render::Scene<'_>> {
+        (**self).scene()
     }
 }
 

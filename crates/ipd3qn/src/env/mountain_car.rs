@@ -57,6 +57,14 @@ impl Env for MountainCar {
         3
     }
 
+    /// Gymnasium's: `[min_position, -max_speed]` to `[max_position, max_speed]`, as f32.
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        (
+            vec![MIN_POSITION as f32, -MAX_SPEED as f32],
+            vec![MAX_POSITION as f32, MAX_SPEED as f32],
+        )
+    }
+
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         self.state = [uniform(rng, self.reset_low, self.reset_high), 0.0];
         self.steps = 0;

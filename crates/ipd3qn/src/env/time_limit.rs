@@ -53,6 +53,10 @@ impl<E: Env> Env for TimeLimit<E> {
         self.env.num_actions()
     }
 
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        self.env.observation_bounds()
+    }
+
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         self.elapsed_steps = 0;
         self.env.reset(rng)
@@ -82,5 +86,9 @@ impl<E: Env> Env for TimeLimit<E> {
 
     fn set_state(&mut self, state: &[f64]) -> Result<()> {
         self.env.set_state(state)
+    }
+
+    fn scene(&self) -> Option<super::render::Scene<'_>> {
+        self.env.scene()
     }
 }

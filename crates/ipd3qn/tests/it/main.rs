@@ -6,4 +6,5 @@ mod maze;
 mod parity;
 mod parsers;
 mod planning;
+mod spaces;
 mod usv;

@@ -572,6 +572,24 @@ impl Env for Usv {
         self.p.rudder_commands.len()
     }
 
+    /// The beams and the goal distance lie in [0, 1], the sines and cosines in [-1, 1], and
+    /// so do the yaw rate over K delta_max and the rudder over delta_max: under Nomoto's
+    /// `T r' + r = K delta` (`vessel.rs`) with |delta| <= delta_max, a yaw rate that starts
+    /// within K delta_max (as every reset does) stays within it. The current over U is
+    /// unbounded: a current may outrun the vessel.
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let n = self.observation.len();
+        let beams = self.beam_angles.len();
+        let mut low = vec![-1.0; n];
+        let mut high = vec![1.0; n];
+        low[..=beams].fill(0.0);
+        for i in [beams + 5, beams + 6] {
+            low[i] = f32::NEG_INFINITY;
+            high[i] = f32::INFINITY;
+        }
+        (low, high)
+    }
+
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         if let Some(g) = &self.p.generator {
             // A new chart, then its current (vortices placed over it), start and goal.
@@ -730,5 +748,15 @@ impl Env for Usv {
         self.distance_cells = self.geodesic_distance(x, y);
         self.encode();
         Ok(())
+    }
+
+    fn scene(&self) -> Option<super::render::Scene<'_>> {
+        Some(super::render::Scene {
+            map: &self.map,
+            goal: self.to_cells(self.goal.0, self.goal.1),
+            goal_radius: self.p.goal_radius_m / self.p.cell_m,
+            vessel: self.to_cells(self.north, self.east),
+            heading: Some(self.yaw.psi),
+        })
     }
 }
