@@ -45,6 +45,11 @@ pub enum Command {
     UsvBench(crate::commands::usv_bench::UsvBenchArgs),
     /// A trained maze model on charts it never saw (files and generated), against A*.
     Generalize(crate::commands::generalize::GeneralizeArgs),
+    /// The tables, figures and REPORT.md of an experiment run in shards (--shard I/N).
+    Merge(crate::commands::merge::MergeArgs),
+    /// An experiment as a Slurm job array (a task per shard) and its merge: sbatch scripts,
+    /// optionally submitted.
+    Slurm(crate::commands::slurm::SlurmArgs),
 }
 
 /// Which environment, and for the maze which chart.

@@ -2246,9 +2246,194 @@ fn usv_bench_plans_with_a_model_trained_over_generated_charts() {
 
 #[test]
 fn a_file_that_cannot_be_read_is_named_once_with_its_os_error_and_a_help() {
-    let o = ipd3qn(&["trace", "--env", "maze", "--map", "maps/no-such-chart.txt", "--actions", "0"]);
-    assert_bad_input(&o, &["maps/no-such-chart.txt: cannot read the map", "help: check the path"]);
+    let o = ipd3qn(&[
+        "trace",
+        "--env",
+        "maze",
+        "--map",
+        "maps/no-such-chart.txt",
+        "--actions",
+        "0",
+    ]);
+    assert_bad_input(
+        &o,
+        &["maps/no-such-chart.txt: cannot read the map", "help: check the path"],
+    );
     // The OS error was printed twice: once in the message and once as its source.
     let err = stderr(&o);
     assert_eq!(err.matches("(os error ").count(), 1, "{err}");
+}
+
+/// A JSON value without its `wall_seconds` keys, the one quantity that differs between runs.
+fn without_wall_time(v: serde_json::Value) -> serde_json::Value {
+    use serde_json::Value;
+    match v {
+        Value::Object(m) => Value::Object(
+            m.into_iter()
+                .filter(|(k, _)| k != "wall_seconds")
+                .map(|(k, v)| (k, without_wall_time(v)))
+                .collect(),
+        ),
+        Value::Array(a) => Value::Array(a.into_iter().map(without_wall_time).collect()),
+        other => other,
+    }
+}
+
+/// An episodes.csv without its last column, `wall_seconds`.
+fn episodes_without_wall_time(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .collect()
+}
+
+const SHARDED: [&str; 9] = [
+    "compare",
+    "--env",
+    "maze",
+    "--algos",
+    "dqn,ipd3qn",
+    "--seeds",
+    "3",
+    "--episodes",
+    "60",
+];
+
+fn sharded(out: &Path, extra: &[&str]) -> Output {
+    let mut args = SHARDED.to_vec();
+    let out = out.display().to_string();
+    args.extend(["--out", &out, "--jobs", "1"]);
+    args.extend_from_slice(extra);
+    ipd3qn(&args)
+}
+
+#[test]
+fn shards_then_merge_give_the_unsharded_experiment() {
+    let dir = temp_dir("shards");
+    let (parts, whole) = (dir.join("parts"), dir.join("whole"));
+    for shard in ["2/3", "0/3", "1/3"] {
+        let o = sharded(&parts, &["--shard", shard]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("shard {shard}: 2 of 6 runs done")));
+        assert!(!parts.join("comparison.json").exists(), "no shard writes the tables");
+    }
+    let o = ipd3qn(&["merge", &parts.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(sharded(&whole, &[]).status.success());
+    let read = |d: &Path| -> serde_json::Value {
+        without_wall_time(serde_json::from_str(&std::fs::read_to_string(d.join("comparison.json")).unwrap()).unwrap())
+    };
+    assert_eq!(read(&parts), read(&whole));
+    for algo in ["dqn", "ipd3qn"] {
+        for seed in 0..3 {
+            let run = format!("{algo}/seed-{seed}/episodes.csv");
+            assert_eq!(
+                episodes_without_wall_time(&parts.join(&run)),
+                episodes_without_wall_time(&whole.join(&run)),
+                "{run}"
+            );
+        }
+    }
+    for file in ["comparison.md", "comparison.csv", "curves.png"] {
+        assert!(parts.join(file).is_file(), "{file}");
+    }
+}
+
+#[test]
+fn merge_names_the_missing_runs_and_exits_1() {
+    let dir = temp_dir("merge-missing");
+    assert!(sharded(&dir, &["--shard", "0/2"]).status.success());
+    let o = ipd3qn(&["merge", &dir.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    // Runs 1, 3 and 5 of the order (dqn 0-2, ipd3qn 0-2) are shard 1's.
+    for run in [
+        "missing: dqn/seed-1",
+        "missing: ipd3qn/seed-0",
+        "missing: ipd3qn/seed-2",
+    ] {
+        assert!(err.contains(run), "{run} in {err}");
+    }
+    assert!(err.contains("3 of 6 runs are missing"), "{err}");
+    assert!(!err.contains("dqn/seed-0") && !err.contains("panicked"), "{err}");
+    assert!(!dir.join("comparison.json").exists());
+}
+
+#[test]
+fn merge_refuses_a_run_made_with_another_plan() {
+    let dir = temp_dir("merge-plan");
+    assert!(sharded(&dir, &[]).status.success());
+    // Another experiment's shard wrote into this one's directory.
+    let run = dir.join("ipd3qn/seed-1/plan.toml");
+    let plan = std::fs::read_to_string(&run).unwrap().replace("lr = 0.01", "lr = 0.02");
+    std::fs::write(&run, plan).unwrap();
+    let o = ipd3qn(&["merge", &dir.display().to_string()]);
+    assert_bad_input(&o, &["ipd3qn/seed-1", "made with another plan", "agent.lr"]);
+    let o = ipd3qn(&["merge", &temp_dir("merge-none").display().to_string()]);
+    assert_bad_input(&o, &["runs.json", "help:"]);
+}
+
+#[test]
+fn shard_flags_are_checked() {
+    let dir = temp_dir("shard-flags");
+    for (shard, needle) in [("2/2", "shard 2 does not exist among 2"), ("1of2", "is not I/N")] {
+        assert_bad_input(&sharded(&dir, &["--shard", shard]), &[needle]);
+    }
+}
+
+#[test]
+fn slurm_writes_an_array_of_shards_and_a_merge() {
+    let dir = temp_dir("slurm");
+    let out = dir.join("exp").display().to_string();
+    let o = ipd3qn(&[
+        "slurm",
+        "--shards",
+        "3",
+        "--partition",
+        "cpu",
+        "--time",
+        "00:30:00",
+        "--",
+        "compare",
+        "--env",
+        "maze",
+        "--seeds",
+        "30",
+        "--out",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let array = std::fs::read_to_string(dir.join("exp/slurm/array.sbatch")).unwrap();
+    let merge = std::fs::read_to_string(dir.join("exp/slurm/merge.sbatch")).unwrap();
+    assert!(
+        array.contains("#SBATCH --array=0-2\n") && array.contains("#SBATCH --partition=cpu\n"),
+        "{array}"
+    );
+    assert!(
+        array.contains(&format!(
+            "compare --env maze --seeds 30 --out {out} --jobs 1 --shard \"${{SLURM_ARRAY_TASK_ID}}/3\""
+        )),
+        "{array}"
+    );
+    assert!(merge.contains(&format!("merge {out}\n")), "{merge}");
+    // The scripts are bash that parses.
+    for script in [&array, &merge] {
+        let check = Command::new("bash").args(["-n", "-c", script]).output().unwrap();
+        assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    }
+    assert_bad_input(
+        &ipd3qn(&["slurm", "--shards", "2", "--", "train", "--env", "maze", "--out", &out]),
+        &["`train` cannot be sharded"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "slurm", "--shards", "2", "--", "compare", "--env", "maze", "--out", &out, "--shard", "0/2",
+        ]),
+        &["has --shard already"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["slurm", "--shards", "2", "--", "compare", "--envv", "maze"]),
+        &["does not parse"],
+    );
 }

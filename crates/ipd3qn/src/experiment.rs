@@ -5,6 +5,9 @@
 //! as `train` writes it). A run is complete exactly when its `summary.json` exists; a run
 //! that failed (diverged) leaves `failure.json` instead. Running the same experiment again
 //! skips every complete or failed run, so an interrupted experiment resumes where it stopped.
+//! [`shard`] splits the run list across machines and lets `merge` check it.
+
+pub mod shard;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};

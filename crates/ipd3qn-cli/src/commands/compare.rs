@@ -8,7 +8,7 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::Overrides;
 
-use super::experiment::{ExperimentArgs, manifest, run_specs, seed_specs, write_tables_and_figures};
+use super::experiment::{ExperimentArgs, manifest, run_shard, seed_specs, write_tables_and_figures};
 
 /// The order of the paper's tables and claims.
 pub const PAPER_ORDER: [Algo; 6] = [
@@ -80,7 +80,9 @@ pub fn run(args: CompareArgs) -> anyhow::Result<ExitCode> {
     let c = &args.common;
     let (source, base) = c.resolve()?;
     let specs = compare_specs(&source, &base, &algos, c.seeds, &c.out)?;
-    run_specs("compare", &specs, c.jobs())?;
+    if !run_shard("compare", &specs, &c.out, c.jobs(), c.shard)? {
+        return Ok(ExitCode::SUCCESS);
+    }
     let comparison = write_tables_and_figures(&c.out, c.smooth)?;
     print!("{}", comparison.to_markdown());
     println!("\nwritten to {}", c.out.display());

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use ipd3qn::config::{ConfigSource, Overrides, Plan};
+use ipd3qn::experiment::shard::{RunList, Shard};
 use ipd3qn::experiment::{self, Manifest, RunSpec, RunStatus};
 
 use crate::figures::CurveFigure;
@@ -36,6 +37,10 @@ pub struct ExperimentArgs {
     pub smooth: usize,
     #[arg(long)]
     pub out: PathBuf,
+    /// Run only shard I of N: the runs whose index in the experiment's run order is I mod N,
+    /// into the same --out; no tables (`ipd3qn merge OUT` makes them once all shards are done).
+    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<Shard>())]
+    pub shard: Option<Shard>,
 }
 
 impl ExperimentArgs {
@@ -155,6 +160,37 @@ pub fn run_specs(title: &str, specs: &[RunSpec], jobs: usize) -> anyhow::Result<
         return Err(Interrupted.into());
     }
     Ok(())
+}
+
+/// Runs `shard`'s share of `specs` (all of them without one), after writing the run list
+/// `merge` checks (`root/runs.json`, the same bytes from every shard). Returns whether this
+/// was the whole experiment, so that the caller writes the tables; a shard says how to merge.
+pub fn run_shard(
+    kind: &str,
+    specs: &[RunSpec],
+    root: &Path,
+    jobs: usize,
+    shard: Option<Shard>,
+) -> anyhow::Result<bool> {
+    RunList::of(kind, specs, root).save(root)?;
+    let shard = shard.unwrap_or(Shard::WHOLE);
+    let mine = shard.select(specs);
+    let title = if shard.is_whole() {
+        kind.to_string()
+    } else {
+        format!("{kind} shard {shard}")
+    };
+    run_specs(&title, &mine, jobs)?;
+    if !shard.is_whole() {
+        println!(
+            "shard {shard}: {} of {} runs done in {}; when every shard is done: ipd3qn merge {}",
+            mine.len(),
+            specs.len(),
+            root.display(),
+            root.display()
+        );
+    }
+    Ok(shard.is_whole())
 }
 
 pub fn score_label(env: &str) -> &'static str {

@@ -7,11 +7,13 @@ pub mod chart;
 pub mod compare;
 pub mod experiment;
 pub mod generalize;
+pub mod merge;
 pub mod path_bench;
 pub mod plan;
 pub mod plot;
 pub mod reproduce;
 pub mod shortest_path;
+pub mod slurm;
 pub mod sweep;
 pub mod trace;
 pub mod train;
@@ -46,5 +48,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::PathBench(args) => path_bench::run(args),
         Command::UsvBench(args) => usv_bench::run(args),
         Command::Generalize(args) => generalize::run(args),
+        Command::Merge(args) => merge::run(args),
+        Command::Slurm(args) => slurm::run(args),
     }
 }

@@ -18,7 +18,7 @@ use ipd3qn::verdict::{self, Judged, Verdict};
 use serde::{Deserialize, Serialize};
 
 use super::compare::{PAPER_ORDER, compare_specs};
-use super::experiment::{default_jobs, manifest, run_specs, seed_specs, write_tables_and_figures};
+use super::experiment::{default_jobs, manifest, run_shard, seed_specs, write_tables_and_figures};
 use super::sweep::sweep_specs;
 
 #[derive(Debug, Args)]
@@ -33,6 +33,10 @@ pub struct ReproduceArgs {
     pub jobs: Option<usize>,
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// Run only shard I of N of the experiment's runs (see `compare --shard`); `ipd3qn merge
+    /// OUT` then writes the tables and REPORT.md.
+    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<ipd3qn::experiment::shard::Shard>())]
+    pub shard: Option<ipd3qn::experiment::shard::Shard>,
 }
 
 /// The paper's claimed reductions of the stability std, IPD3QN against DQN, D3QN, PD2QN,
@@ -130,7 +134,27 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
     };
     // Keep the wall time of an earlier, interrupted invocation out of this one's.
     atomic_write(&out.join("reproduce.json"), &serde_json::to_vec_pretty(&info)?)?;
+    let runs = plan_runs(out, seeds)?;
+    if !run_shard("reproduce", &runs.unique, out, jobs, args.shard)? {
+        return Ok(ExitCode::SUCCESS);
+    }
+    finish_runs(out, &runs)?;
+    info.wall_seconds = Some(started.elapsed().as_secs_f64());
+    atomic_write(&out.join("reproduce.json"), &serde_json::to_vec_pretty(&info)?)?;
+    write_report(out)?;
+    println!("{}", out.join("REPORT.md").display());
+    Ok(ExitCode::SUCCESS)
+}
 
+/// Every run of the reproduction in its fixed order (the longest first), the runs that are
+/// copies of one of them, and the experiment directories.
+struct ReproduceRuns {
+    unique: Vec<RunSpec>,
+    copies: Vec<(PathBuf, RunSpec)>,
+    dirs: Vec<PathBuf>,
+}
+
+fn plan_runs(out: &Path, seeds: u64) -> anyhow::Result<ReproduceRuns> {
     let none = Overrides::default();
     let mut specs: Vec<RunSpec> = Vec::new();
     let mut dirs = Vec::new();
@@ -175,19 +199,32 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
     unique.sort_by_key(|s| std::cmp::Reverse(s.plan.train.episodes * s.plan.env.max_steps() as usize));
     // A copy is checked as a run is: an output directory of another plan is not reused.
     ipd3qn::experiment::check_existing_plans(&copies.iter().map(|c| c.1.clone()).collect::<Vec<_>>())?;
-    run_specs("reproduce", &unique, jobs)?;
-    for (from, spec) in &copies {
+    Ok(ReproduceRuns { unique, copies, dirs })
+}
+
+/// The copies, every table and figure, and the path figure, once every run is done.
+fn finish_runs(out: &Path, runs: &ReproduceRuns) -> anyhow::Result<()> {
+    for (from, spec) in &runs.copies {
         copy_run(from, spec)?;
     }
-    for dir in &dirs {
+    for dir in &runs.dirs {
         write_tables_and_figures(dir, 10)?;
     }
-    path_figure(out)?;
-    info.wall_seconds = Some(started.elapsed().as_secs_f64());
-    atomic_write(&out.join("reproduce.json"), &serde_json::to_vec_pretty(&info)?)?;
+    path_figure(out)
+}
+
+/// `merge` of a sharded reproduction: what the unsharded one does after its runs, then
+/// REPORT.md (without a wall time: the shards ran elsewhere).
+pub fn finish(out: &Path) -> anyhow::Result<()> {
+    let path = out.join("reproduce.json");
+    let info: ReproduceInfo = serde_json::from_str(
+        &std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?,
+    )
+    .with_context(|| format!("{}: not written by ipd3qn reproduce", path.display()))?;
+    finish_runs(out, &plan_runs(out, info.seeds)?)?;
     write_report(out)?;
     println!("{}", out.join("REPORT.md").display());
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
 /// Copies a finished run into the directory of an identical one, `summary.json` last.

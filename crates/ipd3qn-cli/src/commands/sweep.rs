@@ -7,7 +7,7 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides};
 
-use super::experiment::{ExperimentArgs, manifest, run_specs, seed_specs, write_tables_and_figures};
+use super::experiment::{ExperimentArgs, manifest, run_shard, seed_specs, write_tables_and_figures};
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -73,7 +73,9 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
     let c = &args.common;
     let (source, base) = c.resolve()?;
     let specs = sweep_specs(&source, &base, args.algo, &key, &values, c.seeds, &c.out)?;
-    run_specs("sweep", &specs, c.jobs())?;
+    if !run_shard("sweep", &specs, &c.out, c.jobs(), c.shard)? {
+        return Ok(ExitCode::SUCCESS);
+    }
     let comparison = write_tables_and_figures(&c.out, c.smooth)?;
     print!("{}", comparison.to_markdown());
     println!("\nwritten to {}", c.out.display());

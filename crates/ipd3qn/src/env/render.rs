@@ -112,7 +112,8 @@ mod tests {
             map: &map,
             goal: (2.5, 1.5),
             goal_radius: 0.5,
-            vessel: (0.5, 0.5),
+            // Off the pixel grid's lines, so that the heading line lies on one pixel row.
+            vessel: (0.55, 0.55),
             heading: Some(std::f64::consts::FRAC_PI_2),
         };
         let f = rgb(&scene, 10);

@@ -1,0 +1,255 @@
+//! `ipd3qn slurm`: an experiment as a Slurm job array (one task a shard) and its merge, as
+//! two sbatch scripts in the experiment's `--out`, optionally submitted with the merge
+//! depending on the array (`afterok`). Slurm schedules; we only shard and merge.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+use anyhow::{Context, bail};
+use clap::{Args, Parser};
+use ipd3qn::output::atomic_write;
+
+use crate::args::{Cli, Command as Sub};
+
+#[derive(Debug, Args)]
+pub struct SlurmArgs {
+    /// How many array tasks (shards) to split the experiment into.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub shards: u32,
+    /// The partition (`#SBATCH --partition`); the cluster's default when absent.
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Each task's time limit, HH:MM:SS (or any form sbatch's --time takes).
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Cores per task; the experiment's --jobs within a shard, unless the command sets it.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub cpus_per_task: u32,
+    /// Submit both scripts (sbatch), the merge after the array succeeds, and print the ids.
+    #[arg(long)]
+    pub submit: bool,
+    /// The experiment: an ipd3qn command with --out, e.g. `-- compare --env maze --out DIR`.
+    #[arg(last = true, required = true, value_name = "COMMAND")]
+    pub command: Vec<String>,
+}
+
+/// The commands that take `--shard`.
+const SHARDABLE: [&str; 3] = ["compare", "sweep", "reproduce"];
+
+/// A word quoted for bash: as it is when it is plain, else in single quotes.
+fn quote(word: &str) -> String {
+    let plain = !word.is_empty()
+        && word
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    if plain {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', r"'\''"))
+    }
+}
+
+fn has_flag(command: &[String], flag: &str) -> bool {
+    command.iter().any(|a| a == flag || a.starts_with(&format!("{flag}=")))
+}
+
+/// The experiment's `--out`, from the parsed command.
+fn out_of(command: &[String]) -> anyhow::Result<PathBuf> {
+    let mut argv = vec!["ipd3qn".to_string()];
+    argv.extend(command.iter().cloned());
+    let cli = Cli::try_parse_from(&argv).map_err(|e| {
+        anyhow::anyhow!(
+            "the experiment command does not parse: {}\n  help: give an ipd3qn command after --, e.g. -- compare --env maze --seeds 30 --out DIR",
+            e.to_string().lines().next().unwrap_or_default()
+        )
+    })?;
+    Ok(match cli.command {
+        Sub::Compare(a) => a.common.out,
+        Sub::Sweep(a) => a.common.out,
+        Sub::Reproduce(a) => a.out,
+        _ => unreachable!("checked against SHARDABLE"),
+    })
+}
+
+struct Scripts {
+    array: String,
+    merge: String,
+}
+
+fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> Scripts {
+    let n = args.shards;
+    let logs = out.join("slurm");
+    let header = |name: &str, extra: &[String]| {
+        let mut s = String::from("#!/bin/bash\n");
+        s += &format!("#SBATCH --job-name={}\n", quote(name));
+        for line in extra {
+            s += &format!("#SBATCH {line}\n");
+        }
+        if let Some(p) = &args.partition {
+            s += &format!("#SBATCH --partition={}\n", quote(p));
+        }
+        if let Some(t) = &args.time {
+            s += &format!("#SBATCH --time={}\n", quote(t));
+        }
+        s += "# Written by `ipd3qn slurm`; resubmitting skips the runs already finished.\n";
+        s += "set -euo pipefail\n";
+        s += &format!("cd {}\n", quote(&cwd.display().to_string()));
+        s
+    };
+    let kind = &args.command[0];
+    let mut array = header(
+        &format!("ipd3qn-{kind}"),
+        &[
+            format!("--array=0-{}", n - 1),
+            format!("--cpus-per-task={}", args.cpus_per_task),
+            format!("--output={}", quote(&logs.join("shard-%a.out").display().to_string())),
+        ],
+    );
+    let mut words: Vec<String> = std::iter::once(bin.display().to_string())
+        .chain(args.command.iter().cloned())
+        .map(|w| quote(&w))
+        .collect();
+    if !has_flag(&args.command, "--jobs") {
+        words.push(format!("--jobs {}", args.cpus_per_task));
+    }
+    words.push(format!("--shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\""));
+    array += &format!("exec {}\n", words.join(" "));
+    let mut merge = header(
+        &format!("ipd3qn-{kind}-merge"),
+        &[
+            "--cpus-per-task=1".to_string(),
+            format!("--output={}", quote(&logs.join("merge.out").display().to_string())),
+        ],
+    );
+    merge += &format!(
+        "exec {} merge {}\n",
+        quote(&bin.display().to_string()),
+        quote(&out.display().to_string())
+    );
+    Scripts { array, merge }
+}
+
+/// `sbatch --parsable ...`: the job id it prints (`123`, or `123;cluster`).
+fn sbatch(args: &[String]) -> anyhow::Result<String> {
+    let output = Command::new("sbatch").arg("--parsable").args(args).output().map_err(|e| {
+        anyhow::anyhow!(
+            "cannot run sbatch: {e}\n  help: run on a Slurm login node, or leave out --submit and submit the scripts yourself"
+        )
+    })?;
+    if !output.status.success() {
+        bail!(
+            "sbatch {} failed: {}\n  help: check the partition, the time limit and the cluster's state (sinfo)",
+            args.join(" "),
+            String::from_utf8_lossy(&output.stderr).trim()
+        );
+    }
+    let id = String::from_utf8_lossy(&output.stdout);
+    let id = id.trim().split(';').next().unwrap_or_default().to_string();
+    if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
+        bail!("sbatch printed {id:?}, not a job id");
+    }
+    Ok(id)
+}
+
+pub fn run(args: SlurmArgs) -> anyhow::Result<ExitCode> {
+    let kind = args.command[0].as_str();
+    if !SHARDABLE.contains(&kind) {
+        bail!(
+            "`{kind}` cannot be sharded\n  help: give one of {} after --",
+            SHARDABLE.join(", ")
+        );
+    }
+    if has_flag(&args.command, "--shard") {
+        bail!("the experiment command has --shard already\n  help: leave it out: each array task adds its own");
+    }
+    let out = out_of(&args.command)?;
+    let cwd = std::env::current_dir().context("the current directory")?;
+    // The scripts run elsewhere and later: absolute paths, the same binary.
+    let out = if out.is_absolute() { out } else { cwd.join(out) };
+    let bin = std::env::current_exe().context("the path of this ipd3qn binary")?;
+    let s = scripts(&args, &bin, &cwd, &out);
+    let dir = out.join("slurm");
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let (array, merge) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
+    atomic_write(&array, s.array.as_bytes())?;
+    atomic_write(&merge, s.merge.as_bytes())?;
+    println!("{}\n{}", array.display(), merge.display());
+    if args.submit {
+        let array_id = sbatch(&[array.display().to_string()])?;
+        let merge_id = sbatch(&[format!("--dependency=afterok:{array_id}"), merge.display().to_string()])?;
+        println!(
+            "array job {array_id} ({} tasks), merge job {merge_id} after it",
+            args.shards
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn words_are_quoted_for_bash_only_when_needed() {
+        assert_eq!(quote("runs/maze-1"), "runs/maze-1");
+        assert_eq!(quote("agent.lr=0.005"), "agent.lr=0.005");
+        assert_eq!(quote("a b"), "'a b'");
+        assert_eq!(quote("it's"), r"'it'\''s'");
+        assert_eq!(quote(r#"env.encoding="patch""#), r#"'env.encoding="patch"'"#);
+        assert_eq!(quote(""), "''");
+    }
+
+    #[test]
+    fn the_array_runs_each_shard_and_the_merge_waits() {
+        let args = SlurmArgs::try_parse_from_cli(&[
+            "--shards",
+            "4",
+            "--partition",
+            "cpu",
+            "--time",
+            "01:00:00",
+            "--cpus-per-task",
+            "2",
+            "--",
+            "compare",
+            "--env",
+            "maze",
+            "--seeds",
+            "30",
+            "--set",
+            "agent.lr=0.01",
+            "--out",
+            "runs/x",
+        ]);
+        let s = scripts(
+            &args,
+            Path::new("/opt/ipd3qn"),
+            Path::new("/home/me"),
+            Path::new("/home/me/runs/x"),
+        );
+        assert!(s.array.contains("#SBATCH --array=0-3\n"), "{}", s.array);
+        assert!(s.array.contains("#SBATCH --partition=cpu\n#SBATCH --time=01:00:00\n"));
+        assert!(s.array.contains("#SBATCH --cpus-per-task=2\n"));
+        assert!(s.array.contains("cd /home/me\n"));
+        assert!(s.array.ends_with(
+            "exec /opt/ipd3qn compare --env maze --seeds 30 --set agent.lr=0.01 --out runs/x --jobs 2 --shard \"${SLURM_ARRAY_TASK_ID}/4\"\n"
+        ));
+        assert!(
+            s.merge.ends_with("exec /opt/ipd3qn merge /home/me/runs/x\n"),
+            "{}",
+            s.merge
+        );
+        assert!(s.merge.contains("#SBATCH --output=/home/me/runs/x/slurm/merge.out\n"));
+    }
+
+    impl SlurmArgs {
+        fn try_parse_from_cli(argv: &[&str]) -> SlurmArgs {
+            let mut full = vec!["ipd3qn", "slurm"];
+            full.extend_from_slice(argv);
+            match Cli::try_parse_from(full).unwrap().command {
+                Sub::Slurm(a) => a,
+                _ => unreachable!(),
+            }
+        }
+    }
+}
