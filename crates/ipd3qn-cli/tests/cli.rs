@@ -2437,3 +2437,132 @@ fn slurm_writes_an_array_of_shards_and_a_merge() {
         &["does not parse"],
     );
 }
+
+#[test]
+fn path_bench_shards_merge_to_the_unsharded_tables() {
+    let dir = temp_dir("path-bench-shards");
+    let bench = |out: &Path, extra: &[&str]| {
+        let out = out.display().to_string();
+        let mut args = vec![
+            "path-bench",
+            "--maps",
+            "maps/default-8x8.txt,maps/detour-8x8.txt",
+            "--algos",
+            "dqn,ipd3qn",
+            "--seeds",
+            "2",
+            "--episodes",
+            "60",
+            "--jobs",
+            "1",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        ipd3qn(&args)
+    };
+    let (parts, whole) = (dir.join("parts"), dir.join("whole"));
+    for shard in ["1/2", "0/2"] {
+        let o = bench(&parts, &["--shard", shard]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(!parts.join("path_bench.md").exists(), "no shard writes the tables");
+    }
+    assert!(ipd3qn(&["merge", &parts.display().to_string()]).status.success());
+    assert!(bench(&whole, &[]).status.success());
+    for file in ["path_bench.md", "path_bench.csv", "path_bench_runs.csv"] {
+        assert_eq!(
+            std::fs::read(parts.join(file)).unwrap(),
+            std::fs::read(whole.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+}
+
+/// A CSV's rows without the columns named in `drop` (wall-clock timings).
+fn csv_without(path: &Path, drop: &[&str]) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !drop.contains(&header[i])).collect();
+    std::iter::once(text.lines().next().unwrap())
+        .chain(lines)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| cells[i].to_string()).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn usv_bench_and_generalize_shards_merge_to_the_unsharded_results() {
+    let dir = temp_dir("bench-shards");
+    let run = |args: &[&str], out: &Path, extra: &[&str]| {
+        let out = out.display().to_string();
+        let mut all = args.to_vec();
+        all.extend(["--out", &out]);
+        all.extend_from_slice(extra);
+        let o = ipd3qn(&all);
+        assert!(o.status.success(), "{all:?}: {}", stderr(&o));
+    };
+    let usv = [
+        "usv-bench",
+        "--seeds",
+        "2",
+        "--episodes",
+        "60",
+        "--pairs",
+        "4",
+        "--validation-pairs",
+        "2",
+        "--no-search",
+        "--jobs",
+        "1",
+    ];
+    let generalize = [
+        "generalize",
+        "--model",
+        "models/maze-patch-8-16-ipd3qn.safetensors",
+        "--random-maps",
+        "12",
+        "--random-size",
+        "10",
+        "--maps",
+        "maps/detour-8x8.txt",
+    ];
+    for (args, table, timings, shards) in [
+        (&usv[..], "pairs.csv", &[][..], 2),
+        (
+            &generalize[..],
+            "generalize_pairs.csv",
+            &["policy_us", "astar_us"][..],
+            3,
+        ),
+    ] {
+        let (parts, whole) = (
+            dir.join(format!("{}-parts", args[0])),
+            dir.join(format!("{}-whole", args[0])),
+        );
+        for i in 0..shards {
+            run(args, &parts, &["--shard", &format!("{i}/{shards}")]);
+            assert!(!parts.join(table).exists(), "no shard writes the tables");
+        }
+        let o = ipd3qn(&["merge", &parts.display().to_string()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        run(args, &whole, &[]);
+        assert_eq!(
+            csv_without(&parts.join(table), timings),
+            csv_without(&whole.join(table), timings),
+            "{table}"
+        );
+    }
+    let o = ipd3qn(&[
+        "usv-bench",
+        "--model",
+        "x.safetensors",
+        "--shard",
+        "0/2",
+        "--out",
+        &dir.display().to_string(),
+    ]);
+    assert_bad_input(&o, &["--model trains nothing"]);
+}

@@ -1,6 +1,6 @@
 //! `ipd3qn generalize`: a trained maze model on charts it never saw, against A*.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
@@ -9,11 +9,13 @@ use anyhow::Context;
 use clap::Args;
 use ipd3qn::config::Plan;
 use ipd3qn::env::{Cell, EnvConfig, EnvName, GridMap, shortest_path};
+use ipd3qn::experiment::RunSpec;
+use ipd3qn::experiment::shard::{Invocation, RunList, Shard};
 use ipd3qn::nn;
 use ipd3qn::output::atomic_write;
 use ipd3qn::path_planning::{EndReason, greedy_path};
 use ipd3qn::planning::generator::{ChartGenerator, ChartStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Args)]
 pub struct GeneralizeArgs {
@@ -46,7 +48,14 @@ pub struct GeneralizeArgs {
     pub pair_seed: u64,
     #[arg(long)]
     pub out: PathBuf,
+    /// Plan only shard I of N of the pairs (those whose index, over all charts in order, is
+    /// I mod N), into `shards/`; `ipd3qn merge OUT` then writes the tables.
+    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<Shard>())]
+    pub shard: Option<Shard>,
 }
+
+/// A shard's rows, `shards/I-of-N/rows.json`, each with its index in the whole bench.
+const ROWS_FILE: &str = "rows.json";
 
 fn parse_style(s: &str) -> Result<ChartStyle, String> {
     match s {
@@ -56,7 +65,7 @@ fn parse_style(s: &str) -> Result<ChartStyle, String> {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Row {
     group: String,
     chart: String,
@@ -153,21 +162,30 @@ pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
     let mut config = EnvConfig::maze_as_trained(&plan.env);
     config.max_steps = plan.env.max_steps;
     let mut ws = net.workspace(1);
+    {
+        let (job, (start, goal)) = (&jobs[0], jobs[0].pairs[0]);
+        let env = maze_on(&config, &job.map, start, goal)?;
+        let dim = ipd3qn::env::Env::observation_dim(&env);
+        if dim != net.spec().input {
+            anyhow::bail!(
+                "{}: the model takes {} inputs but its plan's encoding gives {dim} on {}\n  help: the chart-size-free encodings are patch, local and coords",
+                args.model.display(),
+                net.spec().input,
+                job.name
+            );
+        }
+    }
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
     let mut rows = Vec::new();
+    let mut index = 0;
     for job in &jobs {
         for (k, &(start, goal)) in job.pairs.iter().enumerate() {
-            let mut env = maze_on(&config, &job.map, start, goal)?;
-            if k == 0 && rows.is_empty() {
-                let dim = ipd3qn::env::Env::observation_dim(&env);
-                if dim != net.spec().input {
-                    anyhow::bail!(
-                        "{}: the model takes {} inputs but its plan's encoding gives {dim} on {}\n  help: the chart-size-free encodings are patch, local and coords",
-                        args.model.display(),
-                        net.spec().input,
-                        job.name
-                    );
-                }
+            let mine = shard.contains(index);
+            index += 1;
+            if !mine {
+                continue;
             }
+            let mut env = maze_on(&config, &job.map, start, goal)?;
             let t = Instant::now();
             let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.forward(&params, obs, 1, &mut ws)));
             let total = t.elapsed().as_secs_f64();
@@ -178,32 +196,85 @@ pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
                 std::hint::black_box(shortest_path(&job.map, start, goal, config.connectivity));
             }
             let astar = t.elapsed().as_secs_f64() / reps as f64;
-            rows.push(Row {
-                group: job.group.clone(),
-                chart: job.name.clone(),
-                pair: k,
-                start: format!("{} {}", start.0, start.1),
-                goal: format!("{} {}", goal.0, goal.1),
-                reached_goal: p.reached_goal,
-                end_reason: format!("{:?}", p.end_reason).to_lowercase(),
-                length: p.length,
-                shortest_length: p.shortest_length,
-                optimality: p.optimality,
-                policy_us: 1e6 * (total - astar).max(0.0),
-                astar_us: 1e6 * astar,
-            });
+            rows.push((
+                index - 1,
+                Row {
+                    group: job.group.clone(),
+                    chart: job.name.clone(),
+                    pair: k,
+                    start: format!("{} {}", start.0, start.1),
+                    goal: format!("{} {}", goal.0, goal.1),
+                    reached_goal: p.reached_goal,
+                    end_reason: format!("{:?}", p.end_reason).to_lowercase(),
+                    length: p.length,
+                    shortest_length: p.shortest_length,
+                    optimality: p.optimality,
+                    policy_us: 1e6 * (total - astar).max(0.0),
+                    astar_us: 1e6 * astar,
+                },
+            ));
         }
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    if !shard.is_whole() {
+        // One "run" a shard: merge waits for all N of them.
+        let specs: Vec<RunSpec> = (0..shard.count)
+            .map(|i| RunSpec {
+                group: "shards".into(),
+                seed: i as u64,
+                plan: plan.clone(),
+                dir: args.out.join("shards").join(format!("{i}-of-{}", shard.count)),
+            })
+            .collect();
+        RunList::of("generalize", &specs, &args.out)
+            .done_when(ROWS_FILE)
+            .with_command(Invocation::current())
+            .save(&args.out)?;
+        let dir = &specs[shard.index].dir;
+        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        ipd3qn::output::write_plan(dir, &plan)?;
+        atomic_write(&dir.join(ROWS_FILE), &serde_json::to_vec(&rows)?)?;
+        println!(
+            "shard {shard}: {} of {index} pairs planned in {}; when every shard is done: ipd3qn merge {}",
+            rows.len(),
+            args.out.display(),
+            args.out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
+    write_outputs(&args, &plan, &rows)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_outputs(args: &GeneralizeArgs, plan: &Plan, rows: &[Row]) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    for r in &rows {
+    for r in rows {
         w.serialize(r)?;
     }
     atomic_write(&args.out.join("generalize_pairs.csv"), &w.into_inner()?)?;
-    let md = table(&args, &plan, &rows);
+    let md = table(args, plan, rows);
     atomic_write(&args.out.join("GENERALIZE.md"), md.as_bytes())?;
     print!("{md}");
-    Ok(ExitCode::SUCCESS)
+    Ok(())
+}
+
+/// `merge` of a sharded generalize: every shard's rows in the bench's pair order, then the
+/// tables of the unsharded command (`args`, with the model's `plan`).
+pub fn merge(args: &GeneralizeArgs, list: &RunList, root: &Path) -> anyhow::Result<()> {
+    let mut rows: Vec<(usize, Row)> = Vec::new();
+    for run in &list.runs {
+        let path = root.join(&run.dir).join(ROWS_FILE);
+        let text = std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?;
+        rows.extend(serde_json::from_str::<Vec<(usize, Row)>>(&text)?);
+    }
+    rows.sort_by_key(|(i, _)| *i);
+    let plan = &list
+        .runs
+        .first()
+        .ok_or_else(|| anyhow::anyhow!("no shards listed"))?
+        .plan;
+    write_outputs(args, plan, &rows.into_iter().map(|(_, r)| r).collect::<Vec<_>>())
 }
 
 fn maze_on(

@@ -41,6 +41,28 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
             print!("{}", comparison.to_markdown());
         }
         "reproduce" => super::reproduce::finish(&args.dir)?,
+        "path-bench" => super::path_bench::write_tables(&args.dir, &list)?,
+        "usv-bench" | "generalize" => {
+            // The bench's own last steps, with the command its shards recorded.
+            let root = std::path::absolute(&args.dir)?;
+            let command = list.command.as_ref().ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: no command recorded\n  help: rerun the bench's shards",
+                    args.dir.display()
+                )
+            })?;
+            std::env::set_current_dir(&command.cwd)
+                .map_err(|e| anyhow::anyhow!("{}: cannot enter the bench's directory: {e}", command.cwd.display()))?;
+            let argv = std::iter::once("ipd3qn".to_string()).chain(command.args.iter().cloned());
+            match <crate::args::Cli as clap::Parser>::try_parse_from(argv)?.command {
+                // On the trained models it finds on disk.
+                crate::args::Command::UsvBench(a) => {
+                    super::usv_bench::run(a)?;
+                }
+                crate::args::Command::Generalize(a) => super::generalize::merge(&a, &list, &root)?,
+                _ => anyhow::bail!("{}: the recorded command is not {}", args.dir.display(), list.kind),
+            }
+        }
         other => anyhow::bail!(
             "{}: a run list of `{other}`, which merge does not know\n  help: merge the --out of compare, sweep or reproduce",
             args.dir.join(RunList::FILE).display()

@@ -1,20 +1,22 @@
 //! `ipd3qn path-bench`: path quality over charts, algorithms and seeds: success rate, mean
 //! optimality, and episodes to the first optimal greedy path.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Args;
 use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
 use ipd3qn::env::{Cell, Connectivity, EnvName, GridMap, shortest_path};
+use ipd3qn::experiment::RunSpec;
+use ipd3qn::experiment::shard::{RunList, Shard};
 use ipd3qn::nn;
 use ipd3qn::output::atomic_write;
 use ipd3qn::path_planning::greedy_path;
 use ipd3qn::train::Trainer;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::compare::parse_algos;
 use super::experiment::default_jobs;
@@ -66,9 +68,26 @@ pub struct PathBenchArgs {
     pub pair_seed: u64,
     #[arg(long)]
     pub out: PathBuf,
+    /// Run only shard I of N of the trainings (see `compare --shard`); `ipd3qn merge OUT`
+    /// then writes the tables.
+    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<Shard>())]
+    pub shard: Option<Shard>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+/// What the tables say of the bench as a whole (`path_bench.json`, for `merge`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BenchInfo {
+    encoding: String,
+    episodes: usize,
+    seeds: u64,
+    pairs: usize,
+    pair_seed: u64,
+}
+
+/// A run's result, `runs/<chart>/[pair-k/]<algo>/seed-s/row.json`.
+const ROW_FILE: &str = "row.json";
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct RunRow {
     map: String,
     /// Which of the drawn pairs (with --pairs), and its cells as `row col`.
@@ -230,21 +249,58 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
+    let info = BenchInfo {
+        encoding: format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase(),
+        episodes: args.episodes,
+        seeds: args.seeds,
+        pairs: args.pairs,
+        pair_seed: args.pair_seed,
+    };
+    let run_name = |map: &Path, pair: &Option<usize>, algo: &ipd3qn::agent::Algo, seed: u64| {
+        let stem = map
+            .file_stem()
+            .map_or("map".into(), |s| s.to_string_lossy().into_owned());
+        match pair {
+            Some(k) => format!("{stem}/pair-{k}/{algo}/seed-{seed}"),
+            None => format!("{stem}/{algo}/seed-{seed}"),
+        }
+    };
+    let specs: Vec<RunSpec> = jobs_list
+        .iter()
+        .map(|(map, pair, algo, seed, plan)| {
+            let run = run_name(map, pair, algo, *seed);
+            RunSpec {
+                group: run.rsplit_once('/').map_or(run.clone(), |(g, _)| g.to_string()),
+                seed: *seed,
+                plan: plan.clone(),
+                dir: args.out.join("runs").join(&run),
+            }
+        })
+        .collect();
+    let list = RunList::of("path-bench", &specs, &args.out).done_when(ROW_FILE);
+    // A run directory of another plan is not reused; then the list and the table's header.
+    ipd3qn::experiment::check_existing_plans(&specs)?;
+    list.save(&args.out)?;
+    atomic_write(&args.out.join("path_bench.json"), &serde_json::to_vec_pretty(&info)?)?;
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let mine: Vec<usize> = (0..jobs_list.len()).filter(|&i| shard.contains(i)).collect();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or_else(default_jobs))
         .build()?;
     let check_every = args.check_every.max(1);
-    let rows: Vec<RunRow> = pool.install(|| {
-        jobs_list
-            .par_iter()
-            .map(|(map, pair, algo, seed, plan)| -> anyhow::Result<RunRow> {
+    pool.install(|| {
+        mine.par_iter()
+            .map(|&i| -> anyhow::Result<()> {
+                let (map, pair, algo, seed, plan) = &jobs_list[i];
+                let dir = &specs[i].dir;
+                if dir.join(ROW_FILE).is_file() {
+                    return Ok(());
+                }
+                ipd3qn::output::write_plan(dir, plan)?;
                 let stem = map
                     .file_stem()
                     .map_or("map".into(), |s| s.to_string_lossy().into_owned());
-                let run = match pair {
-                    Some(k) => format!("{stem}/pair-{k}/{algo}/seed-{seed}"),
-                    None => format!("{stem}/{algo}/seed-{seed}"),
-                };
+                let run = run_name(map, pair, algo, *seed);
                 let mut trainer = Trainer::new(plan, run.clone())?;
                 let mut probe = plan.env.make_maze()?;
                 let cell = |c: (usize, usize)| format!("{} {}", c.0, c.1);
@@ -285,16 +341,47 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
                     "{run}: reached {} optimality {:.3} first optimal {:?}",
                     row.reached_goal, row.optimality, row.first_optimal_episode
                 );
-                Ok(row)
+                atomic_write(&dir.join(ROW_FILE), &serde_json::to_vec_pretty(&row)?)?;
+                Ok(())
             })
             .collect::<anyhow::Result<Vec<_>>>()
     })?;
-    std::fs::create_dir_all(&args.out)?;
+    if !shard.is_whole() {
+        println!(
+            "shard {shard}: {} of {} runs done in {}; when every shard is done: ipd3qn merge {}",
+            mine.len(),
+            specs.len(),
+            args.out.display(),
+            args.out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    write_tables(&args.out, &list)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `path_bench_runs.csv`, `path_bench.csv` and `path_bench.md` from every run's `row.json`
+/// (the unsharded bench's last step, and `merge`'s).
+pub fn write_tables(out: &Path, list: &RunList) -> anyhow::Result<()> {
+    let info_path = out.join("path_bench.json");
+    let info: BenchInfo = serde_json::from_str(
+        &std::fs::read_to_string(&info_path).with_context(|| format!("{}: cannot read", info_path.display()))?,
+    )?;
+    let rows: Vec<RunRow> = list
+        .runs
+        .iter()
+        .map(|r| -> anyhow::Result<RunRow> {
+            let path = out.join(&r.dir).join(ROW_FILE);
+            Ok(serde_json::from_str(
+                &std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?,
+            )?)
+        })
+        .collect::<anyhow::Result<_>>()?;
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in &rows {
         w.serialize(r)?;
     }
-    atomic_write(&args.out.join("path_bench_runs.csv"), &w.into_inner()?)?;
+    atomic_write(&out.join("path_bench_runs.csv"), &w.into_inner()?)?;
     let mut summary = csv::Writer::from_writer(Vec::new());
     summary.write_record([
         "map",
@@ -306,18 +393,18 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
         "mean_optimality",
         "median_first_optimal_episode",
     ])?;
-    let encoding = format!("{:?}", args.encoding.unwrap_or(ipd3qn::env::Encoding::Local)).to_lowercase();
-    let pairs = if args.pairs > 0 {
+    let encoding = info.encoding.clone();
+    let pairs = if info.pairs > 0 {
         format!(
             " on each of {} start/goal pairs (drawn from seed {}; cells in path_bench_runs.csv)",
-            args.pairs, args.pair_seed
+            info.pairs, info.pair_seed
         )
     } else {
         String::new()
     };
     let mut md = format!(
         "Encoding `{encoding}`, {} episodes, {} seeds per chart and algorithm{pairs}. Success and optimality are the final greedy path's, against the exact shortest path.\n\n| chart | algorithm | success rate | optimal rate | mean optimality | median episodes to the first optimal path |\n|---|---|---|---|---|---|\n",
-        args.episodes, args.seeds
+        info.episodes, info.seeds
     );
     let mut keys: Vec<(String, String)> = rows.iter().map(|r| (r.map.clone(), r.algo.clone())).collect();
     // First-seen order, each (chart, algorithm) once: a chart's pairs interleave its algorithms.
@@ -361,8 +448,8 @@ pub fn run(args: PathBenchArgs) -> anyhow::Result<ExitCode> {
             ))
         ));
     }
-    atomic_write(&args.out.join("path_bench.csv"), &summary.into_inner()?)?;
-    atomic_write(&args.out.join("path_bench.md"), md.as_bytes())?;
+    atomic_write(&out.join("path_bench.csv"), &summary.into_inner()?)?;
+    atomic_write(&out.join("path_bench.md"), md.as_bytes())?;
     print!("{md}");
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

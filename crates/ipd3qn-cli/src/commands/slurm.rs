@@ -34,7 +34,7 @@ pub struct SlurmArgs {
 }
 
 /// The commands that take `--shard`.
-const SHARDABLE: [&str; 3] = ["compare", "sweep", "reproduce"];
+const SHARDABLE: [&str; 6] = ["compare", "sweep", "reproduce", "path-bench", "usv-bench", "generalize"];
 
 /// A word quoted for bash: as it is when it is plain, else in single quotes.
 fn quote(word: &str) -> String {
@@ -67,6 +67,9 @@ fn out_of(command: &[String]) -> anyhow::Result<PathBuf> {
         Sub::Compare(a) => a.common.out,
         Sub::Sweep(a) => a.common.out,
         Sub::Reproduce(a) => a.out,
+        Sub::PathBench(a) => a.out,
+        Sub::UsvBench(a) => a.out,
+        Sub::Generalize(a) => a.out,
         _ => unreachable!("checked against SHARDABLE"),
     })
 }

@@ -3,6 +3,8 @@
 //! validation pairs that are never test pairs; the 3-decision search needs no tuning. All
 //! three then plan from the same test pairs, in the same current, and write one table.
 
+use ipd3qn::experiment::RunSpec;
+use ipd3qn::experiment::shard::{Invocation, RunList, Shard};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -64,6 +66,10 @@ pub struct UsvBenchArgs {
     pub jobs: Option<usize>,
     #[arg(long)]
     pub out: PathBuf,
+    /// Train only shard I of N of the seeds (see `compare --shard`); `ipd3qn merge OUT` then
+    /// tunes LOS, plans every pair and writes the tables, reusing the trained models.
+    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<Shard>())]
+    pub shard: Option<Shard>,
 }
 
 /// One row of `pairs.csv`.
@@ -186,7 +192,42 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
 
-    // 1. Train (or reuse) one model per seed.
+    // 1. Train (or reuse) one model per seed; a shard trains its share and stops there.
+    if let Some(shard) = args.shard {
+        if !args.model.is_empty() {
+            anyhow::bail!("--shard splits the training, and --model trains nothing\n  help: leave out --shard");
+        }
+        let specs: Vec<RunSpec> = (0..args.seeds)
+            .map(|seed| {
+                let mut plan = base.clone();
+                plan.train.seed = seed;
+                RunSpec {
+                    group: "train".into(),
+                    seed,
+                    plan,
+                    dir: args.out.join("train").join(format!("seed-{seed}")),
+                }
+            })
+            .collect();
+        ipd3qn::experiment::check_existing_plans(&specs)?;
+        RunList::of("usv-bench", &specs, &args.out)
+            .with_command(Invocation::current())
+            .save(&args.out)?;
+        let mine = shard.select(&(0..args.seeds).collect::<Vec<_>>());
+        pool.install(|| {
+            mine.par_iter()
+                .map(|&seed| train_one(&base, seed, &args.out).map(|_| ()))
+                .collect::<anyhow::Result<Vec<_>>>()
+        })?;
+        println!(
+            "shard {shard}: {} of {} trainings done in {}; when every shard is done: ipd3qn merge {}",
+            mine.len(),
+            args.seeds,
+            args.out.display(),
+            args.out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let started = std::time::Instant::now();
     let models: Vec<(QNetwork, Vec<f32>, f64)> = if args.model.is_empty() {
         pool.install(|| {

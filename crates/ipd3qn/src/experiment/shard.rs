@@ -86,9 +86,51 @@ pub struct ListedRun {
 /// `DIR/runs.json`: what `merge` needs to know of an experiment, whichever command made it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunList {
-    /// The command that made it: `compare`, `sweep`, `reproduce`, `path-bench`.
+    /// The command that made it: `compare`, `sweep`, `reproduce`, `path-bench`, `usv-bench`
+    /// or `generalize`.
     pub kind: String,
+    /// The file whose presence in a run's directory says the run is done.
+    #[serde(default = "summary_json")]
+    pub done_file: String,
+    /// For the benches whose merge is their own last step: the command without `--shard`,
+    /// and where it ran, for `merge` to finish it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<Invocation>,
     pub runs: Vec<ListedRun>,
+}
+
+/// A command line and its working directory.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Invocation {
+    pub cwd: PathBuf,
+    /// The arguments after the program's name, `--shard` and its value left out.
+    pub args: Vec<String>,
+}
+
+impl Invocation {
+    /// This process's own command line, without `--shard I/N` (so that every shard records
+    /// the same one).
+    pub fn current() -> Invocation {
+        let mut args = Vec::new();
+        let mut skip = false;
+        for a in std::env::args().skip(1) {
+            if skip {
+                skip = false;
+            } else if a == "--shard" {
+                skip = true;
+            } else if !a.starts_with("--shard=") {
+                args.push(a);
+            }
+        }
+        Invocation {
+            cwd: std::env::current_dir().unwrap_or_default(),
+            args,
+        }
+    }
+}
+
+fn summary_json() -> String {
+    "summary.json".into()
 }
 
 /// What `merge` found of a [`RunList`]'s runs on disk.
@@ -108,6 +150,8 @@ impl RunList {
     pub fn of(kind: &str, specs: &[RunSpec], root: &Path) -> RunList {
         RunList {
             kind: kind.to_string(),
+            done_file: summary_json(),
+            command: None,
             runs: specs
                 .iter()
                 .map(|s| ListedRun {
@@ -117,6 +161,18 @@ impl RunList {
                 })
                 .collect(),
         }
+    }
+
+    /// A list that records the command that made it, for `merge` to finish.
+    pub fn with_command(mut self, command: Invocation) -> RunList {
+        self.command = Some(command);
+        self
+    }
+
+    /// A list whose runs are done when `file` exists (a run that writes no `summary.json`).
+    pub fn done_when(mut self, file: &str) -> RunList {
+        self.done_file = file.to_string();
+        self
     }
 
     /// Writes `root/runs.json` (atomically; every shard writes the same bytes).
@@ -131,13 +187,13 @@ impl RunList {
         let text = std::fs::read_to_string(&path).map_err(|e| {
             Error::invalid(
                 format!("{}: cannot read the experiment's run list: {e}", path.display()),
-                "give the --out directory of a compare, sweep, reproduce or path-bench (any shard of it)",
+                "give the --out directory of a sharded compare, sweep, reproduce, path-bench, usv-bench or generalize",
             )
         })?;
         serde_json::from_str(&text).map_err(|e| {
             Error::invalid(
                 format!("{}: not a run list ipd3qn wrote ({e})", path.display()),
-                "give the --out directory of a compare, sweep, reproduce or path-bench",
+                "give the --out directory of a sharded compare, sweep, reproduce, path-bench, usv-bench or generalize",
             )
         })
     }
@@ -166,7 +222,7 @@ impl RunList {
         let mut census = RunCensus::default();
         for run in &self.runs {
             let dir = root.join(&run.dir);
-            let bucket = if dir.join("summary.json").is_file() {
+            let bucket = if dir.join(&self.done_file).is_file() {
                 &mut census.done
             } else if dir.join("failure.json").is_file() {
                 &mut census.failed
