@@ -45,6 +45,9 @@ pub enum Command {
     UsvBench(crate::commands::usv_bench::UsvBenchArgs),
     /// A trained maze model on charts it never saw (files and generated), against A*.
     Generalize(crate::commands::generalize::GeneralizeArgs),
+    /// Equal-budget tuning: the same sampled points and seeds for every algorithm, the best
+    /// of each re-run on fresh seeds, and the paper's claims judged there.
+    Tune(crate::commands::tune::TuneArgs),
     /// The tables, figures and REPORT.md of an experiment run in shards (--shard I/N).
     Merge(crate::commands::merge::MergeArgs),
     /// An experiment as a Slurm job array (a task per shard) and its merge: sbatch scripts,

@@ -618,3 +618,90 @@ impl TrackFigure<'_> {
         render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
     }
 }
+
+/// One panel of a [`ScatterFigure`]: a key, whether its axis is logarithmic, and its points
+/// as `(series, x, y)` (a choice of non-numbers is plotted at its index).
+pub struct Panel {
+    pub key: String,
+    pub log_x: bool,
+    pub points: Vec<(usize, f64, f64)>,
+}
+
+/// The spread of a tuning objective: a panel per key, the objective of each trial against
+/// the key's value (log x for a log-uniform key), one colour per algorithm.
+pub struct ScatterFigure<'a> {
+    pub title: String,
+    pub y_label: String,
+    pub panels: &'a [Panel],
+    pub series: &'a [String],
+}
+
+impl ScatterFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(&self.title, ("sans-serif", 20)).map_err(err)?;
+        let n = self.panels.len().max(1);
+        let columns = n.min(3);
+        let rows = n.div_ceil(columns);
+        let areas = root.split_evenly((rows, columns));
+        for (Panel { key, log_x, points }, area) in self.panels.iter().zip(areas) {
+            let fold = |f: fn(&(usize, f64, f64)) -> f64| {
+                points
+                    .iter()
+                    .map(f)
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+            };
+            let (mut x0, mut x1) = fold(|p| p.1);
+            let (mut y0, mut y1) = fold(|p| p.2);
+            if !x0.is_finite() {
+                (x0, x1) = (0.0, 1.0);
+            }
+            if !y0.is_finite() {
+                (y0, y1) = (0.0, 1.0);
+            }
+            let (px, py) = (((x1 - x0) * 0.05).max(1e-9), ((y1 - y0) * 0.05).max(1e-9));
+            let to_x = |x: f64| if *log_x { x.max(1e-300).log10() } else { x };
+            let (lx0, lx1) = if *log_x {
+                (to_x(x0) - 0.1, to_x(x1) + 0.1)
+            } else {
+                (x0 - px, x1 + px)
+            };
+            let mut chart = ChartBuilder::on(&area)
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(lx0..lx1, (y0 - py)..(y1 + py))
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(if *log_x { format!("log10 {key}") } else { key.clone() })
+                .y_desc(&self.y_label)
+                .draw()
+                .map_err(err)?;
+            for (k, name) in self.series.iter().enumerate() {
+                chart
+                    .draw_series(
+                        points
+                            .iter()
+                            .filter(|p| p.0 == k)
+                            .map(|p| Circle::new((to_x(p.1), p.2), 4, colour(k).filled())),
+                    )
+                    .map_err(err)?
+                    .label(name.as_str())
+                    .legend(move |(x, y)| Circle::new((x, y), 4, colour(k).filled()));
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(err)?;
+        }
+        Ok(())
+    }
+
+    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+        let rows = self.panels.len().max(1).div_ceil(3) as u32;
+        render(stem, (1200, 40 + 360 * rows), &|r| self.draw(r), &|r| self.draw(r))
+    }
+}

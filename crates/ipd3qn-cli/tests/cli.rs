@@ -2566,3 +2566,125 @@ fn usv_bench_and_generalize_shards_merge_to_the_unsharded_results() {
     ]);
     assert_bad_input(&o, &["--model trains nothing"]);
 }
+
+fn tune(out: &Path) -> Output {
+    let out = out.display().to_string();
+    ipd3qn(&[
+        "tune",
+        "--env",
+        "maze",
+        "--algos",
+        "dqn,ipd3qn",
+        "--trials",
+        "3",
+        "--seeds",
+        "2",
+        "--final-seeds",
+        "5",
+        "--episodes",
+        "60",
+        "--space",
+        "configs/space.toml",
+        "--jobs",
+        "1",
+        "--out",
+        &out,
+    ])
+}
+
+#[test]
+fn tune_gives_every_algorithm_the_same_points_and_fresh_final_seeds() {
+    let dir = temp_dir("tune");
+    let o = tune(&dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tune.json")).unwrap()).unwrap();
+    assert_eq!(info["points"].as_array().unwrap().len(), 3);
+    let csv = std::fs::read_to_string(dir.join("tuning.csv")).unwrap();
+    let mut reader = csv.lines().skip(1).map(|l| l.to_string()).collect::<Vec<_>>();
+    reader.sort();
+    // The same sampled lr, gamma and hidden for DQN and IPD3QN in each trial (their target
+    // updates differ: period for DQN's hard update, tau for IPD3QN's soft one).
+    let plans = |algo: &str, trial: usize| -> toml::Table {
+        let p = dir.join(format!("search/{algo}/trial-{trial}/seed-0/plan.toml"));
+        toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    for t in 0..3 {
+        let (a, b) = (plans("dqn", t), plans("ipd3qn", t));
+        for key in ["lr", "gamma", "hidden", "batch_size"] {
+            assert_eq!(a["agent"][key], b["agent"][key], "trial {t}: agent.{key}");
+        }
+        let point = &info["points"][t];
+        assert_eq!(a["agent"]["lr"].as_float(), point["agent.lr"].as_f64());
+        assert_eq!(a["agent"]["target_update"]["kind"].as_str(), Some("hard"));
+        assert_eq!(
+            a["agent"]["target_update"]["period"].as_integer(),
+            point["agent.target_update.period"].as_i64()
+        );
+        assert_eq!(
+            b["agent"]["target_update"]["tau"].as_float(),
+            point["agent.target_update.tau"].as_f64()
+        );
+    }
+    let seeds = |phase: &str| -> std::collections::BTreeSet<u64> {
+        reader
+            .iter()
+            .filter(|l| l.starts_with(phase))
+            .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+            .collect()
+    };
+    assert_eq!(seeds("search"), [0, 1].into());
+    assert_eq!(
+        seeds("final"),
+        [2, 3, 4, 5, 6].into(),
+        "fresh seeds, never the search's"
+    );
+    assert_eq!(reader.len(), 2 * 3 * 2 + 2 * 5, "a row per (algorithm, trial, seed)");
+    for file in ["TUNING.md", "spread.png", "final/comparison.json"] {
+        assert!(dir.join(file).is_file(), "{file}");
+    }
+    let md = std::fs::read_to_string(dir.join("TUNING.md")).unwrap();
+    assert!(
+        md.contains("## The paper's claims at the tuned settings") && md.contains("IPD3QN converges faster than DQN")
+    );
+
+    // Interrupted: runs of both phases lost; the same command finishes them, to the same report.
+    for run in [
+        "search/dqn/trial-1/seed-1",
+        "search/ipd3qn/trial-2/seed-0",
+        "final/ipd3qn/seed-4",
+    ] {
+        std::fs::remove_dir_all(dir.join(run)).unwrap();
+    }
+    let o = tune(&dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("(already done)"));
+    assert_eq!(std::fs::read_to_string(dir.join("TUNING.md")).unwrap(), md);
+}
+
+#[test]
+fn tune_refuses_bad_spaces_and_flags() {
+    let dir = temp_dir("tune-bad");
+    let space = write_map(&dir, "space.toml", "\"agent.lr\" = { log_uniform = [-1.0, 0.1] }\n");
+    let out = dir.join("out").display().to_string();
+    let o = ipd3qn(&["tune", "--env", "maze", "--space", &space, "--out", &out]);
+    assert_bad_input(&o, &["space.toml:1:1", "LOW > 0", "help:"]);
+    let space = write_map(&dir, "space2.toml", "\"agent.batch_size\" = { choice = [0] }\n");
+    let o = ipd3qn(&[
+        "tune", "--env", "maze", "--space", &space, "--trials", "1", "--out", &out,
+    ]);
+    assert_bad_input(&o, &["trial 0 (agent.batch_size=0)", "batch_size"]);
+    let o = ipd3qn(&[
+        "tune",
+        "--env",
+        "maze",
+        "--space",
+        "configs/space.toml",
+        "--shard",
+        "0/2",
+        "--out",
+        &out,
+    ]);
+    assert_bad_input(&o, &["tune does not take --shard yet"]);
+    assert!(!dir.join("out").exists(), "nothing written on bad input");
+}

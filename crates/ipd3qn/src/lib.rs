@@ -62,6 +62,7 @@ pub mod planning;
 pub mod replay;
 pub mod schedule;
 pub mod train;
+pub mod tune;
 pub mod verdict;
 
 pub use error::{Error, ParseError, Result};

@@ -17,6 +17,7 @@ pub mod slurm;
 pub mod sweep;
 pub mod trace;
 pub mod train;
+pub mod tune;
 pub mod usv_bench;
 
 /// Prints each warning about a chart (text ignored after a Moving AI map or scenario list)
@@ -49,6 +50,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::UsvBench(args) => usv_bench::run(args),
         Command::Generalize(args) => generalize::run(args),
         Command::Merge(args) => merge::run(args),
+        Command::Tune(args) => tune::run(args),
         Command::Slurm(args) => slurm::run(args),
     }
 }

@@ -272,7 +272,7 @@ fn load(out: &Path, sub: &str) -> Option<Comparison> {
 
 /// The two curves Definition 1 is measured on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Measure {
+pub(crate) enum Measure {
     /// As the paper measures: the training episodes, with each algorithm's exploration.
     Training,
     /// The greedy policy on its own env instance.
@@ -280,9 +280,9 @@ enum Measure {
 }
 
 impl Measure {
-    const BOTH: [Measure; 2] = [Measure::Training, Measure::Greedy];
+    pub(crate) const BOTH: [Measure; 2] = [Measure::Training, Measure::Greedy];
 
-    fn title(self) -> &'static str {
+    pub(crate) fn title(self) -> &'static str {
         match self {
             Measure::Training => "as the paper measures (training episodes)",
             Measure::Greedy => "greedy policy",
@@ -306,7 +306,7 @@ impl Measure {
 
 /// The two kinds of claim the paper makes of IPD3QN against each baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum ClaimKind {
+pub(crate) enum ClaimKind {
     Faster,
     Stability,
 }
@@ -336,7 +336,7 @@ fn untestable(why: &str) -> Judged {
 }
 
 /// Judges "IPD3QN converges faster than `baseline`" or "... is more stable" on one curve.
-fn judge(c: &Comparison, baseline: &str, kind: ClaimKind, measure: Measure) -> Judged {
+pub(crate) fn judge(c: &Comparison, baseline: &str, kind: ClaimKind, measure: Measure) -> Judged {
     let group = |name: &str| c.groups.iter().find(|g| g.group == name).and_then(|g| measure.of(g));
     let test = c
         .versus

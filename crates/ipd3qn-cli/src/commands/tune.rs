@@ -1,0 +1,425 @@
+//! `ipd3qn tune`: an equal-budget hyperparameter search (issue #17). Every algorithm gets the
+//! same K points of the space and the same S search seeds; each one's best point is re-run
+//! on F fresh seeds, and the paper's claims are judged there as `compare` judges them.
+//!
+//! Layout: `DIR/tune.json` (the space, the points, the seeds), `DIR/search/<algo>/trial-<t>/
+//! seed-<s>/` (a run each, as `train` writes it), `DIR/final/` (a `compare` directory of the
+//! best points on the fresh seeds), `DIR/tuning.csv`, `DIR/TUNING.md`, `DIR/spread.png`.
+//! Every run is resumable as `compare`'s are: the same command finishes what is missing.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use ipd3qn::agent::Algo;
+use ipd3qn::config::{Overrides, Plan};
+use ipd3qn::experiment::RunSpec;
+use ipd3qn::metrics::Direction;
+use ipd3qn::output::atomic_write;
+use ipd3qn::train::RunSummary;
+use ipd3qn::tune::{self, Distribution, Point, SeedOutcome, Space};
+use serde::{Deserialize, Serialize};
+
+use super::compare::parse_algos;
+use super::experiment::{ExperimentArgs, manifest, run_specs, score_label, write_tables_and_figures};
+use super::reproduce::{ClaimKind, Measure, judge};
+use crate::figures::{Panel, ScatterFigure};
+
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    /// The env, config and budget flags of `compare` (--seeds is the search seeds S).
+    #[command(flatten)]
+    pub common: ExperimentArgs,
+    /// `all`, or a comma-separated list such as `dqn,ipd3qn`.
+    #[arg(long, default_value = "all")]
+    pub algos: String,
+    /// The points K sampled from the space, the same for every algorithm.
+    #[arg(long, default_value_t = 10)]
+    pub trials: usize,
+    /// The fresh seeds F each algorithm's best point is re-run on (never a search seed).
+    #[arg(long, default_value_t = 10)]
+    pub final_seeds: u64,
+    /// The search space, TOML: `"agent.lr" = { log_uniform = [1e-4, 1e-1] }`, ...
+    #[arg(long)]
+    pub space: PathBuf,
+    /// The seed the points are drawn from.
+    #[arg(long, default_value_t = 0)]
+    pub space_seed: u64,
+}
+
+/// `DIR/tune.json`: what the study is.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct TuneInfo {
+    env: String,
+    episodes: usize,
+    algos: Vec<String>,
+    space: Space,
+    space_seed: u64,
+    points: Vec<Point>,
+    search_seeds: Vec<u64>,
+    final_seeds: Vec<u64>,
+    /// Per algorithm, the keys of the space its plan has (the others do not apply to it).
+    applied: Vec<Vec<String>>,
+}
+
+/// One row of `tuning.csv`.
+#[derive(Debug, Clone, Serialize)]
+struct TuneRow {
+    phase: &'static str,
+    algo: String,
+    trial: usize,
+    seed: u64,
+    /// The point, as `key=value` of the keys that applied, `;`-separated.
+    point: String,
+    convergence_episode: Option<usize>,
+    final_mean_score: f64,
+}
+
+fn read_summary(dir: &Path) -> anyhow::Result<Option<RunSummary>> {
+    if dir.join("failure.json").is_file() {
+        return Ok(None);
+    }
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(Some(serde_json::from_str(&text)?))
+}
+
+/// A failed (diverged) run counts as never converged, with the worst score.
+fn outcome(summary: Option<&RunSummary>, direction: Direction) -> SeedOutcome {
+    match summary {
+        Some(s) => SeedOutcome {
+            convergence_episode: s.report.convergence_episode,
+            final_mean_score: s.final_mean_score,
+        },
+        None => SeedOutcome {
+            convergence_episode: None,
+            final_mean_score: match direction {
+                Direction::AtLeast => f64::NEG_INFINITY,
+                Direction::AtMost => f64::INFINITY,
+            },
+        },
+    }
+}
+
+pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
+    let c = &args.common;
+    if c.shard.is_some() {
+        anyhow::bail!(
+            "tune does not take --shard yet\n  help: run it on one machine; its runs resume, so an interrupted tune finishes where it stopped"
+        );
+    }
+    let algos = parse_algos(&args.algos)?;
+    if args.trials == 0 || c.seeds == 0 || args.final_seeds == 0 {
+        anyhow::bail!(
+            "--trials, --seeds and --final-seeds must be at least 1\n  help: e.g. --trials 10 --seeds 3 --final-seeds 10"
+        );
+    }
+    let text = std::fs::read_to_string(&args.space).with_context(|| {
+        format!(
+            "{}: cannot read the space\n  help: check the path",
+            args.space.display()
+        )
+    })?;
+    let space = Space::parse(&text, &args.space.display().to_string())?;
+    let points = space.sample(args.trials, args.space_seed);
+    let (source, base) = c.resolve()?;
+    let (search_seeds, final_seeds) = tune::seeds(c.seeds, args.final_seeds);
+    let out = &c.out;
+
+    // The keys that apply to each algorithm: those its own plan has.
+    let mut applied = Vec::new();
+    let mut tables = Vec::new();
+    for &algo in &algos {
+        let plan = Plan::resolve(
+            &source,
+            &Overrides {
+                algo: Some(algo),
+                ..base.clone()
+            },
+        )?;
+        let toml::Value::Table(table) = toml::Value::try_from(&plan)? else {
+            unreachable!("a plan is a table")
+        };
+        applied.push(
+            space
+                .keys
+                .keys()
+                .filter(|k| tune::applies(&table, k))
+                .cloned()
+                .collect::<Vec<_>>(),
+        );
+        tables.push(table);
+    }
+    let point_sets = |a: usize, t: usize| tune::sets(&points[t], &tables[a]);
+    let plan_of = |a: usize, t: usize, seed: u64| -> anyhow::Result<Plan> {
+        let mut o = Overrides {
+            algo: Some(algos[a]),
+            ..base.clone()
+        };
+        o.sets.extend(point_sets(a, t));
+        o.flags.push(("train.seed".into(), toml::Value::Integer(seed as i64)));
+        Plan::resolve(&source, &o).map_err(|e| {
+            anyhow::anyhow!(
+                "trial {t} ({}) for {}: {e}",
+                point_sets(a, t).join(" "),
+                algos[a].label()
+            )
+        })
+    };
+    let mut search = Vec::new();
+    for a in 0..algos.len() {
+        for t in 0..points.len() {
+            for &seed in &search_seeds {
+                search.push(RunSpec {
+                    group: format!("{}/trial-{t}", algos[a]),
+                    seed,
+                    plan: plan_of(a, t, seed)?,
+                    dir: out
+                        .join("search")
+                        .join(algos[a].as_str())
+                        .join(format!("trial-{t}"))
+                        .join(format!("seed-{seed}")),
+                });
+            }
+        }
+    }
+    let first = &search[0].plan;
+    let (episodes, direction) = (first.train.episodes, first.convergence().direction);
+    super::warn_chart(&first.env);
+    ipd3qn::env::make(&first.env)?;
+    let info = TuneInfo {
+        env: first.env.name.to_string(),
+        episodes,
+        algos: algos.iter().map(|a| a.to_string()).collect(),
+        space: space.clone(),
+        space_seed: args.space_seed,
+        points: points.clone(),
+        search_seeds: search_seeds.clone(),
+        final_seeds: final_seeds.clone(),
+        applied: applied.clone(),
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    atomic_write(&out.join("tune.json"), &serde_json::to_vec_pretty(&info)?)?;
+
+    // 1. The search.
+    run_specs("tune search", &search, c.jobs())?;
+    let mut rows = Vec::new();
+    let mut best = Vec::new();
+    for (a, algo) in algos.iter().enumerate() {
+        let mut trials = Vec::new();
+        for t in 0..points.len() {
+            let mut seeds = Vec::new();
+            for spec in search.iter().filter(|s| s.group == format!("{algo}/trial-{t}")) {
+                let summary = read_summary(&spec.dir)?;
+                let o = outcome(summary.as_ref(), direction);
+                rows.push(TuneRow {
+                    phase: "search",
+                    algo: algo.to_string(),
+                    trial: t,
+                    seed: spec.seed,
+                    point: point_sets(a, t).join(";"),
+                    convergence_episode: o.convergence_episode,
+                    final_mean_score: o.final_mean_score,
+                });
+                seeds.push(o);
+            }
+            trials.push(seeds);
+        }
+        let b = tune::best(&trials, episodes, direction).expect("at least one trial");
+        best.push((b, trials));
+    }
+
+    // 2. The best point of each algorithm on the fresh seeds, as a comparison.
+    let final_dir = out.join("final");
+    let mut finals = Vec::new();
+    for (a, algo) in algos.iter().enumerate() {
+        for &seed in &final_seeds {
+            finals.push(RunSpec {
+                group: algo.to_string(),
+                seed,
+                plan: plan_of(a, best[a].0, seed)?,
+                dir: final_dir.join(algo.as_str()).join(format!("seed-{seed}")),
+            });
+        }
+    }
+    let groups: Vec<(String, String)> = algos
+        .iter()
+        .map(|a| (a.as_str().to_string(), format!("{} (tuned)", a.label())))
+        .collect();
+    manifest("compare", &groups, &finals, &final_seeds, None)?.save(&final_dir)?;
+    run_specs("tune final", &finals, c.jobs())?;
+    let comparison = write_tables_and_figures(&final_dir, c.smooth)?;
+    for spec in &finals {
+        let a = algos
+            .iter()
+            .position(|x| x.as_str() == spec.group)
+            .expect("an algorithm's run");
+        let o = outcome(read_summary(&spec.dir)?.as_ref(), direction);
+        rows.push(TuneRow {
+            phase: "final",
+            algo: spec.group.clone(),
+            trial: best[a].0,
+            seed: spec.seed,
+            point: point_sets(a, best[a].0).join(";"),
+            convergence_episode: o.convergence_episode,
+            final_mean_score: o.final_mean_score,
+        });
+    }
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in &rows {
+        w.serialize(r)?;
+    }
+    atomic_write(&out.join("tuning.csv"), &w.into_inner()?)?;
+
+    // 3. The spread of the objective over the trials, a panel per key.
+    let series: Vec<String> = algos.iter().map(|a| a.label().to_string()).collect();
+    let panels: Vec<Panel> = space
+        .keys
+        .iter()
+        .map(|(key, d)| {
+            let mut pts = Vec::new();
+            for (a, (_, trials)) in best.iter().enumerate() {
+                if !applied[a].contains(key) {
+                    continue;
+                }
+                for (t, seeds) in trials.iter().enumerate() {
+                    let v = &points[t][key];
+                    let x = v
+                        .as_float()
+                        .or_else(|| v.as_integer().map(|i| i as f64))
+                        .unwrap_or_else(|| {
+                            // A choice of lists or strings: its index.
+                            match d {
+                                Distribution::Choice(values) => values.iter().position(|c| c == v).unwrap_or(0) as f64,
+                                _ => 0.0,
+                            }
+                        });
+                    pts.push((a, x, tune::objective(seeds, episodes).0));
+                }
+            }
+            Panel {
+                key: key.clone(),
+                log_x: matches!(d, Distribution::LogUniform(_)),
+                points: pts,
+            }
+        })
+        .collect();
+    ScatterFigure {
+        title: format!(
+            "{}: mean convergence episode over {} seeds per trial (never converged = {})",
+            info.env,
+            search_seeds.len(),
+            episodes + 1
+        ),
+        y_label: "mean convergence episode".into(),
+        panels: &panels,
+        series: &series,
+    }
+    .write(&out.join("spread"))?;
+
+    // 4. TUNING.md.
+    let mut md = String::new();
+    writeln!(md, "# Equal-budget tuning: {}\n", info.env)?;
+    writeln!(
+        md,
+        "Every algorithm got the same {} points of the space (drawn from seed {}), each run on the same {} search seeds ({}), {} episodes a run: {} runs in the search. Each algorithm's best point was then re-run on {} fresh seeds ({}), which the search never saw. The objective: the mean over the search seeds of Definition 1's convergence episode on the training episodes, a run that never converged counting as {} (lower is better); ties broken by the mean {} of the last N episodes.\n",
+        points.len(),
+        args.space_seed,
+        search_seeds.len(),
+        seed_list(&search_seeds),
+        episodes,
+        search.len(),
+        final_seeds.len(),
+        seed_list(&final_seeds),
+        episodes + 1,
+        score_label(&info.env),
+    )?;
+    writeln!(md, "## The space\n\n| key | distribution | applies to |\n|---|---|---|")?;
+    for (key, d) in &space.keys {
+        let to: Vec<&str> = algos
+            .iter()
+            .enumerate()
+            .filter(|(a, _)| applied[*a].contains(key))
+            .map(|(_, x)| x.label())
+            .collect();
+        let d = match d {
+            Distribution::LogUniform([lo, hi]) => format!("log-uniform on [{lo}, {hi}]"),
+            Distribution::Uniform([lo, hi]) => format!("uniform on [{lo}, {hi}]"),
+            Distribution::Choice(v) => format!(
+                "one of {}",
+                v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+            ),
+        };
+        writeln!(
+            md,
+            "| `{key}` | {d} | {} |",
+            if to.is_empty() { "none".into() } else { to.join(", ") }
+        )?;
+    }
+    writeln!(
+        md,
+        "\n## The best point of each algorithm\n\n| algorithm | best trial | point | search: mean convergence episode | search: converged runs | final seeds: converged runs |\n|---|---|---|---|---|---|"
+    )?;
+    for (a, algo) in algos.iter().enumerate() {
+        let (b, trials) = &best[a];
+        let (conv, _) = tune::objective(&trials[*b], episodes);
+        let converged = trials
+            .iter()
+            .flatten()
+            .filter(|s| s.convergence_episode.is_some())
+            .count();
+        let final_converged = comparison
+            .groups
+            .iter()
+            .find(|g| g.group == algo.as_str())
+            .map_or(0, |g| g.training.converged);
+        writeln!(
+            md,
+            "| {} | {b} | `{}` | {conv:.1} | {converged} of {} | {final_converged} of {} |",
+            algo.label(),
+            point_sets(a, *b).join(" "),
+            trials.iter().map(Vec::len).sum::<usize>(),
+            final_seeds.len()
+        )?;
+    }
+    writeln!(md, "\n![the objective against each key](spread.png)\n")?;
+    writeln!(md, "## The tuned algorithms on the fresh seeds\n")?;
+    md.push_str(&comparison.to_markdown());
+    if algos.contains(&Algo::Ipd3qn) && algos.len() > 1 {
+        writeln!(
+            md,
+            "\n## The paper's claims at the tuned settings\n\nEach judged as `reproduce` judges it (see REPORT.md for the five verdicts), on the fresh seeds.\n"
+        )?;
+        write!(md, "| claim |")?;
+        for m in Measure::BOTH {
+            write!(md, " {}: measured | verdict |", m.title())?;
+        }
+        writeln!(md, "\n|---|---|---|---|---|")?;
+        for kind in [ClaimKind::Faster, ClaimKind::Stability] {
+            for baseline in algos.iter().filter(|a| **a != Algo::Ipd3qn) {
+                let claim = match kind {
+                    ClaimKind::Faster => format!("IPD3QN converges faster than {}", baseline.label()),
+                    ClaimKind::Stability => format!("IPD3QN's stability std is lower than {}'s", baseline.label()),
+                };
+                write!(md, "| {claim} |")?;
+                for m in Measure::BOTH {
+                    let j = judge(&comparison, baseline.as_str(), kind, m);
+                    write!(md, " {} | {} |", j.measured, j.verdict)?;
+                }
+                writeln!(md)?;
+            }
+        }
+    }
+    atomic_write(&out.join("TUNING.md"), md.as_bytes())?;
+    print!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn seed_list(seeds: &[u64]) -> String {
+    match (seeds.first(), seeds.last()) {
+        (Some(a), Some(b)) if seeds.len() > 2 => format!("{a}-{b}"),
+        _ => seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "),
+    }
+}
