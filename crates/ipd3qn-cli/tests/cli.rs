@@ -2688,3 +2688,64 @@ fn tune_refuses_bad_spaces_and_flags() {
     assert_bad_input(&o, &["tune does not take --shard yet"]);
     assert!(!dir.join("out").exists(), "nothing written on bad input");
 }
+
+#[test]
+fn reproduce_reports_the_claims_at_tuned_settings() {
+    let dir = temp_dir("tuned-report");
+    let study = dir.join("study");
+    let o = ipd3qn(&[
+        "tune",
+        "--env",
+        "maze",
+        "--algos",
+        "dqn,pd3qn,ipd3qn",
+        "--trials",
+        "2",
+        "--seeds",
+        "1",
+        "--final-seeds",
+        "5",
+        "--episodes",
+        "60",
+        "--space",
+        "configs/space.toml",
+        "--jobs",
+        "1",
+        "--out",
+        &study.join("maze").display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A report directory whose reproduce.json names the study (as `reproduce --tuned` writes).
+    let report = dir.join("report");
+    std::fs::create_dir_all(&report).unwrap();
+    let info = serde_json::json!({
+        "seeds": 3, "quick": true, "jobs": 1, "wall_seconds": null, "command": "ipd3qn reproduce --quick",
+        "tuned": study,
+    });
+    std::fs::write(report.join("reproduce.json"), info.to_string()).unwrap();
+    let o = ipd3qn(&["plot", &report.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = std::fs::read_to_string(report.join("REPORT.md")).unwrap();
+    let tuned = md.split("## At tuned settings").nth(1).expect("a tuned section");
+    for claim in [
+        "IPD3QN converges faster than DQN",
+        "IPD3QN converges faster than PD3QN",
+        "IPD3QN's stability std is lower than PD3QN's",
+    ] {
+        assert!(tuned.contains(claim), "{claim} in {tuned}");
+    }
+    assert!(!tuned.contains("than D3QN"), "only the algorithms the study tuned");
+    assert!(
+        tuned.contains("| maze | converges faster |"),
+        "the verdict counts: {tuned}"
+    );
+    let o = ipd3qn(&[
+        "reproduce",
+        "--quick",
+        "--tuned",
+        &dir.join("none").display().to_string(),
+        "--out",
+        &dir.join("r").display().to_string(),
+    ]);
+    assert_bad_input(&o, &["no tune study in it"]);
+}

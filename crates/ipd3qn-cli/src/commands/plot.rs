@@ -47,7 +47,8 @@ pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let dirs = experiment_dirs(&args.dir);
-    if dirs.is_empty() {
+    let report = args.dir.join("reproduce.json").is_file();
+    if dirs.is_empty() && !report {
         anyhow::bail!(
             "{}: no experiment.json in it or below it\n  help: give the --out directory of compare, sweep or reproduce",
             args.dir.display()
@@ -57,7 +58,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
         write_tables_and_figures(d, args.smooth)?;
         println!("redrew {}", d.display());
     }
-    if args.dir.join("reproduce.json").is_file() {
+    if report {
         super::reproduce::write_report(&args.dir)?;
         println!("rewrote {}", args.dir.join("REPORT.md").display());
     }

@@ -33,6 +33,10 @@ pub struct ReproduceArgs {
     pub jobs: Option<usize>,
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// A directory of `ipd3qn tune` studies, one per env (`DIR/cartpole`, `DIR/mountaincar`,
+    /// `DIR/maze`): REPORT.md gets a section of the claims judged at the tuned settings.
+    #[arg(long, value_name = "DIR")]
+    pub tuned: Option<PathBuf>,
     /// Run only shard I of N of the experiment's runs (see `compare --shard`); `ipd3qn merge
     /// OUT` then writes the tables and REPORT.md.
     #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<ipd3qn::experiment::shard::Shard>())]
@@ -109,6 +113,9 @@ pub struct ReproduceInfo {
     pub jobs: usize,
     pub wall_seconds: Option<f64>,
     pub command: String,
+    /// The tune studies of `--tuned`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tuned: Option<PathBuf>,
 }
 
 fn source(env: EnvName) -> ConfigSource {
@@ -131,7 +138,20 @@ pub fn run(args: ReproduceArgs) -> anyhow::Result<ExitCode> {
         jobs,
         wall_seconds: None,
         command: std::env::args().collect::<Vec<_>>().join(" "),
+        tuned: args.tuned.clone(),
     };
+    if let Some(t) = &args.tuned {
+        let found = CLAIMS
+            .iter()
+            .filter(|(env, _)| t.join(env).join("final").join("comparison.json").is_file())
+            .count();
+        if found == 0 {
+            anyhow::bail!(
+                "{}: no tune study in it (no <env>/final/comparison.json for cartpole, mountaincar or maze)\n  help: give the directory holding the --out of `ipd3qn tune --env ENV` per env",
+                t.display()
+            );
+        }
+    }
     // Keep the wall time of an earlier, interrupted invocation out of this one's.
     atomic_write(&out.join("reproduce.json"), &serde_json::to_vec_pretty(&info)?)?;
     let runs = plan_runs(out, seeds)?;
@@ -592,6 +612,72 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
     }
     verdict_summary(&mut r, &judgements)?;
     r.push_str(&body);
+    if let Some(dir) = info.as_ref().and_then(|i| i.tuned.as_ref()) {
+        tuned_section(&mut r, dir)?;
+    }
     atomic_write(&out.join("REPORT.md"), r.as_bytes())?;
+    Ok(())
+}
+
+/// The claims judged at each algorithm's tuned setting (`ipd3qn tune`'s fresh seeds), beside
+/// the assumed setting's above.
+fn tuned_section(r: &mut String, dir: &Path) -> anyhow::Result<()> {
+    writeln!(
+        r,
+        "## At tuned settings (`ipd3qn tune`)
+"
+    )?;
+    writeln!(
+        r,
+        "Each algorithm tuned alike: the same sampled points of one space and the same search seeds, its best point re-run on fresh seeds (`{}`; the space, the best points and the spread in each env's `TUNING.md`). The claims on those fresh seeds, judged by the same rules:
+",
+        dir.display()
+    )?;
+    let names = ["DQN", "D3QN", "PD2QN", "PDQN", "PD3QN"];
+    let groups = ["dqn", "d3qn", "pd2qn", "pdqn", "pd3qn"];
+    let mut judgements = Vec::new();
+    let mut body = String::new();
+    for (env, _) in CLAIMS {
+        let Some(c) = load(dir, &format!("{env}/final")) else {
+            continue;
+        };
+        writeln!(
+            body,
+            "### {env}, tuned ([TUNING.md]({}))
+",
+            dir.join(env).join("TUNING.md").display()
+        )?;
+        write!(body, "| claim |")?;
+        for m in Measure::BOTH {
+            write!(body, " {}: measured | verdict |", m.title())?;
+        }
+        writeln!(body, "\n|---|---|---|---|---|")?;
+        for kind in [ClaimKind::Faster, ClaimKind::Stability] {
+            for k in 0..5 {
+                if !c.groups.iter().any(|g| g.group == groups[k]) {
+                    continue;
+                }
+                let claim = match kind {
+                    ClaimKind::Faster => format!("IPD3QN converges faster than {}", names[k]),
+                    ClaimKind::Stability => format!("IPD3QN's stability std is lower than {}'s", names[k]),
+                };
+                write!(body, "| {claim} |")?;
+                for measure in Measure::BOTH {
+                    let judged = judge(&c, groups[k], kind, measure);
+                    write!(body, " {} | {} |", judged.measured, judged.verdict)?;
+                    judgements.push(Judgement {
+                        env,
+                        kind,
+                        measure,
+                        judged,
+                    });
+                }
+                writeln!(body)?;
+            }
+        }
+        writeln!(body)?;
+    }
+    verdict_summary(r, &judgements)?;
+    r.push_str(&body);
     Ok(())
 }
