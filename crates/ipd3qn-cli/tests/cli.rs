@@ -2674,18 +2674,6 @@ fn tune_refuses_bad_spaces_and_flags() {
         "tune", "--env", "maze", "--space", &space, "--trials", "1", "--out", &out,
     ]);
     assert_bad_input(&o, &["trial 0 (agent.batch_size=0)", "batch_size"]);
-    let o = ipd3qn(&[
-        "tune",
-        "--env",
-        "maze",
-        "--space",
-        "configs/space.toml",
-        "--shard",
-        "0/2",
-        "--out",
-        &out,
-    ]);
-    assert_bad_input(&o, &["tune does not take --shard yet"]);
     assert!(!dir.join("out").exists(), "nothing written on bad input");
 }
 
@@ -2748,4 +2736,54 @@ fn reproduce_reports_the_claims_at_tuned_settings() {
         &dir.join("r").display().to_string(),
     ]);
     assert_bad_input(&o, &["no tune study in it"]);
+}
+
+#[test]
+fn tune_shards_merge_to_the_unsharded_study() {
+    let dir = temp_dir("tune-shards");
+    let run = |out: &Path, extra: &[&str]| {
+        let out = out.display().to_string();
+        let mut args = vec![
+            "tune",
+            "--env",
+            "maze",
+            "--algos",
+            "dqn,ipd3qn",
+            "--trials",
+            "2",
+            "--seeds",
+            "2",
+            "--final-seeds",
+            "5",
+            "--episodes",
+            "60",
+            "--space",
+            "configs/space.toml",
+            "--jobs",
+            "1",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        let o = ipd3qn(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let (parts, whole) = (dir.join("parts"), dir.join("whole"));
+    run(&parts, &["--shard", "1/3"]);
+    let o = ipd3qn(&["merge", &parts.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1), "shards 0 and 2 are missing: {}", stderr(&o));
+    run(&parts, &["--shard", "0/3"]);
+    run(&parts, &["--shard", "2/3"]);
+    assert!(!parts.join("TUNING.md").exists(), "no shard writes the report");
+    let o = ipd3qn(&["merge", &parts.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    run(&whole, &[]);
+    assert_eq!(
+        std::fs::read_to_string(parts.join("TUNING.md")).unwrap(),
+        std::fs::read_to_string(whole.join("TUNING.md")).unwrap()
+    );
+    assert_eq!(
+        csv_without(&parts.join("tuning.csv"), &[]),
+        csv_without(&whole.join("tuning.csv"), &[])
+    );
 }

@@ -42,7 +42,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
         }
         "reproduce" => super::reproduce::finish(&args.dir)?,
         "path-bench" => super::path_bench::write_tables(&args.dir, &list)?,
-        "usv-bench" | "generalize" => {
+        "usv-bench" | "generalize" | "tune" => {
             // The bench's own last steps, with the command its shards recorded.
             let root = std::path::absolute(&args.dir)?;
             let command = list.command.as_ref().ok_or_else(|| {
@@ -60,6 +60,10 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
                     super::usv_bench::run(a)?;
                 }
                 crate::args::Command::Generalize(a) => super::generalize::merge(&a, &list, &root)?,
+                // The search is done: the final phase and TUNING.md.
+                crate::args::Command::Tune(a) => {
+                    super::tune::run(a)?;
+                }
                 _ => anyhow::bail!("{}: the recorded command is not {}", args.dir.display(), list.kind),
             }
         }

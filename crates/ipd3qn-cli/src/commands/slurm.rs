@@ -34,7 +34,15 @@ pub struct SlurmArgs {
 }
 
 /// The commands that take `--shard`.
-const SHARDABLE: [&str; 6] = ["compare", "sweep", "reproduce", "path-bench", "usv-bench", "generalize"];
+const SHARDABLE: [&str; 7] = [
+    "compare",
+    "sweep",
+    "reproduce",
+    "path-bench",
+    "usv-bench",
+    "generalize",
+    "tune",
+];
 
 /// A word quoted for bash: as it is when it is plain, else in single quotes.
 fn quote(word: &str) -> String {
@@ -70,6 +78,7 @@ fn out_of(command: &[String]) -> anyhow::Result<PathBuf> {
         Sub::PathBench(a) => a.out,
         Sub::UsvBench(a) => a.out,
         Sub::Generalize(a) => a.out,
+        Sub::Tune(a) => a.common.out,
         _ => unreachable!("checked against SHARDABLE"),
     })
 }

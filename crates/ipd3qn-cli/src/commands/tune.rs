@@ -16,6 +16,7 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{Overrides, Plan};
 use ipd3qn::experiment::RunSpec;
+use ipd3qn::experiment::shard::{Invocation, RunList};
 use ipd3qn::metrics::Direction;
 use ipd3qn::output::atomic_write;
 use ipd3qn::train::RunSummary;
@@ -105,11 +106,6 @@ fn outcome(summary: Option<&RunSummary>, direction: Direction) -> SeedOutcome {
 
 pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
     let c = &args.common;
-    if c.shard.is_some() {
-        anyhow::bail!(
-            "tune does not take --shard yet\n  help: run it on one machine; its runs resume, so an interrupted tune finishes where it stopped"
-        );
-    }
     let algos = parse_algos(&args.algos)?;
     if args.trials == 0 || c.seeds == 0 || args.final_seeds == 0 {
         anyhow::bail!(
@@ -203,7 +199,24 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     atomic_write(&out.join("tune.json"), &serde_json::to_vec_pretty(&info)?)?;
 
-    // 1. The search.
+    // 1. The search; a shard runs its share of it and stops there. The merge then runs the
+    // final phase (the best points on the fresh seeds, F runs an algorithm) and the report.
+    if let Some(shard) = c.shard {
+        RunList::of("tune", &search, out)
+            .with_command(Invocation::current())
+            .save(out)?;
+        let mine = shard.select(&search);
+        run_specs(&format!("tune search shard {shard}"), &mine, c.jobs())?;
+        println!(
+            "shard {shard}: {} of {} search runs done in {}; when every shard is done: ipd3qn merge {} (which runs the {} final runs)",
+            mine.len(),
+            search.len(),
+            out.display(),
+            out.display(),
+            algos.len() * final_seeds.len()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     run_specs("tune search", &search, c.jobs())?;
     let mut rows = Vec::new();
     let mut best = Vec::new();
