@@ -89,6 +89,11 @@ pub struct Checkpoint {
     wall_seconds: f64,
     pub episodes: Vec<EpisodeRecord>,
     pub evals: Vec<EvalRecord>,
+    /// What the training and evaluation envs carry between episodes ([`Env::carry`]).
+    #[serde(default)]
+    env_carry: Vec<u64>,
+    #[serde(default)]
+    eval_env_carry: Vec<u64>,
 }
 
 /// A training run in progress. The loop is re-entrant at episode boundaries, which is where
@@ -180,6 +185,8 @@ impl Trainer {
             wall_seconds: self.wall_seconds(),
             episodes: self.episodes.clone(),
             evals: self.evals.clone(),
+            env_carry: self.env.carry(),
+            eval_env_carry: self.eval_env.as_ref().map(|e| e.carry()).unwrap_or_default(),
         }
     }
 
@@ -204,6 +211,10 @@ impl Trainer {
         trainer.wall_offset = checkpoint.wall_seconds;
         trainer.episodes = checkpoint.episodes;
         trainer.evals = checkpoint.evals;
+        trainer.env.restore_carry(&checkpoint.env_carry)?;
+        if let Some(e) = trainer.eval_env.as_mut() {
+            e.restore_carry(&checkpoint.eval_env_carry)?;
+        }
         Ok(trainer)
     }
 

@@ -135,6 +135,7 @@ pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
             size: [args.random_size, args.random_size],
             reef_fraction: [args.reef_fraction, args.reef_fraction],
             style: args.style,
+            every: 1,
         };
         generator.validate("--random-size/--reef-fraction")?;
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(args.pair_seed);

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::{Env, Step, check_arity};
 use crate::error::{Error, Result};
 use crate::map::{Cell, GridMap};
-use crate::planning::generator::ChartGenerator;
+use crate::planning::generator::{ChartBlock, ChartGenerator, Drawn};
 
 /// Which moves the vessel has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -180,6 +180,8 @@ pub struct Maze {
     field: Vec<f64>,
     /// A new chart, start and goal at every reset, when set.
     generator: Option<ChartGenerator>,
+    /// The generator's state when it keeps a chart for several episodes.
+    block: ChartBlock,
 }
 
 impl Maze {
@@ -230,6 +232,7 @@ impl Maze {
             visited: Vec::new(),
             field: Vec::new(),
             generator: None,
+            block: ChartBlock::default(),
         };
         maze.load_chart_parts();
         maze.encode();
@@ -456,10 +459,17 @@ impl Env for Maze {
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         // A fixed chart reads nothing from the generator; a generated one draws a new chart.
         if let Some(g) = &self.generator {
-            let drawn = g.generate(rng);
-            self.map = Arc::new(drawn.map);
-            self.start = drawn.start;
-            self.goal = drawn.goal;
+            match g.next(&mut self.block, &self.map, rng) {
+                Drawn::Chart(drawn) => {
+                    self.map = Arc::new(drawn.map);
+                    self.start = drawn.start;
+                    self.goal = drawn.goal;
+                }
+                Drawn::Pair(start, goal) => {
+                    self.start = start;
+                    self.goal = goal;
+                }
+            }
         }
         self.position = self.start;
         self.episode_return = 0.0;
@@ -543,5 +553,31 @@ impl Env for Maze {
             vessel: centre(self.position),
             heading: None,
         })
+    }
+
+    fn carry(&self) -> Vec<u64> {
+        match &self.generator {
+            Some(g) if g.every > 1 => self.block.carry(),
+            _ => Vec::new(),
+        }
+    }
+
+    fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
+        let Some(g) = &self.generator else {
+            return if carry.is_empty() {
+                Ok(())
+            } else {
+                Err(Error::invalid(
+                    format!("the checkpoint carries {carry:?} for a maze on a fixed chart"),
+                    "resume from the checkpoint's own directory; do not edit its plan",
+                ))
+            };
+        };
+        let (block, kept) = g.restore(carry)?;
+        self.block = block;
+        if let Some(map) = kept {
+            self.map = Arc::new(map);
+        }
+        Ok(())
     }
 }

@@ -90,6 +90,26 @@ pub trait Env: Send {
     fn scene(&self) -> Option<render::Scene<'_>> {
         None
     }
+
+    /// What the env carries from one episode into the next, beyond what the rng gives it:
+    /// empty, except for a chart generator that keeps its chart for several episodes
+    /// (`env.chart_generator.every`). A checkpoint stores it, so that a resumed run goes on
+    /// bit-identically.
+    fn carry(&self) -> Vec<u64> {
+        Vec::new()
+    }
+
+    /// Restores a [`Env::carry`] at an episode boundary (before the next reset).
+    fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
+        if carry.is_empty() {
+            Ok(())
+        } else {
+            Err(crate::error::Error::invalid(
+                format!("the checkpoint carries {carry:?} for an env that carries nothing"),
+                "resume from the checkpoint's own directory; do not edit its plan",
+            ))
+        }
+    }
 }
 
 impl<E: Env + ?Sized> Env for Box<E> {
@@ -122,6 +142,12 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn scene(&self) -> Option<render::Scene<'_>> {
         (**self).scene()
+    }
+    fn carry(&self) -> Vec<u64> {
+        (**self).carry()
+    }
+    fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
+        (**self).restore_carry(carry)
     }
 }
 

@@ -91,4 +91,12 @@ impl<E: Env> Env for TimeLimit<E> {
     fn scene(&self) -> Option<super::render::Scene<'_>> {
         self.env.scene()
     }
+
+    fn carry(&self) -> Vec<u64> {
+        self.env.carry()
+    }
+
+    fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
+        self.env.restore_carry(carry)
+    }
 }

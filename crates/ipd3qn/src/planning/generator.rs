@@ -6,8 +6,13 @@
 //! fraction is drawn from its range and met exactly (`round(f * cells)` reefs), so it always
 //! lands in range up to one cell. Start and goal are free, connected (4-way, which is also
 //! 8-way without corner cutting), and at least a quarter of the chart's diagonal apart.
+//!
+//! With `every = K` a chart is kept for K episodes, each with a new start and goal on it.
+//! The chart is then drawn from a seed that the K-th reset draws, and that seed and the reset
+//! count are the env's carry ([`crate::env::Env::carry`]), so that a resumed run rebuilds the
+//! chart in use and goes on bit-identically.
 
-use rand::{Rng, RngCore};
+use rand::{Rng, RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -23,6 +28,41 @@ pub struct ChartGenerator {
     pub reef_fraction: [f64; 2],
     #[serde(default)]
     pub style: ChartStyle,
+    /// A new chart every this many episodes (1: every episode); a new start and goal every
+    /// episode either way.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub every: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(k: &usize) -> bool {
+    *k == 1
+}
+
+/// What a generator keeps between resets when `every > 1`: the resets so far and the seed of
+/// the chart in use.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ChartBlock {
+    pub resets: u64,
+    pub chart_seed: u64,
+}
+
+impl ChartBlock {
+    pub fn carry(&self) -> Vec<u64> {
+        vec![self.resets, self.chart_seed]
+    }
+}
+
+/// What a reset gets from [`ChartGenerator::next`].
+#[derive(Debug, Clone)]
+pub enum Drawn {
+    /// A new chart with its start and goal.
+    Chart(Box<GeneratedChart>),
+    /// A new start and goal on the chart in use.
+    Pair(Cell, Cell),
 }
 
 /// How the reefs lie.
@@ -61,7 +101,59 @@ impl ChartGenerator {
                 "give [min, max], e.g. reef_fraction = [0.2, 0.3]; above 0.6 few charts stay connected",
             ));
         }
+        if self.every == 0 {
+            return Err(Error::invalid(
+                format!("{what}.every = 0 is not a number of episodes"),
+                "give 1 (a new chart every episode) or more, e.g. every = 10",
+            ));
+        }
         Ok(())
+    }
+
+    /// This reset's chart (or start and goal on the chart in use, `current`), advancing
+    /// `block`. With `every = 1` the chart is drawn from `rng` itself, as it always was.
+    pub fn next(&self, block: &mut ChartBlock, current: &GridMap, rng: &mut dyn RngCore) -> Drawn {
+        if self.every <= 1 {
+            return Drawn::Chart(Box::new(self.generate(rng)));
+        }
+        let new_chart = block.resets.is_multiple_of(self.every as u64);
+        block.resets += 1;
+        if new_chart {
+            block.chart_seed = rng.next_u64();
+            return Drawn::Chart(Box::new(self.chart_of(block.chart_seed)));
+        }
+        for _ in 0..64 {
+            if let Some((start, goal)) = pick_pair(current, rng) {
+                return Drawn::Pair(start, goal);
+            }
+        }
+        // A chart whose pairs are rare (they exist: the chart was drawn with one): that pair.
+        let c = self.chart_of(block.chart_seed);
+        Drawn::Pair(c.start, c.goal)
+    }
+
+    /// The chart a block's seed gives.
+    pub fn chart_of(&self, seed: u64) -> GeneratedChart {
+        self.generate(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// The block of a checkpoint's carry, and the chart in use if the next reset keeps it.
+    pub fn restore(&self, carry: &[u64]) -> Result<(ChartBlock, Option<GridMap>)> {
+        match carry {
+            [] if self.every <= 1 => Ok((ChartBlock::default(), None)),
+            &[resets, chart_seed] if self.every > 1 => {
+                let block = ChartBlock { resets, chart_seed };
+                let keep = !resets.is_multiple_of(self.every as u64);
+                Ok((block, keep.then(|| self.chart_of(chart_seed).map)))
+            }
+            _ => Err(Error::invalid(
+                format!(
+                    "the checkpoint's chart carry {carry:?} does not fit env.chart_generator.every = {}",
+                    self.every
+                ),
+                "resume from the checkpoint's own directory; do not edit its plan",
+            )),
+        }
     }
 
     /// Draws a chart, a start and a goal. Redraws (from the same generator) until start and
@@ -202,6 +294,7 @@ mod tests {
             size: [12, 20],
             reef_fraction: [0.2, 0.35],
             style,
+            every: 1,
         }
     }
 
@@ -235,6 +328,7 @@ mod tests {
                 size: [40, 40],
                 reef_fraction: [0.3, 0.3],
                 style,
+                every: 1,
             };
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
             let c = g.generate(&mut rng);
@@ -264,6 +358,50 @@ mod tests {
     }
 
     #[test]
+    fn every_k_keeps_a_chart_for_k_resets_with_new_pairs_and_a_carry_rebuilds_it() {
+        let g = ChartGenerator {
+            every: 3,
+            ..generator(ChartStyle::Islands)
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let mut block = ChartBlock::default();
+        let mut map = GridMap::from_blocked(4, 4, vec![false; 16], "none".to_string());
+        let mut charts = Vec::new();
+        let mut pairs = std::collections::HashSet::new();
+        for reset in 0..9 {
+            match g.next(&mut block, &map, &mut rng) {
+                Drawn::Chart(c) => {
+                    assert!(reset % 3 == 0, "a new chart at reset {reset}");
+                    map = c.map;
+                    charts.push(map.clone());
+                    pairs.insert((c.start, c.goal));
+                }
+                Drawn::Pair(start, goal) => {
+                    assert!(reset % 3 != 0, "the chart kept at reset {reset}");
+                    assert!(shortest_path(&map, start, goal, Connectivity::Four).is_some());
+                    pairs.insert((start, goal));
+                }
+            }
+            // Mid-block, the carry alone gives back the chart in use.
+            let (restored, kept) = g.restore(&block.carry()).unwrap();
+            assert_eq!(restored, block);
+            assert_eq!(kept.as_ref(), (reset % 3 != 2).then_some(&map), "reset {reset}");
+        }
+        assert_eq!(charts.len(), 3);
+        assert!(charts[0] != charts[1] && charts[1] != charts[2]);
+        assert!(pairs.len() >= 7, "{pairs:?}");
+        // every = 1 draws from the rng itself, as before `every` existed.
+        let one = generator(ChartStyle::Islands);
+        let mut a = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut b = a.clone();
+        let Drawn::Chart(c) = one.next(&mut ChartBlock::default(), &map, &mut a) else {
+            panic!("every = 1 draws a chart")
+        };
+        assert_eq!(c.map, one.generate(&mut b).map);
+        assert!(one.restore(&[1, 2]).is_err() && g.restore(&[]).is_err());
+    }
+
+    #[test]
     fn bad_ranges_are_refused() {
         let mut g = generator(ChartStyle::Scattered);
         g.size = [20, 10];
@@ -280,6 +418,16 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("reef_fraction")
+        );
+        let g = ChartGenerator {
+            every: 0,
+            ..generator(ChartStyle::Scattered)
+        };
+        assert!(
+            g.validate("env.chart_generator")
+                .unwrap_err()
+                .to_string()
+                .contains("every = 0")
         );
     }
 }

@@ -213,6 +213,44 @@ fn a_resumed_run_ends_exactly_as_one_never_stopped() {
 }
 
 #[test]
+fn a_resumed_run_on_charts_kept_for_several_episodes_ends_as_one_never_stopped() {
+    // With env.chart_generator.every = 4 the chart in use is state that no rng holds: the
+    // checkpoint must carry it (stopping at episode 6 is mid-chart).
+    use ipd3qn::planning::generator::ChartGenerator;
+    let mut plan = Plan::default_for(EnvName::Maze, Algo::Ipd3qn).unwrap();
+    plan.env.encoding = Encoding::Patch;
+    plan.env.guidance = Some(ipd3qn::env::usv::Guidance::Geodesic);
+    plan.env.chart_generator = Some(ChartGenerator {
+        size: [6, 10],
+        reef_fraction: [0.2, 0.3],
+        style: Default::default(),
+        every: 4,
+    });
+    plan.env.max_steps = Some(40);
+    plan.train.episodes = 20;
+    plan.train.eval_every = 3;
+    plan.agent.learning_starts = 10;
+    plan.convergence = None;
+    let strip = |t: &Trainer| {
+        let mut e = t.episodes.clone();
+        e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
+        (e, t.evals.clone(), t.agent().online_params().to_vec())
+    };
+    let mut whole = Trainer::new(&plan, "whole").unwrap();
+    whole.run(&mut |_| {}).unwrap();
+    let mut first = Trainer::new(&plan, "parts").unwrap();
+    for _ in 0..6 {
+        first.run_episode().unwrap();
+    }
+    let json = serde_json::to_string(&first.checkpoint()).unwrap();
+    assert!(json.contains("\"env_carry\":[6,"), "{}", &json[json.len() - 200..]);
+    drop(first);
+    let mut second = Trainer::resume(serde_json::from_str(&json).unwrap()).unwrap();
+    second.run(&mut |_| {}).unwrap();
+    assert_eq!(strip(&second), strip(&whole));
+}
+
+#[test]
 fn a_model_trained_on_generated_charts_beats_a_random_policy_on_unseen_ones() {
     use ipd3qn::planning::generator::ChartGenerator;
     let mut plan = Plan::default_for(EnvName::Maze, Algo::Ipd3qn).unwrap();
@@ -220,6 +258,7 @@ fn a_model_trained_on_generated_charts_beats_a_random_policy_on_unseen_ones() {
         size: [6, 6],
         reef_fraction: [0.2, 0.3],
         style: Default::default(),
+        every: 1,
     };
     plan.env.encoding = Encoding::Patch;
     plan.env.patch_size = Some(5);

@@ -272,6 +272,7 @@ fn a_generated_maze_draws_a_new_chart_each_reset_from_the_episode_generator() {
         size: [6, 12],
         reef_fraction: [0.2, 0.3],
         style: Default::default(),
+        every: 1,
     });
     let mut m = config.make_maze().unwrap();
     let mut r = rng();

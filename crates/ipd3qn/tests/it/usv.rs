@@ -384,6 +384,7 @@ fn a_generated_chart_every_episode_keeps_the_observation_and_is_reproducible() {
         size: [10, 20],
         reef_fraction: [0.1, 0.3],
         style: ChartStyle::Islands,
+        every: 1,
     });
     let mut a = c.make_usv().unwrap();
     let mut b = c.make_usv().unwrap();

@@ -183,6 +183,8 @@ pub struct Usv {
     observation: Vec<f32>,
     /// Beam directions relative to the heading, rad.
     beam_angles: Vec<f64>,
+    /// The chart generator's state when it keeps a chart for several episodes.
+    block: crate::planning::generator::ChartBlock,
 }
 
 /// Composite Simpson over 4 intervals: weights of the 5 points.
@@ -245,6 +247,7 @@ impl Usv {
             observation: vec![0.0; dim],
             beam_angles,
             p,
+            block: Default::default(),
         };
         env.current = env.p.current.fixed_field();
         env.place(start, None);
@@ -592,15 +595,21 @@ impl Env for Usv {
 
     fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
         if let Some(g) = &self.p.generator {
-            // A new chart, then its current (vortices placed over it), start and goal.
-            let drawn = g.generate(rng);
-            self.map = Arc::new(drawn.map);
+            // A new chart (or a new pair on the kept one), then its current (vortices placed
+            // over it), start and goal.
+            let (start, goal) = match g.next(&mut self.block, &self.map, rng) {
+                crate::planning::generator::Drawn::Chart(drawn) => {
+                    self.map = Arc::new(drawn.map);
+                    (drawn.start, drawn.goal)
+                }
+                crate::planning::generator::Drawn::Pair(start, goal) => (start, goal),
+            };
             self.draw_current(rng);
-            self.field.refill(&self.map, drawn.goal);
-            self.goal_of_field = drawn.goal;
-            self.set_goal(drawn.goal);
+            self.field.refill(&self.map, goal);
+            self.goal_of_field = goal;
+            self.set_goal(goal);
             let psi = rng.random::<f64>() * std::f64::consts::TAU;
-            self.place(drawn.start, Some(psi));
+            self.place(start, Some(psi));
             return &self.observation;
         }
         self.draw_current(rng);
@@ -758,5 +767,31 @@ impl Env for Usv {
             vessel: self.to_cells(self.north, self.east),
             heading: Some(self.yaw.psi),
         })
+    }
+
+    fn carry(&self) -> Vec<u64> {
+        match &self.p.generator {
+            Some(g) if g.every > 1 => self.block.carry(),
+            _ => Vec::new(),
+        }
+    }
+
+    fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
+        let Some(g) = &self.p.generator else {
+            return if carry.is_empty() {
+                Ok(())
+            } else {
+                Err(Error::invalid(
+                    format!("the checkpoint carries {carry:?} for a vessel on a fixed chart"),
+                    "resume from the checkpoint's own directory; do not edit its plan",
+                ))
+            };
+        };
+        let (block, kept) = g.restore(carry)?;
+        self.block = block;
+        if let Some(map) = kept {
+            self.map = Arc::new(map);
+        }
+        Ok(())
     }
 }
