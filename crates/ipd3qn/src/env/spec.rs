@@ -567,9 +567,15 @@ impl EnvConfig {
         let guidance = match self.guidance {
             None | Some(Guidance::None) => false,
             Some(Guidance::Geodesic) => true,
-            Some(Guidance::GeodesicCourse) => {
+            Some(g @ (Guidance::GeodesicCourse | Guidance::GeodesicLookahead)) => {
                 return Err(Error::invalid(
-                    "env.guidance = \"geodesic_course\" is the vessel's (its course over ground); the maze has no current",
+                    format!(
+                        "env.guidance = {:?} is the vessel's (for its course over ground, or its slow turns); the maze has neither",
+                        toml::Value::try_from(g)
+                            .map(|v| v.to_string())
+                            .unwrap_or_default()
+                            .trim_matches('"')
+                    ),
                     "use env.guidance = \"geodesic\" on the maze",
                 ));
             }

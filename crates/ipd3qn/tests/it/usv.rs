@@ -334,6 +334,60 @@ fn random_pairs_on_a_chart_of_small_islands_of_water_still_reset() {
 }
 
 #[test]
+fn lookahead_guidance_aims_at_the_farthest_cell_of_the_way_in_sight() {
+    use ipd3qn::env::usv::Guidance;
+    // A corridor up column 1, then east along row 1 to the goal. Heading north.
+    let map = || {
+        GridMap::from_rows(&[
+            "##########",
+            "#.......G#",
+            "#.########",
+            "#.########",
+            "#.########",
+            "#S########",
+            "##########",
+        ])
+        .unwrap()
+    };
+    let obs_at = |guidance: Guidance, x: f64, y: f64| {
+        let mut env = env_on(map(), |c| c.guidance = Some(guidance));
+        let cell = env.params().cell_m;
+        env.set_state(&[(7.0 - y) * cell, x * cell, 0.0, 0.0, 0.0]).unwrap();
+        env.observation().to_vec()
+    };
+    let k = obs_at(Guidance::None, 1.5, 1.9).len();
+    let bearing = |o: &[f32], i: usize| (o[i] as f64).atan2(o[i + 1] as f64).to_degrees();
+    // In the turn's cell, 0.4 south of row 1's centre line: the next cell east is the
+    // geodesic way (68.2 deg), and the 4th one along the row is in sight (84.3 deg).
+    let o = obs_at(Guidance::GeodesicLookahead, 1.5, 1.9);
+    assert_eq!(o.len(), k + 4);
+    assert_eq!(&o[..k + 2], &obs_at(Guidance::Geodesic, 1.5, 1.9)[..]);
+    assert!(
+        (bearing(&o, k) - 1f64.atan2(0.4).to_degrees()).abs() < 1e-4,
+        "{:?}",
+        &o[k..]
+    );
+    assert!(
+        (bearing(&o, k + 2) - 4f64.atan2(0.4).to_degrees()).abs() < 1e-4,
+        "{:?}",
+        &o[k..]
+    );
+    // One cell down the corridor the corner hides the row: the carrot is the corner cell's
+    // centre, due north, where the way turns.
+    let o = obs_at(Guidance::GeodesicLookahead, 1.5, 2.7);
+    assert!(bearing(&o, k + 2).abs() < 1e-4, "{:?}", &o[k..]);
+    // Along row 1, two cells before the goal: the chain ends at the goal, the carrot is its
+    // centre, due east.
+    let o = obs_at(Guidance::GeodesicLookahead, 6.5, 1.5);
+    assert!((bearing(&o, k + 2) - 90.0).abs() < 1e-4, "{:?}", &o[k..]);
+    // The maze has no slow turns: the option is refused there by name.
+    let mut c = EnvConfig::new(EnvName::Maze);
+    c.encoding = ipd3qn::env::Encoding::Patch;
+    c.guidance = Some(Guidance::GeodesicLookahead);
+    assert!(c.maze_view().unwrap_err().to_string().contains("geodesic_lookahead"));
+}
+
+#[test]
 fn geodesic_guidance_points_the_free_water_way_relative_to_heading_and_course() {
     use ipd3qn::env::usv::Guidance;
     // Open water, the goal due east of the vessel, which heads north in a 2 m/s current

@@ -82,7 +82,17 @@ pub enum Guidance {
     /// a current the vessel must steer off the way it wants to go, and this says how far.
     #[serde(rename = "geodesic_course")]
     GeodesicCourse,
+    /// `geodesic`, and the direction to a point further along the way: the farthest of the
+    /// next [`LOOKAHEAD_CELLS`] cells of the steepest descent that the vessel sees in a
+    /// straight line (string pulling, the carrot of line-of-sight guidance; Fossen 2021,
+    /// Sec. 12.4). The Mariner's time constant (T = 107 s) spans several decisions, so a turn
+    /// must begin before the corner that needs it; the next cell alone says so too late.
+    #[serde(rename = "geodesic_lookahead")]
+    GeodesicLookahead,
 }
+
+/// How many cells of the steepest-descent chain `geodesic_lookahead` looks along.
+pub const LOOKAHEAD_CELLS: usize = 4;
 
 impl Guidance {
     /// How many observation entries it adds.
@@ -90,7 +100,7 @@ impl Guidance {
         match self {
             Guidance::None => 0,
             Guidance::Geodesic => 2,
-            Guidance::GeodesicCourse => 4,
+            Guidance::GeodesicCourse | Guidance::GeodesicLookahead => 4,
         }
     }
 }
@@ -353,6 +363,35 @@ impl Usv {
         (target.0 - x).atan2(y - target.1)
     }
 
+    /// The carrot of `geodesic_lookahead` (cells): along the chain of steepest descent from
+    /// the vessel's cell (each step to the neighbour of least field, as `geodesic_bearing`),
+    /// the farthest of the next `LOOKAHEAD_CELLS` cell centres in straight sight of the
+    /// vessel; the goal's centre if the chain reaches it; the first cell if none is in sight.
+    fn lookahead_point(&self, x: f64, y: f64) -> (f64, f64) {
+        let centre = |(r, c): Cell| (c as f64 + 0.5, r as f64 + 0.5);
+        let mut cell = self.cell_of(x, y);
+        let mut carrot = None;
+        for _ in 0..LOOKAHEAD_CELLS {
+            if cell == self.goal_of_field {
+                break;
+            }
+            let next = Connectivity::Eight
+                .neighbours(&self.map, cell)
+                .map(|(n, _)| n)
+                .min_by(|&a, &b| self.field.at(a).total_cmp(&self.field.at(b)));
+            let Some(next) = next.filter(|&n| self.field.at(n) < self.field.at(cell)) else {
+                break;
+            };
+            cell = next;
+            if carrot.is_none() || crate::planning::any_angle::visible(&self.map, (x, y), centre(cell)) {
+                carrot = Some(centre(cell));
+            } else {
+                break;
+            }
+        }
+        carrot.unwrap_or_else(|| centre(self.goal_of_field))
+    }
+
     /// Puts the vessel at a cell's centre, heading toward the goal (or `psi`).
     fn place(&mut self, cell: Cell, psi: Option<f64>) {
         let (n, e) = Self::centre_m(&self.map, self.p.cell_m, cell);
@@ -460,6 +499,12 @@ impl Usv {
             let g = way - psi;
             self.observation[i + 7] = g.sin() as f32;
             self.observation[i + 8] = g.cos() as f32;
+            if self.p.guidance == Guidance::GeodesicLookahead {
+                let (tx, ty) = self.lookahead_point(x, y);
+                let g = (tx - x).atan2(y - ty) - psi;
+                self.observation[i + 9] = g.sin() as f32;
+                self.observation[i + 10] = g.cos() as f32;
+            }
             if self.p.guidance == Guidance::GeodesicCourse {
                 // The course over ground: the vessel's own velocity plus the current.
                 let chi = (v.speed * s + ce).atan2(v.speed * c + cn);
