@@ -556,26 +556,11 @@ impl Env for Maze {
     }
 
     fn carry(&self) -> Vec<u64> {
-        match &self.generator {
-            Some(g) if g.every > 1 => self.block.carry(),
-            _ => Vec::new(),
-        }
+        ChartGenerator::carry(self.generator.as_ref(), &self.block)
     }
 
     fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
-        let Some(g) = &self.generator else {
-            return if carry.is_empty() {
-                Ok(())
-            } else {
-                Err(Error::invalid(
-                    format!("the checkpoint carries {carry:?} for a maze on a fixed chart"),
-                    "resume from the checkpoint's own directory; do not edit its plan",
-                ))
-            };
-        };
-        let (block, kept) = g.restore(carry)?;
-        self.block = block;
-        if let Some(map) = kept {
+        if let Some(map) = ChartGenerator::restore_carry(self.generator.as_ref(), &mut self.block, carry, "a maze")? {
             self.map = Arc::new(map);
         }
         Ok(())

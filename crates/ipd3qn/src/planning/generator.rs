@@ -137,6 +137,37 @@ impl ChartGenerator {
         self.generate(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
     }
 
+    /// An env's [`crate::env::Env::carry`]: the block when the chart is kept, else nothing.
+    pub fn carry(generator: Option<&ChartGenerator>, block: &ChartBlock) -> Vec<u64> {
+        match generator {
+            Some(g) if g.every > 1 => block.carry(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// An env's [`crate::env::Env::restore_carry`]: sets `block` and returns the chart to keep
+    /// using, if any. `what` names a fixed-chart env in the error for a carry it cannot hold.
+    pub fn restore_carry(
+        generator: Option<&ChartGenerator>,
+        block: &mut ChartBlock,
+        carry: &[u64],
+        what: &str,
+    ) -> Result<Option<GridMap>> {
+        let Some(g) = generator else {
+            return if carry.is_empty() {
+                Ok(None)
+            } else {
+                Err(Error::invalid(
+                    format!("the checkpoint carries {carry:?} for {what} on a fixed chart"),
+                    "resume from the checkpoint's own directory; do not edit its plan",
+                ))
+            };
+        };
+        let (restored, kept) = g.restore(carry)?;
+        *block = restored;
+        Ok(kept)
+    }
+
     /// The block of a checkpoint's carry, and the chart in use if the next reset keeps it.
     pub fn restore(&self, carry: &[u64]) -> Result<(ChartBlock, Option<GridMap>)> {
         match carry {

@@ -191,25 +191,31 @@ fn a_resumed_run_ends_exactly_as_one_never_stopped() {
         plan.train.episodes = 40;
         plan.train.eval_every = 10;
         plan.convergence = None;
-        let strip = |t: &Trainer| {
-            let mut e = t.episodes.clone();
-            e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
-            (e, t.evals.clone(), t.agent().online_params().to_vec())
-        };
-        let mut whole = Trainer::new(&plan, "whole").unwrap();
-        whole.run(&mut |_| {}).unwrap();
-
-        let mut first = Trainer::new(&plan, "parts").unwrap();
-        for _ in 0..17 {
-            first.run_episode().unwrap();
-        }
-        let json = serde_json::to_string(&first.checkpoint()).unwrap();
-        drop(first);
-        let mut second = Trainer::resume(serde_json::from_str(&json).unwrap()).unwrap();
-        assert_eq!(second.episodes.len(), 17);
-        second.run(&mut |_| {}).unwrap();
-        assert_eq!(strip(&second), strip(&whole), "{algo}");
+        resume_at(&plan, 17, algo.label());
     }
+}
+
+/// Runs `plan` whole, and again stopped after `stop` episodes, checkpointed (through JSON,
+/// as on disk) and resumed; asserts that both end alike. Returns the checkpoint's JSON.
+fn resume_at(plan: &Plan, stop: usize, what: &str) -> String {
+    let strip = |t: &Trainer| {
+        let mut e = t.episodes.clone();
+        e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
+        (e, t.evals.clone(), t.agent().online_params().to_vec())
+    };
+    let mut whole = Trainer::new(plan, "whole").unwrap();
+    whole.run(&mut |_| {}).unwrap();
+    let mut first = Trainer::new(plan, "parts").unwrap();
+    for _ in 0..stop {
+        first.run_episode().unwrap();
+    }
+    let json = serde_json::to_string(&first.checkpoint()).unwrap();
+    drop(first);
+    let mut second = Trainer::resume(serde_json::from_str(&json).unwrap()).unwrap();
+    assert_eq!(second.episodes.len(), stop);
+    second.run(&mut |_| {}).unwrap();
+    assert_eq!(strip(&second), strip(&whole), "{what}");
+    json
 }
 
 #[test]
@@ -231,23 +237,8 @@ fn a_resumed_run_on_charts_kept_for_several_episodes_ends_as_one_never_stopped()
     plan.train.eval_every = 3;
     plan.agent.learning_starts = 10;
     plan.convergence = None;
-    let strip = |t: &Trainer| {
-        let mut e = t.episodes.clone();
-        e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
-        (e, t.evals.clone(), t.agent().online_params().to_vec())
-    };
-    let mut whole = Trainer::new(&plan, "whole").unwrap();
-    whole.run(&mut |_| {}).unwrap();
-    let mut first = Trainer::new(&plan, "parts").unwrap();
-    for _ in 0..6 {
-        first.run_episode().unwrap();
-    }
-    let json = serde_json::to_string(&first.checkpoint()).unwrap();
+    let json = resume_at(&plan, 6, "every = 4");
     assert!(json.contains("\"env_carry\":[6,"), "{}", &json[json.len() - 200..]);
-    drop(first);
-    let mut second = Trainer::resume(serde_json::from_str(&json).unwrap()).unwrap();
-    second.run(&mut |_| {}).unwrap();
-    assert_eq!(strip(&second), strip(&whole));
 }
 
 #[test]

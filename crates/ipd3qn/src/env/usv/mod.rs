@@ -815,26 +815,14 @@ impl Env for Usv {
     }
 
     fn carry(&self) -> Vec<u64> {
-        match &self.p.generator {
-            Some(g) if g.every > 1 => self.block.carry(),
-            _ => Vec::new(),
-        }
+        crate::planning::generator::ChartGenerator::carry(self.p.generator.as_ref(), &self.block)
     }
 
     fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
-        let Some(g) = &self.p.generator else {
-            return if carry.is_empty() {
-                Ok(())
-            } else {
-                Err(Error::invalid(
-                    format!("the checkpoint carries {carry:?} for a vessel on a fixed chart"),
-                    "resume from the checkpoint's own directory; do not edit its plan",
-                ))
-            };
-        };
-        let (block, kept) = g.restore(carry)?;
-        self.block = block;
-        if let Some(map) = kept {
+        let g = self.p.generator.as_ref();
+        if let Some(map) =
+            crate::planning::generator::ChartGenerator::restore_carry(g, &mut self.block, carry, "a vessel")?
+        {
             self.map = Arc::new(map);
         }
         Ok(())
