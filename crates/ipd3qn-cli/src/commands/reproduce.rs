@@ -619,6 +619,37 @@ pub fn write_report(out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The claims of IPD3QN against each of `baselines` in `c`, as a markdown table (a row per
+/// claim, the measured value and verdict on each measure) appended to `md`; the judgements.
+pub fn claims_table(
+    md: &mut String,
+    c: &Comparison,
+    baselines: &[Algo],
+) -> anyhow::Result<Vec<(ClaimKind, Measure, Judged)>> {
+    let mut judgements = Vec::new();
+    write!(md, "| claim |")?;
+    for m in Measure::BOTH {
+        write!(md, " {}: measured | verdict |", m.title())?;
+    }
+    writeln!(md, "\n|---|---|---|---|---|")?;
+    for kind in [ClaimKind::Faster, ClaimKind::Stability] {
+        for baseline in baselines {
+            let claim = match kind {
+                ClaimKind::Faster => format!("IPD3QN converges faster than {}", baseline.label()),
+                ClaimKind::Stability => format!("IPD3QN's stability std is lower than {}'s", baseline.label()),
+            };
+            write!(md, "| {claim} |")?;
+            for measure in Measure::BOTH {
+                let judged = judge(c, baseline.as_str(), kind, measure);
+                write!(md, " {} | {} |", judged.measured, judged.verdict)?;
+                judgements.push((kind, measure, judged));
+            }
+            writeln!(md)?;
+        }
+    }
+    Ok(judgements)
+}
+
 /// The claims judged at each algorithm's tuned setting (`ipd3qn tune`'s fresh seeds), beside
 /// the assumed setting's above.
 fn tuned_section(r: &mut String, dir: &Path) -> anyhow::Result<()> {
@@ -633,8 +664,6 @@ fn tuned_section(r: &mut String, dir: &Path) -> anyhow::Result<()> {
 ",
         dir.display()
     )?;
-    let names = ["DQN", "D3QN", "PD2QN", "PDQN", "PD3QN"];
-    let groups = ["dqn", "d3qn", "pd2qn", "pdqn", "pd3qn"];
     let mut judgements = Vec::new();
     let mut body = String::new();
     for (env, _) in CLAIMS {
@@ -647,33 +676,18 @@ fn tuned_section(r: &mut String, dir: &Path) -> anyhow::Result<()> {
 ",
             dir.join(env).join("TUNING.md").display()
         )?;
-        write!(body, "| claim |")?;
-        for m in Measure::BOTH {
-            write!(body, " {}: measured | verdict |", m.title())?;
-        }
-        writeln!(body, "\n|---|---|---|---|---|")?;
-        for kind in [ClaimKind::Faster, ClaimKind::Stability] {
-            for k in 0..5 {
-                if !c.groups.iter().any(|g| g.group == groups[k]) {
-                    continue;
-                }
-                let claim = match kind {
-                    ClaimKind::Faster => format!("IPD3QN converges faster than {}", names[k]),
-                    ClaimKind::Stability => format!("IPD3QN's stability std is lower than {}'s", names[k]),
-                };
-                write!(body, "| {claim} |")?;
-                for measure in Measure::BOTH {
-                    let judged = judge(&c, groups[k], kind, measure);
-                    write!(body, " {} | {} |", judged.measured, judged.verdict)?;
-                    judgements.push(Judgement {
-                        env,
-                        kind,
-                        measure,
-                        judged,
-                    });
-                }
-                writeln!(body)?;
-            }
+        let baselines: Vec<Algo> = PAPER_ORDER[..5]
+            .iter()
+            .copied()
+            .filter(|a| c.groups.iter().any(|g| g.group == a.as_str()))
+            .collect();
+        for (kind, measure, judged) in claims_table(&mut body, &c, &baselines)? {
+            judgements.push(Judgement {
+                env,
+                kind,
+                measure,
+                judged,
+            });
         }
         writeln!(body)?;
     }

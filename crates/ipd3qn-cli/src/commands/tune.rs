@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use super::compare::parse_algos;
 use super::experiment::{ExperimentArgs, manifest, run_specs, score_label, write_tables_and_figures};
-use super::reproduce::{ClaimKind, Measure, judge};
+use super::reproduce::claims_table;
 use crate::figures::{Panel, ScatterFigure};
 
 #[derive(Debug, Args)]
@@ -405,25 +405,8 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
             md,
             "\n## The paper's claims at the tuned settings\n\nEach judged as `reproduce` judges it (see REPORT.md for the five verdicts), on the fresh seeds.\n"
         )?;
-        write!(md, "| claim |")?;
-        for m in Measure::BOTH {
-            write!(md, " {}: measured | verdict |", m.title())?;
-        }
-        writeln!(md, "\n|---|---|---|---|---|")?;
-        for kind in [ClaimKind::Faster, ClaimKind::Stability] {
-            for baseline in algos.iter().filter(|a| **a != Algo::Ipd3qn) {
-                let claim = match kind {
-                    ClaimKind::Faster => format!("IPD3QN converges faster than {}", baseline.label()),
-                    ClaimKind::Stability => format!("IPD3QN's stability std is lower than {}'s", baseline.label()),
-                };
-                write!(md, "| {claim} |")?;
-                for m in Measure::BOTH {
-                    let j = judge(&comparison, baseline.as_str(), kind, m);
-                    write!(md, " {} | {} |", j.measured, j.verdict)?;
-                }
-                writeln!(md)?;
-            }
-        }
+        let baselines: Vec<Algo> = algos.iter().copied().filter(|a| *a != Algo::Ipd3qn).collect();
+        claims_table(&mut md, &comparison, &baselines)?;
     }
     atomic_write(&out.join("TUNING.md"), md.as_bytes())?;
     print!("{md}");
