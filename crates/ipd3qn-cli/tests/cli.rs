@@ -2242,6 +2242,20 @@ fn usv_bench_plans_with_a_model_trained_over_generated_charts() {
     // A model of another shape: a clear error.
     let o = bench(&dir.join("bad"), &["--set", "env.sensors.beams=8"]);
     assert_bad_input(&o, &["the model takes", "inputs"]);
+    // generalize is the maze's; for this vessel model it says where to go, and writes nothing.
+    let g = dir.join("generalize");
+    let g_s = g.display().to_string();
+    let o = ipd3qn(&[
+        "generalize",
+        "--model",
+        &model,
+        "--maps",
+        "maps/random-32-32-20.map",
+        "--out",
+        &g_s,
+    ]);
+    assert_bad_input(&o, &["a model of the usv env", "ipd3qn usv-bench --map CHART --model"]);
+    assert!(!g.exists());
 }
 
 #[test]

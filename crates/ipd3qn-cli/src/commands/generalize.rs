@@ -101,6 +101,13 @@ pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
             args.model.display()
         )
     })?;
+    if plan.env.name == EnvName::Usv {
+        anyhow::bail!(
+            "{}: a model of the usv env; generalize plans the maze\n  help: measure a vessel model on a chart it never saw with `ipd3qn usv-bench --map CHART --model {} --no-search --out DIR` (success, length ratio against the any-angle path, ends, against LOS in the same currents), giving it the env keys it was trained with (see models/README.md)",
+            args.model.display(),
+            args.model.display()
+        );
+    }
     if plan.env.name != EnvName::Maze {
         anyhow::bail!(
             "{}: a model of the {} env; generalize plans the maze\n  help: give a maze model",
