@@ -622,7 +622,8 @@ impl TrackFigure<'_> {
 /// One panel of a [`ScatterFigure`]: a key, whether its axis is logarithmic, and its points
 /// as `(series, x, y)` (a choice of non-numbers is plotted at its index).
 pub struct Panel {
-    pub key: String,
+    /// What the x axis says: the key and, for a choice of non-numbers, which index is which.
+    pub x_desc: String,
     pub log_x: bool,
     pub points: Vec<(usize, f64, f64)>,
 }
@@ -644,7 +645,7 @@ impl ScatterFigure<'_> {
         let columns = n.min(3);
         let rows = n.div_ceil(columns);
         let areas = root.split_evenly((rows, columns));
-        for (Panel { key, log_x, points }, area) in self.panels.iter().zip(areas) {
+        for (Panel { x_desc, log_x, points }, area) in self.panels.iter().zip(areas) {
             let fold = |f: fn(&(usize, f64, f64)) -> f64| {
                 points
                     .iter()
@@ -674,7 +675,11 @@ impl ScatterFigure<'_> {
                 .map_err(err)?;
             chart
                 .configure_mesh()
-                .x_desc(if *log_x { format!("log10 {key}") } else { key.clone() })
+                .x_desc(if *log_x {
+                    format!("log10 {x_desc}")
+                } else {
+                    x_desc.clone()
+                })
                 .y_desc(&self.y_label)
                 .draw()
                 .map_err(err)?;

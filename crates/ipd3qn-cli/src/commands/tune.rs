@@ -312,8 +312,21 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
                     pts.push((a, x, tune::objective(seeds, episodes).0));
                 }
             }
+            // A choice of lists or strings is plotted at its index: the axis says which is which.
+            let x_desc = match d {
+                Distribution::Choice(values) if values.iter().any(|v| !(v.is_float() || v.is_integer())) => format!(
+                    "{key} ({})",
+                    values
+                        .iter()
+                        .enumerate()
+                        .map(|(i, v)| format!("{i} = {v}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                _ => key.clone(),
+            };
             Panel {
-                key: key.clone(),
+                x_desc,
                 log_x: matches!(d, Distribution::LogUniform(_)),
                 points: pts,
             }
