@@ -2663,7 +2663,11 @@ fn tune_gives_every_algorithm_the_same_points_and_fresh_final_seeds() {
     );
     // A choice of lists is plotted at its index, and the axis says which index is which.
     let svg = std::fs::read_to_string(dir.join("spread.svg")).unwrap();
-    assert!(svg.contains("agent.hidden (0 = [20], 1 = [64], 2 = [64, 64])"), "{}", &svg[..300]);
+    assert!(
+        svg.contains("agent.hidden (0 = [20], 1 = [64], 2 = [64, 64])"),
+        "{}",
+        &svg[..300]
+    );
 
     // Interrupted: runs of both phases lost; the same command finishes them, to the same report.
     for run in [
