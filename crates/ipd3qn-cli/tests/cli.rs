@@ -2748,6 +2748,18 @@ fn reproduce_reports_the_claims_at_tuned_settings() {
         tuned.contains("| maze | converges faster |"),
         "the verdict counts: {tuned}"
     );
+    // Tables kept without their runs (as docs/results/ keeps them): plot leaves them be.
+    // It used to redraw them from no runs, into tables of 0 runs.
+    let kept = report.join("maze");
+    std::fs::create_dir_all(&kept).unwrap();
+    for f in ["experiment.json", "comparison.json"] {
+        std::fs::copy(study.join("maze/final").join(f), kept.join(f)).unwrap();
+    }
+    let before = std::fs::read_to_string(kept.join("comparison.json")).unwrap();
+    let o = ipd3qn(&["plot", &report.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("none of its runs is here"));
+    assert_eq!(std::fs::read_to_string(kept.join("comparison.json")).unwrap(), before);
     let o = ipd3qn(&[
         "reproduce",
         "--quick",

@@ -55,6 +55,17 @@ pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
         );
     }
     for d in &dirs {
+        // A results directory kept without its runs (only the tables, as in docs/results/):
+        // redrawing from no runs would overwrite its tables with empty ones.
+        let m = ipd3qn::experiment::Manifest::load(d)?;
+        let any_run = m
+            .groups
+            .iter()
+            .any(|g| m.seeds.iter().any(|s| d.join(g).join(format!("seed-{s}")).is_dir()));
+        if !any_run && d.join("comparison.json").is_file() {
+            println!("kept {}: none of its runs is here, its tables are", d.display());
+            continue;
+        }
         write_tables_and_figures(d, args.smooth)?;
         println!("redrew {}", d.display());
     }
