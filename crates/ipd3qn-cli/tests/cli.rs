@@ -2581,16 +2581,18 @@ fn usv_bench_and_generalize_shards_merge_to_the_unsharded_results() {
     assert_bad_input(&o, &["--model trains nothing"]);
 }
 
-fn tune(out: &Path) -> Output {
+/// A small maze study of DQN and IPD3QN: `trials` points, 2 search seeds, 5 final seeds,
+/// 60 episodes a run; `extra` flags after the rest.
+fn tune(out: &Path, trials: &str, extra: &[&str]) -> Output {
     let out = out.display().to_string();
-    ipd3qn(&[
+    let mut args = vec![
         "tune",
         "--env",
         "maze",
         "--algos",
         "dqn,ipd3qn",
         "--trials",
-        "3",
+        trials,
         "--seeds",
         "2",
         "--final-seeds",
@@ -2603,13 +2605,15 @@ fn tune(out: &Path) -> Output {
         "1",
         "--out",
         &out,
-    ])
+    ];
+    args.extend_from_slice(extra);
+    ipd3qn(&args)
 }
 
 #[test]
 fn tune_gives_every_algorithm_the_same_points_and_fresh_final_seeds() {
     let dir = temp_dir("tune");
-    let o = tune(&dir);
+    let o = tune(&dir, "3", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("tune.json")).unwrap()).unwrap();
@@ -2677,7 +2681,7 @@ fn tune_gives_every_algorithm_the_same_points_and_fresh_final_seeds() {
     ] {
         std::fs::remove_dir_all(dir.join(run)).unwrap();
     }
-    let o = tune(&dir);
+    let o = tune(&dir, "3", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("(already done)"));
     assert_eq!(std::fs::read_to_string(dir.join("TUNING.md")).unwrap(), md);
@@ -2775,30 +2779,7 @@ fn reproduce_reports_the_claims_at_tuned_settings() {
 fn tune_shards_merge_to_the_unsharded_study() {
     let dir = temp_dir("tune-shards");
     let run = |out: &Path, extra: &[&str]| {
-        let out = out.display().to_string();
-        let mut args = vec![
-            "tune",
-            "--env",
-            "maze",
-            "--algos",
-            "dqn,ipd3qn",
-            "--trials",
-            "2",
-            "--seeds",
-            "2",
-            "--final-seeds",
-            "5",
-            "--episodes",
-            "60",
-            "--space",
-            "configs/space.toml",
-            "--jobs",
-            "1",
-            "--out",
-            &out,
-        ];
-        args.extend_from_slice(extra);
-        let o = ipd3qn(&args);
+        let o = tune(out, "2", extra);
         assert!(o.status.success(), "{}", stderr(&o));
     };
     let (parts, whole) = (dir.join("parts"), dir.join("whole"));

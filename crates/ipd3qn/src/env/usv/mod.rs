@@ -364,7 +364,7 @@ impl Usv {
     }
 
     /// The carrot of `geodesic_lookahead` (cells): along the chain of steepest descent from
-    /// the vessel's cell (each step to the neighbour of least field, as `geodesic_bearing`),
+    /// the vessel's cell (each step to the 8-way neighbour of least field value),
     /// the farthest of the next `LOOKAHEAD_CELLS` cell centres in straight sight of the
     /// vessel; the goal's centre if the chain reaches it; the first cell if none is in sight.
     fn lookahead_point(&self, x: f64, y: f64) -> (f64, f64) {
