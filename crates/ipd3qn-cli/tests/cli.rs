@@ -2597,8 +2597,6 @@ fn tune(out: &Path, trials: &str, extra: &[&str]) -> Output {
         "2",
         "--final-seeds",
         "5",
-        "--episodes",
-        "60",
         "--space",
         "configs/space.toml",
         "--jobs",
@@ -2606,6 +2604,9 @@ fn tune(out: &Path, trials: &str, extra: &[&str]) -> Output {
         "--out",
         &out,
     ];
+    if !extra.contains(&"--episodes") {
+        args.extend_from_slice(&["--episodes", "60"]);
+    }
     args.extend_from_slice(extra);
     ipd3qn(&args)
 }
@@ -2700,6 +2701,86 @@ fn tune_refuses_bad_spaces_and_flags() {
     ]);
     assert_bad_input(&o, &["trial 0 (agent.batch_size=0)", "batch_size"]);
     assert!(!dir.join("out").exists(), "nothing written on bad input");
+}
+
+#[test]
+fn tune_with_the_greedy_objective_chooses_by_the_greedy_evaluations() {
+    let dir = temp_dir("tune-greedy");
+    // A low M so that runs converge within 80 episodes, where the two curves disagree.
+    let o = tune(
+        &dir,
+        "5",
+        &[
+            "--objective",
+            "greedy",
+            "--episodes",
+            "80",
+            "--set",
+            "convergence.threshold=20",
+            "--set",
+            "convergence.window=10",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tune.json")).unwrap()).unwrap();
+    assert_eq!(info["objective"], "greedy");
+    let md = std::fs::read_to_string(dir.join("TUNING.md")).unwrap();
+    assert!(
+        md.contains("(`--objective greedy`)") && md.contains("convergence episode on the greedy policy's evaluations"),
+        "{md}"
+    );
+    // The best trial of each algorithm is the one of least mean greedy convergence episode
+    // (never = 81), ties to the higher greedy final score, then the first trial.
+    let mut reader = csv::Reader::from_path(dir.join("tuning.csv")).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let best_by = |algo: &str, conv_col: &str, score_col: &str| -> usize {
+        let mut by_trial = [(0.0, 0.0); 5];
+        for r in rows
+            .iter()
+            .filter(|r| &r[col("phase")] == "search" && &r[col("algo")] == algo)
+        {
+            let t: usize = r[col("trial")].parse().unwrap();
+            let conv: f64 = r[col(conv_col)].parse().unwrap_or(81.0);
+            let score: f64 = r[col(score_col)].parse().expect("a score on every row");
+            by_trial[t].0 += conv / 2.0;
+            by_trial[t].1 += score / 2.0;
+        }
+        (0..5)
+            .min_by(|&a, &b| {
+                by_trial[a]
+                    .0
+                    .total_cmp(&by_trial[b].0)
+                    .then(by_trial[b].1.total_cmp(&by_trial[a].1))
+                    .then(a.cmp(&b))
+            })
+            .unwrap()
+    };
+    let mut disagree = 0;
+    for algo in ["dqn", "ipd3qn"] {
+        let expected = best_by(algo, "greedy_convergence_episode", "greedy_final_mean_score");
+        disagree += usize::from(expected != best_by(algo, "convergence_episode", "final_mean_score"));
+        let finals: Vec<usize> = rows
+            .iter()
+            .filter(|r| &r[col("phase")] == "final" && &r[col("algo")] == algo)
+            .map(|r| r[col("trial")].parse().unwrap())
+            .collect();
+        assert_eq!(finals, vec![expected; 5], "{algo}");
+    }
+    assert!(
+        disagree > 0,
+        "the training objective would choose the same points here: no test of the choice"
+    );
+
+    // A plan without greedy evaluations cannot be tuned on them: exit 2, nothing written.
+    let out = dir.join("none");
+    let o = tune(&out, "2", &["--objective", "greedy", "--set", "train.eval_every=0"]);
+    assert_bad_input(&o, &["--objective greedy", "train.eval_every = 0", "help:"]);
+    assert!(!out.exists(), "nothing written on bad input");
+    let o = tune(&out, "2", &["--objective", "fastest"]);
+    assert_bad_input(&o, &["unknown objective \"fastest\"", "training", "greedy"]);
 }
 
 #[test]

@@ -6,8 +6,10 @@
 //! - [`Space::sample`]: K points, drawn once from a seed, shared by every algorithm.
 //! - [`applies`]: a key is tuned for an algorithm when its plan has that key (`tau` for a
 //!   soft target update, `period` for a hard one, `sampling.alpha` with prioritized replay).
-//! - [`objective`] and [`best`]: the declared objective, by default the mean convergence
-//!   episode (never converged counts as E + 1), ties broken by the mean final score.
+//! - [`Objective`], [`objective`] and [`best`]: the declared objective, the mean convergence
+//!   episode (never converged counts as E + 1), ties broken by the mean final score; by
+//!   default of Definition 1 on the training episodes (the paper's measure), or on the greedy
+//!   evaluations (`--objective greedy`), which no exploration schedule blurs.
 
 use std::collections::BTreeMap;
 
@@ -192,6 +194,48 @@ pub fn sets(point: &Point, plan: &toml::Table) -> Vec<String> {
         plain.push(format!("{path}={}", toml::Value::Table(table)));
     }
     plain
+}
+
+/// Which curve the objective reads Definition 1 on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The training episodes, with each algorithm's exploration: the paper's measure.
+    #[default]
+    Training,
+    /// The greedy policy's evaluations (`train.eval_every`), Definition 1 as `compare`'s
+    /// greedy table measures it.
+    Greedy,
+}
+
+impl Objective {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Objective::Training => "training",
+            Objective::Greedy => "greedy",
+        }
+    }
+
+    /// The words TUNING.md and the figure use for the curve.
+    pub fn curve(self) -> &'static str {
+        match self {
+            Objective::Training => "the training episodes",
+            Objective::Greedy => "the greedy policy's evaluations",
+        }
+    }
+}
+
+impl std::str::FromStr for Objective {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Objective, String> {
+        match s {
+            "training" => Ok(Objective::Training),
+            "greedy" => Ok(Objective::Greedy),
+            other => Err(format!(
+                "unknown objective {other:?}: give training (Definition 1 on the training episodes) or greedy (on the greedy evaluations)"
+            )),
+        }
+    }
 }
 
 /// One seed's outcome of one trial.

@@ -20,7 +20,7 @@ use ipd3qn::experiment::shard::{Invocation, RunList};
 use ipd3qn::metrics::Direction;
 use ipd3qn::output::atomic_write;
 use ipd3qn::train::RunSummary;
-use ipd3qn::tune::{self, Distribution, Point, SeedOutcome, Space};
+use ipd3qn::tune::{self, Distribution, Objective, Point, SeedOutcome, Space};
 use serde::{Deserialize, Serialize};
 
 use super::compare::parse_algos;
@@ -48,6 +48,14 @@ pub struct TuneArgs {
     /// The seed the points are drawn from.
     #[arg(long, default_value_t = 0)]
     pub space_seed: u64,
+    /// What the best point is chosen by: Definition 1's convergence episode on the
+    /// `training` episodes (the paper's measure) or on the `greedy` policy's evaluations.
+    #[arg(long, default_value = "training", value_parser = parse_objective)]
+    pub objective: Objective,
+}
+
+fn parse_objective(s: &str) -> Result<Objective, String> {
+    s.parse()
 }
 
 /// `DIR/tune.json`: what the study is.
@@ -58,6 +66,8 @@ struct TuneInfo {
     algos: Vec<String>,
     space: Space,
     space_seed: u64,
+    #[serde(default)]
+    objective: Objective,
     points: Vec<Point>,
     search_seeds: Vec<u64>,
     final_seeds: Vec<u64>,
@@ -76,6 +86,9 @@ struct TuneRow {
     point: String,
     convergence_episode: Option<usize>,
     final_mean_score: f64,
+    /// Definition 1 on the greedy evaluations, whichever the objective.
+    greedy_convergence_episode: Option<usize>,
+    greedy_final_mean_score: Option<f64>,
 }
 
 fn read_summary(dir: &Path) -> anyhow::Result<Option<RunSummary>> {
@@ -87,21 +100,50 @@ fn read_summary(dir: &Path) -> anyhow::Result<Option<RunSummary>> {
     Ok(Some(serde_json::from_str(&text)?))
 }
 
-/// A failed (diverged) run counts as never converged, with the worst score.
-fn outcome(summary: Option<&RunSummary>, direction: Direction) -> SeedOutcome {
+/// A run's outcomes on the training episodes and on the greedy evaluations. A failed
+/// (diverged) run counts as never converged, with the worst score, on both.
+fn outcomes(summary: Option<&RunSummary>, direction: Direction) -> (SeedOutcome, Option<SeedOutcome>) {
+    let worst = match direction {
+        Direction::AtLeast => f64::NEG_INFINITY,
+        Direction::AtMost => f64::INFINITY,
+    };
+    let never = SeedOutcome {
+        convergence_episode: None,
+        final_mean_score: worst,
+    };
     match summary {
-        Some(s) => SeedOutcome {
-            convergence_episode: s.report.convergence_episode,
-            final_mean_score: s.final_mean_score,
-        },
-        None => SeedOutcome {
-            convergence_episode: None,
-            final_mean_score: match direction {
-                Direction::AtLeast => f64::NEG_INFINITY,
-                Direction::AtMost => f64::INFINITY,
+        Some(s) => (
+            SeedOutcome {
+                convergence_episode: s.report.convergence_episode,
+                final_mean_score: s.final_mean_score,
             },
-        },
+            s.greedy.as_ref().map(|g| SeedOutcome {
+                convergence_episode: g.convergence_episode,
+                final_mean_score: g.final_mean_score.unwrap_or(worst),
+            }),
+        ),
+        None => (never, Some(never)),
     }
+}
+
+/// The outcome the objective reads, and the row of `tuning.csv` that records both.
+fn row_and_outcome(
+    summary: Option<&RunSummary>,
+    direction: Direction,
+    objective: Objective,
+    row: impl FnOnce(SeedOutcome, Option<SeedOutcome>) -> TuneRow,
+) -> anyhow::Result<(TuneRow, SeedOutcome)> {
+    let (training, greedy) = outcomes(summary, direction);
+    let chosen = match objective {
+        Objective::Training => training,
+        Objective::Greedy => greedy.ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: the run has no greedy evaluations\n  help: the greedy objective needs train.eval_every > 0",
+                summary.map_or("a run", |s| s.run.as_str())
+            )
+        })?,
+    };
+    Ok((row(training, greedy), chosen))
 }
 
 pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
@@ -183,6 +225,11 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
     }
     let first = &search[0].plan;
     let (episodes, direction) = (first.train.episodes, first.convergence().direction);
+    if args.objective == Objective::Greedy && first.train.eval_every == 0 {
+        anyhow::bail!(
+            "--objective greedy reads Definition 1 on the greedy evaluations, but this plan has none (train.eval_every = 0)\n  help: --set train.eval_every=20 (and train.eval_episodes), or --objective training"
+        );
+    }
     super::warn_chart(&first.env);
     ipd3qn::env::make(&first.env)?;
     let info = TuneInfo {
@@ -191,6 +238,7 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
         algos: algos.iter().map(|a| a.to_string()).collect(),
         space: space.clone(),
         space_seed: args.space_seed,
+        objective: args.objective,
         points: points.clone(),
         search_seeds: search_seeds.clone(),
         final_seeds: final_seeds.clone(),
@@ -226,8 +274,7 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
             let mut seeds = Vec::new();
             for spec in search.iter().filter(|s| s.group == format!("{algo}/trial-{t}")) {
                 let summary = read_summary(&spec.dir)?;
-                let o = outcome(summary.as_ref(), direction);
-                rows.push(TuneRow {
+                let (row, o) = row_and_outcome(summary.as_ref(), direction, args.objective, |o, g| TuneRow {
                     phase: "search",
                     algo: algo.to_string(),
                     trial: t,
@@ -235,7 +282,10 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
                     point: point_sets(a, t).join(";"),
                     convergence_episode: o.convergence_episode,
                     final_mean_score: o.final_mean_score,
-                });
+                    greedy_convergence_episode: g.and_then(|g| g.convergence_episode),
+                    greedy_final_mean_score: g.map(|g| g.final_mean_score),
+                })?;
+                rows.push(row);
                 seeds.push(o);
             }
             trials.push(seeds);
@@ -269,8 +319,8 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
             .iter()
             .position(|x| x.as_str() == spec.group)
             .expect("an algorithm's run");
-        let o = outcome(read_summary(&spec.dir)?.as_ref(), direction);
-        rows.push(TuneRow {
+        let summary = read_summary(&spec.dir)?;
+        let (row, _) = row_and_outcome(summary.as_ref(), direction, args.objective, |o, g| TuneRow {
             phase: "final",
             algo: spec.group.clone(),
             trial: best[a].0,
@@ -278,7 +328,10 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
             point: point_sets(a, best[a].0).join(";"),
             convergence_episode: o.convergence_episode,
             final_mean_score: o.final_mean_score,
-        });
+            greedy_convergence_episode: g.and_then(|g| g.convergence_episode),
+            greedy_final_mean_score: g.map(|g| g.final_mean_score),
+        })?;
+        rows.push(row);
     }
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in &rows {
@@ -334,8 +387,9 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
         .collect();
     ScatterFigure {
         title: format!(
-            "{}: mean convergence episode over {} seeds per trial (never converged = {})",
+            "{}: mean convergence episode on {} over {} seeds per trial (never converged = {})",
             info.env,
+            args.objective.curve(),
             search_seeds.len(),
             episodes + 1
         ),
@@ -350,7 +404,7 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
     writeln!(md, "# Equal-budget tuning: {}\n", info.env)?;
     writeln!(
         md,
-        "Every algorithm got the same {} points of the space (drawn from seed {}), each run on the same {} search seeds ({}), {} episodes a run: {} runs in the search. Each algorithm's best point was then re-run on {} fresh seeds ({}), which the search never saw. The objective: the mean over the search seeds of Definition 1's convergence episode on the training episodes, a run that never converged counting as {} (lower is better); ties broken by the mean {} of the last N episodes.\n",
+        "Every algorithm got the same {} points of the space (drawn from seed {}), each run on the same {} search seeds ({}), {} episodes a run: {} runs in the search. Each algorithm's best point was then re-run on {} fresh seeds ({}), which the search never saw. The objective (`--objective {}`): the mean over the search seeds of Definition 1's convergence episode on {}, a run that never converged counting as {} (lower is better); ties broken by the mean {} of the last {}.\n",
         points.len(),
         args.space_seed,
         search_seeds.len(),
@@ -359,8 +413,14 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
         search.len(),
         final_seeds.len(),
         seed_list(&final_seeds),
+        args.objective.as_str(),
+        args.objective.curve(),
         episodes + 1,
         score_label(&info.env),
+        match args.objective {
+            Objective::Training => "N episodes",
+            Objective::Greedy => "window of evaluations",
+        },
     )?;
     writeln!(md, "## The space\n\n| key | distribution | applies to |\n|---|---|---|")?;
     for (key, d) in &space.keys {
@@ -386,7 +446,8 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
     }
     writeln!(
         md,
-        "\n## The best point of each algorithm\n\n| algorithm | best trial | point | search: mean convergence episode | search: converged runs | final seeds: converged runs |\n|---|---|---|---|---|---|"
+        "\n## The best point of each algorithm\n\nConvergence on {}, as the objective reads it.\n\n| algorithm | best trial | point | search: mean convergence episode | search: converged runs | final seeds: converged runs |\n|---|---|---|---|---|---|",
+        args.objective.curve()
     )?;
     for (a, algo) in algos.iter().enumerate() {
         let (b, trials) = &best[a];
@@ -400,7 +461,10 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
             .groups
             .iter()
             .find(|g| g.group == algo.as_str())
-            .map_or(0, |g| g.training.converged);
+            .map_or(0, |g| match args.objective {
+                Objective::Training => g.training.converged,
+                Objective::Greedy => g.greedy.as_ref().map_or(0, |d| d.converged),
+            });
         writeln!(
             md,
             "| {} | {b} | `{}` | {conv:.1} | {converged} of {} | {final_converged} of {} |",
