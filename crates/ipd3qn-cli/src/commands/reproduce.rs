@@ -398,6 +398,32 @@ fn verdict_summary(r: &mut String, judgements: &[Judgement]) -> std::fmt::Result
         }
         writeln!(r)?;
     }
+    // The totals per curve, over every environment: the answer to "which of the claims hold".
+    let mut envs: Vec<&str> = Vec::new();
+    for j in judgements {
+        if !envs.contains(&j.env) {
+            envs.push(j.env);
+        }
+    }
+    if envs.len() > 1 {
+        for measure in Measure::BOTH {
+            let of: Vec<&Judgement> = judgements.iter().filter(|j| j.measure == measure).collect();
+            if of.is_empty() {
+                continue;
+            }
+            write!(
+                r,
+                "| **all {} environments** | **all {} claims** | {} |",
+                envs.len(),
+                of.len(),
+                measure.title()
+            )?;
+            for v in Verdict::ALL {
+                write!(r, " **{}** |", of.iter().filter(|j| j.judged.verdict == v).count())?;
+            }
+            writeln!(r)?;
+        }
+    }
     writeln!(r)
 }
 
@@ -694,4 +720,51 @@ fn tuned_section(r: &mut String, dir: &Path) -> anyhow::Result<()> {
     verdict_summary(r, &judgements)?;
     r.push_str(&body);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_verdict_summary_totals_every_environment_per_curve() {
+        let j = |env, kind, measure, verdict| Judgement {
+            env,
+            kind,
+            measure,
+            judged: Judged {
+                verdict,
+                measured: String::new(),
+            },
+        };
+        let judgements = vec![
+            j("maze", ClaimKind::Faster, Measure::Training, Verdict::Contradicted),
+            j("maze", ClaimKind::Faster, Measure::Greedy, Verdict::Mixed),
+            j("maze", ClaimKind::Stability, Measure::Training, Verdict::Confirmed),
+            j("cartpole", ClaimKind::Faster, Measure::Training, Verdict::Contradicted),
+            j("cartpole", ClaimKind::Stability, Measure::Greedy, Verdict::Untestable),
+        ];
+        let mut r = String::new();
+        verdict_summary(&mut r, &judgements).unwrap();
+        let training = r
+            .lines()
+            .find(|l| l.starts_with("| **all 2 environments** | **all 3 claims** | as the paper measures"))
+            .unwrap_or_else(|| panic!("{r}"));
+        assert!(
+            training.ends_with("| **1** | **0** | **0** | **2** | **0** |"),
+            "{training}"
+        );
+        let greedy = r
+            .lines()
+            .find(|l| l.starts_with("| **all 2 environments** | **all 2 claims** | greedy policy"))
+            .unwrap_or_else(|| panic!("{r}"));
+        assert!(
+            greedy.ends_with("| **0** | **1** | **0** | **0** | **1** |"),
+            "{greedy}"
+        );
+        // One environment needs no total.
+        let mut one = String::new();
+        verdict_summary(&mut one, &judgements[..3]).unwrap();
+        assert!(!one.contains("**all"), "{one}");
+    }
 }
