@@ -1239,6 +1239,28 @@ fn a_rerun_with_another_plan_does_not_reuse_the_old_runs() {
 }
 
 #[test]
+fn compare_labels_an_algorithm_whose_switch_a_set_changed() {
+    let dir = temp_dir("relabel");
+    let out = dir.join("cmp");
+    let o = tiny_compare_with(&out, "2", &["--set", "agent.double_q=true"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
+    let labels: Vec<&str> = c["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["label"].as_str().unwrap())
+        .collect();
+    // DQN with a double-Q target is no longer the paper's DQN; IPD3QN has one already.
+    assert_eq!(labels, ["DQN (agent.double_q changed)", "IPD3QN"]);
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(md.contains("| DQN (agent.double_q changed) |"), "{md}");
+    let plan = std::fs::read_to_string(out.join("dqn/seed-0/plan.toml")).unwrap();
+    assert!(plan.contains("algo = \"custom\""), "{plan}");
+}
+
+#[test]
 fn compare_measures_definition_1_on_the_greedy_policy_too() {
     let dir = temp_dir("greedy");
     let out = dir.join("cmp");
@@ -2562,6 +2584,15 @@ fn usv_bench_and_generalize_shards_merge_to_the_unsharded_results() {
         }
         let o = ipd3qn(&["merge", &parts.display().to_string()]);
         assert!(o.status.success(), "{}", stderr(&o));
+        if args[0] == "usv-bench" {
+            // The merged table names the bench's command, not merge's.
+            let md = std::fs::read_to_string(parts.join("USV-BENCH.md")).unwrap();
+            let line = md.lines().find(|l| l.starts_with("Command:")).unwrap();
+            assert!(
+                line.starts_with("Command: `ipd3qn usv-bench --seeds 2") && !line.contains("--shard"),
+                "{line}"
+            );
+        }
         run(args, &whole, &[]);
         assert_eq!(
             csv_without(&parts.join(table), timings),

@@ -63,9 +63,28 @@ pub fn compare_specs(
         };
         specs.extend(seed_specs(source, &overrides, algo.as_str(), &seeds, out)?);
     }
+    // A --set that changed one of an algorithm's switches makes a combination the paper's name
+    // no longer describes: the label says which switches (the plan already says "custom").
     let groups: Vec<(String, String)> = algos
         .iter()
-        .map(|a| (a.as_str().to_string(), a.label().to_string()))
+        .map(|&a| {
+            let changed: Vec<&str> = specs
+                .iter()
+                .find(|s| s.group == a.as_str())
+                .map(|s| {
+                    a.differing_switches(&s.plan.agent)
+                        .into_iter()
+                        .map(|(k, _)| k)
+                        .collect()
+                })
+                .unwrap_or_default();
+            let label = if changed.is_empty() {
+                a.label().to_string()
+            } else {
+                format!("{} ({} changed)", a.label(), changed.join(", "))
+            };
+            (a.as_str().to_string(), label)
+        })
         .collect();
     let manifest = manifest("compare", &groups, &specs, &seeds, None)?;
     // Check the chart before any run starts.

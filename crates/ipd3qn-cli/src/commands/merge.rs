@@ -56,7 +56,8 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
             let argv = std::iter::once("ipd3qn".to_string()).chain(command.args.iter().cloned());
             match <crate::args::Cli as clap::Parser>::try_parse_from(argv)?.command {
                 // On the trained models it finds on disk.
-                crate::args::Command::UsvBench(a) => {
+                crate::args::Command::UsvBench(mut a) => {
+                    a.recorded_command = Some(command.args.clone());
                     super::usv_bench::run(a)?;
                 }
                 crate::args::Command::Generalize(a) => super::generalize::merge(&a, &list, &root)?,

@@ -27,6 +27,10 @@ use crate::args::{ChartArgs, EnvArgs};
 
 #[derive(Debug, Args)]
 pub struct UsvBenchArgs {
+    /// The command line USV-BENCH.md names, when it is not this process's own (`merge`
+    /// finishes a sharded bench with the command its shards recorded).
+    #[arg(skip)]
+    pub recorded_command: Option<Vec<String>>,
     #[command(flatten)]
     pub chart: ChartArgs,
     /// A TOML config (see configs/usv.toml, the default); the bench trains with
@@ -354,7 +358,10 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         map.width(),
         params.cell_m
     ));
-    let command: Vec<String> = std::env::args().skip(1).collect();
+    let command: Vec<String> = args
+        .recorded_command
+        .clone()
+        .unwrap_or_else(|| std::env::args().skip(1).collect());
     md.push_str(&format!("Command: `ipd3qn {}`\n\n", command.join(" ")));
     md.push_str(&format!(
         "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {:?}.\n\n",
