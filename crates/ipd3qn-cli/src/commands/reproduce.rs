@@ -746,18 +746,13 @@ mod tests {
         ];
         let mut r = String::new();
         verdict_summary(&mut r, &judgements).unwrap();
-        let training = r
-            .lines()
-            .find(|l| l.starts_with("| **all 2 environments** | **all 3 claims** | as the paper measures"))
-            .unwrap_or_else(|| panic!("{r}"));
+        let total = |head: &str| r.lines().find(|l| l.starts_with(head)).unwrap_or_else(|| panic!("{r}"));
+        let training = total("| **all 2 environments** | **all 3 claims** | as the paper measures");
         assert!(
             training.ends_with("| **1** | **0** | **0** | **2** | **0** |"),
             "{training}"
         );
-        let greedy = r
-            .lines()
-            .find(|l| l.starts_with("| **all 2 environments** | **all 2 claims** | greedy policy"))
-            .unwrap_or_else(|| panic!("{r}"));
+        let greedy = total("| **all 2 environments** | **all 2 claims** | greedy policy");
         assert!(
             greedy.ends_with("| **0** | **1** | **0** | **0** | **1** |"),
             "{greedy}"

@@ -100,50 +100,70 @@ fn read_summary(dir: &Path) -> anyhow::Result<Option<RunSummary>> {
     Ok(Some(serde_json::from_str(&text)?))
 }
 
-/// A run's outcomes on the training episodes and on the greedy evaluations. A failed
-/// (diverged) run counts as never converged, with the worst score, on both.
-fn outcomes(summary: Option<&RunSummary>, direction: Direction) -> (SeedOutcome, Option<SeedOutcome>) {
-    let worst = match direction {
-        Direction::AtLeast => f64::NEG_INFINITY,
-        Direction::AtMost => f64::INFINITY,
-    };
-    let never = SeedOutcome {
-        convergence_episode: None,
-        final_mean_score: worst,
-    };
-    match summary {
-        Some(s) => (
-            SeedOutcome {
-                convergence_episode: s.report.convergence_episode,
-                final_mean_score: s.final_mean_score,
+/// A run's outcomes on the training episodes and on the greedy evaluations.
+struct Outcomes {
+    training: SeedOutcome,
+    /// None when the run did not evaluate.
+    greedy: Option<SeedOutcome>,
+}
+
+impl Outcomes {
+    /// A failed (diverged) run counts as never converged, with the worst score, on both.
+    fn of(summary: Option<&RunSummary>, direction: Direction) -> Outcomes {
+        let worst = match direction {
+            Direction::AtLeast => f64::NEG_INFINITY,
+            Direction::AtMost => f64::INFINITY,
+        };
+        let never = SeedOutcome {
+            convergence_episode: None,
+            final_mean_score: worst,
+        };
+        match summary {
+            Some(s) => Outcomes {
+                training: SeedOutcome {
+                    convergence_episode: s.report.convergence_episode,
+                    final_mean_score: s.final_mean_score,
+                },
+                greedy: s.greedy.as_ref().map(|g| SeedOutcome {
+                    convergence_episode: g.convergence_episode,
+                    final_mean_score: g.final_mean_score.unwrap_or(worst),
+                }),
             },
-            s.greedy.as_ref().map(|g| SeedOutcome {
-                convergence_episode: g.convergence_episode,
-                final_mean_score: g.final_mean_score.unwrap_or(worst),
+            None => Outcomes {
+                training: never,
+                greedy: Some(never),
+            },
+        }
+    }
+
+    /// The outcome the objective reads.
+    fn read(&self, objective: Objective, run: &str) -> anyhow::Result<SeedOutcome> {
+        match objective {
+            Objective::Training => Ok(self.training),
+            Objective::Greedy => self.greedy.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{run}: the run has no greedy evaluations\n  help: the greedy objective needs train.eval_every > 0"
+                )
             }),
-        ),
-        None => (never, Some(never)),
+        }
     }
 }
 
-/// The outcome the objective reads, and the row of `tuning.csv` that records both.
-fn row_and_outcome(
-    summary: Option<&RunSummary>,
-    direction: Direction,
-    objective: Objective,
-    row: impl FnOnce(SeedOutcome, Option<SeedOutcome>) -> TuneRow,
-) -> anyhow::Result<(TuneRow, SeedOutcome)> {
-    let (training, greedy) = outcomes(summary, direction);
-    let chosen = match objective {
-        Objective::Training => training,
-        Objective::Greedy => greedy.ok_or_else(|| {
-            anyhow::anyhow!(
-                "{}: the run has no greedy evaluations\n  help: the greedy objective needs train.eval_every > 0",
-                summary.map_or("a run", |s| s.run.as_str())
-            )
-        })?,
-    };
-    Ok((row(training, greedy), chosen))
+impl TuneRow {
+    /// A row with both curves, whichever the objective reads.
+    fn new(phase: &'static str, algo: String, trial: usize, seed: u64, point: String, o: &Outcomes) -> TuneRow {
+        TuneRow {
+            phase,
+            algo,
+            trial,
+            seed,
+            point,
+            convergence_episode: o.training.convergence_episode,
+            final_mean_score: o.training.final_mean_score,
+            greedy_convergence_episode: o.greedy.and_then(|g| g.convergence_episode),
+            greedy_final_mean_score: o.greedy.map(|g| g.final_mean_score),
+        }
+    }
 }
 
 pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
@@ -273,20 +293,16 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
         for t in 0..points.len() {
             let mut seeds = Vec::new();
             for spec in search.iter().filter(|s| s.group == format!("{algo}/trial-{t}")) {
-                let summary = read_summary(&spec.dir)?;
-                let (row, o) = row_and_outcome(summary.as_ref(), direction, args.objective, |o, g| TuneRow {
-                    phase: "search",
-                    algo: algo.to_string(),
-                    trial: t,
-                    seed: spec.seed,
-                    point: point_sets(a, t).join(";"),
-                    convergence_episode: o.convergence_episode,
-                    final_mean_score: o.final_mean_score,
-                    greedy_convergence_episode: g.and_then(|g| g.convergence_episode),
-                    greedy_final_mean_score: g.map(|g| g.final_mean_score),
-                })?;
-                rows.push(row);
-                seeds.push(o);
+                let o = Outcomes::of(read_summary(&spec.dir)?.as_ref(), direction);
+                rows.push(TuneRow::new(
+                    "search",
+                    algo.to_string(),
+                    t,
+                    spec.seed,
+                    point_sets(a, t).join(";"),
+                    &o,
+                ));
+                seeds.push(o.read(args.objective, &spec.dir.display().to_string())?);
             }
             trials.push(seeds);
         }
@@ -319,19 +335,15 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
             .iter()
             .position(|x| x.as_str() == spec.group)
             .expect("an algorithm's run");
-        let summary = read_summary(&spec.dir)?;
-        let (row, _) = row_and_outcome(summary.as_ref(), direction, args.objective, |o, g| TuneRow {
-            phase: "final",
-            algo: spec.group.clone(),
-            trial: best[a].0,
-            seed: spec.seed,
-            point: point_sets(a, best[a].0).join(";"),
-            convergence_episode: o.convergence_episode,
-            final_mean_score: o.final_mean_score,
-            greedy_convergence_episode: g.and_then(|g| g.convergence_episode),
-            greedy_final_mean_score: g.map(|g| g.final_mean_score),
-        })?;
-        rows.push(row);
+        let o = Outcomes::of(read_summary(&spec.dir)?.as_ref(), direction);
+        rows.push(TuneRow::new(
+            "final",
+            spec.group.clone(),
+            best[a].0,
+            spec.seed,
+            point_sets(a, best[a].0).join(";"),
+            &o,
+        ));
     }
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in &rows {
