@@ -747,8 +747,12 @@ fn interrupt_when(mut child: std::process::Child, ready: impl Fn() -> bool) -> O
     child.wait_with_output().unwrap()
 }
 
+/// Starts the CLI with SIGINT ignored, as a background job of a non-interactive shell starts
+/// its children (POSIX: an asynchronous list without job control), so that the interrupt
+/// tests show the CLI's handler takes SIGINT whatever disposition it inherits.
 fn spawn(args: &[&str]) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_ipd3qn"))
+    Command::new("sh")
+        .args(["-c", "trap '' INT; exec \"$0\" \"$@\"", env!("CARGO_BIN_EXE_ipd3qn")])
         .args(args)
         .current_dir(root())
         .stdout(std::process::Stdio::piped())

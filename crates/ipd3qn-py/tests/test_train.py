@@ -149,10 +149,22 @@ def test_the_gil_is_released_while_training():
     assert len(during) > 5 * max(1.0, (ended - started) / 0.05), (len(during), ended - started)
 
 
-def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_a_checkpoint(cli, tmp_path):
+def ignore_sigint():
+    """What a background job of a non-interactive shell gets (POSIX: an asynchronous list
+    without job control starts with SIGINT ignored), as some CI runners do."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("launcher", ["sigint-default", "sigint-ignored"])
+def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_a_checkpoint(cli, tmp_path, launcher):
     out = tmp_path / "run"
+    # Python installs its KeyboardInterrupt handler only when SIGINT is at its default at
+    # start-up, so the child sets the disposition it is tested with itself, first thing,
+    # rather than inherit whatever the test's own launcher had.
     script = textwrap.dedent(
         f"""
+        import signal
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         import sys, time, ipd3qn
         print("training", flush=True)
         started = time.perf_counter()
@@ -163,7 +175,10 @@ def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_a_checkpoint(cli, 
             sys.exit(3)
         """
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=REPO)
+    preexec = ignore_sigint if launcher == "sigint-ignored" else None
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=REPO, preexec_fn=preexec
+    )
     assert proc.stdout.readline().strip() == "training"
     time.sleep(1.5)
     sent = time.perf_counter()
