@@ -1556,7 +1556,7 @@ fn trace_of_the_vessel_follows_nomoto_and_the_current() {
         &map,
         "--set",
         "env.decision_s=107.3",
-        "--init",
+        "--init-deg",
         "5000,5000,0,0,10",
         "--actions",
         "3",
@@ -1565,6 +1565,49 @@ fn trace_of_the_vessel_follows_nomoto_and_the_current() {
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let psi = line["state"][2].as_f64().unwrap().to_degrees();
     assert!((psi - 73.03).abs() < 0.005, "{psi}");
+    // --init takes the units the output prints (radians): a printed state, turning, fed back
+    // goes on exactly as the trace it came from.
+    let turning = |init_flag: &str, init: &str, actions: &str| -> Vec<Vec<f64>> {
+        let o = ipd3qn(&[
+            "trace",
+            "--env",
+            "usv",
+            "--map",
+            &map,
+            "--set",
+            "env.decision_s=20",
+            init_flag,
+            init,
+            "--actions",
+            actions,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8(o.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                v["state"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
+            .collect()
+    };
+    let whole = turning("--init-deg", "5000,5000,30,0.5,10", "4,4");
+    assert!(whole[0][2] > 0.5 && whole[0][3].abs() > 1e-3, "turning: {:?}", whole[0]);
+    let printed: Vec<String> = whole[0].iter().map(|v| format!("{v:?}")).collect();
+    let resumed = turning("--init", &printed.join(","), "4");
+    for i in 0..5 {
+        assert!(
+            (resumed[0][i] - whole[1][i]).abs() < 1e-9,
+            "state[{i}]: {:?} against {:?}",
+            resumed[0],
+            whole[1]
+        );
+    }
     // Bad input: a position off the chart, a rudder beyond its limit, a vessel key on the maze.
     let off = ipd3qn(&[
         "trace",
@@ -2916,4 +2959,121 @@ fn tune_shards_merge_to_the_unsharded_study() {
         csv_without(&parts.join("tuning.csv"), &[]),
         csv_without(&whole.join("tuning.csv"), &[])
     );
+}
+
+#[test]
+fn flags_and_keys_an_env_or_planner_would_ignore_are_errors() {
+    let dir = temp_dir("ignored-flags");
+    let out = dir.join("o").display().to_string();
+    assert_bad_input(
+        &ipd3qn(&[
+            "train",
+            "--env",
+            "cartpole",
+            "--map",
+            "maps/default-8x8.txt",
+            "--out",
+            &out,
+        ]),
+        &["--map sets env.map", "cartpole env"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "train",
+            "--env",
+            "cartpole",
+            "--set",
+            "env.guidance=geodesic",
+            "--out",
+            &out,
+        ]),
+        &["--set env.guidance=geodesic", "not read by the cartpole env"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["train", "--env", "usv", "--set", "env.encoding=onehot", "--out", &out]),
+        &["env.encoding is not read by the usv env", "env.sensors"],
+    );
+    for planner in ["los", "search"] {
+        for flag in [
+            ["--algo", "dqn"],
+            ["--episodes", "5"],
+            ["--model", "models/usv-general-ipd3qn.safetensors"],
+        ] {
+            assert_bad_input(
+                &ipd3qn(&[
+                    "plan",
+                    "--env",
+                    "usv",
+                    "--planner",
+                    planner,
+                    flag[0],
+                    flag[1],
+                    "--out",
+                    &out,
+                ]),
+                &[&format!("{} given, but --planner {planner} uses no network", flag[0])],
+            );
+        }
+    }
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--model",
+            "models/maze-patch-8-16-ipd3qn.safetensors",
+            "--episodes",
+            "5",
+            "--out",
+            &out,
+        ]),
+        &["--episodes given with --model"],
+    );
+    assert!(!dir.join("o").exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn plan_with_a_vessel_model_takes_its_env_and_the_typed_start_and_goal() {
+    let dir = temp_dir("model-env");
+    let out = dir.join("p");
+    let base = [
+        "plan",
+        "--env",
+        "usv",
+        "--model",
+        "models/zhoushan-usv-ipd3qn-seed1.safetensors",
+        "--map",
+        "maps/coast/zhoushan-1000m.txt",
+        "--start-lonlat",
+        "121.87,30.22",
+        "--goal-lonlat",
+        "122.40,29.80",
+        "--out",
+    ];
+    let args: Vec<&str> = base.iter().copied().chain([out.to_str().unwrap()]).collect();
+    let o = ipd3qn(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let path: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+    // The typed pair, not a random one of the model's random_start_goal = true.
+    let shortest = path["shortest_length_m"].as_f64().unwrap();
+    assert!((shortest - 72104.1).abs() < 1.0, "{shortest}");
+    // Its plan's config too: the flags still win over its random_start_goal.
+    let mut with_config = args.clone();
+    with_config.extend(["--config", "models/zhoushan-usv-ipd3qn-seed1.plan.toml"]);
+    let o = ipd3qn(&with_config);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // An env that differs from the model's in what the network sees is refused, named.
+    let mut other = args.clone();
+    other.extend(["--set", "env.decision_s=20"]);
+    assert_bad_input(&ipd3qn(&other), &["env.decision_s (model 16.0, here 20.0)"]);
+    let mut other = args.clone();
+    other.extend(["--config", "configs/usv.toml"]);
+    assert_bad_input(
+        &ipd3qn(&other),
+        &[
+            "another vessel env",
+            "env.sensors (model { beams = 12, sector_deg = 360.0, range_m = 4000.0 }, here { beams = 12, sector_deg = 360.0, range_m = 2000.0 })",
+        ],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{AgentConfig, Algo, Keep, PresetParams, TargetUpdate};
-use crate::env::{EnvConfig, EnvName};
+use crate::env::{EnvConfig, EnvName, list_keys};
 use crate::error::{Error, ParseError, Result};
 use crate::metrics::{Convergence, Direction};
 use crate::replay::Sampling;
@@ -232,6 +232,30 @@ fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> std::resu
     Ok(())
 }
 
+/// The other form of a length that a config may give in metres or in cells.
+fn length_sibling(key: &str) -> Option<&'static str> {
+    match key {
+        "env.goal_radius_m" => Some("env.goal_radius_cells"),
+        "env.goal_radius_cells" => Some("env.goal_radius_m"),
+        "env.sensors.range_m" => Some("env.sensors.range_cells"),
+        "env.sensors.range_cells" => Some("env.sensors.range_m"),
+        _ => None,
+    }
+}
+
+fn remove_path(table: &mut toml::Table, key: &str) {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts.pop().expect("a dotted key");
+    let mut t = table;
+    for p in parts {
+        match t.get_mut(p).and_then(toml::Value::as_table_mut) {
+            Some(inner) => t = inner,
+            None => return,
+        }
+    }
+    t.remove(last);
+}
+
 fn to_value<T: Serialize>(v: &T) -> toml::Value {
     toml::Value::try_from(v).expect("config values serialize to TOML")
 }
@@ -245,6 +269,11 @@ impl Plan {
             .text
             .parse()
             .map_err(|e: toml::de::Error| toml_error(source, &e))?;
+        let file_env_keys: Vec<String> = table
+            .get("env")
+            .and_then(|e| e.as_table())
+            .map(|e| e.keys().cloned().collect())
+            .unwrap_or_default();
         let file_algo = algo_key(&table).map_err(|e| at_key(source, "algo", e))?;
         check_file_switches(source, &table, file_algo, overrides.algo.is_some())?;
         let written = |section: &str| {
@@ -284,6 +313,11 @@ impl Plan {
                 let bad =
                     |e: String| Error::invalid(format!("--set {raw}: {e}"), "check the key against configs/*.toml");
                 set_path(table, key, value.clone()).map_err(bad)?;
+                // A length given once in metres and once in cells: the --set wins, the file's
+                // other form goes.
+                if let Some(other) = length_sibling(key) {
+                    remove_path(table, other);
+                }
                 // Each --set is checked on its own so an error names the one that caused it.
                 Plan::deserialize(toml::Value::Table(table.clone()))
                     .map_err(|e| bad(e.message().trim().to_string()))?;
@@ -330,6 +364,7 @@ impl Plan {
         if plan.convergence.is_none() {
             plan.convergence = Some(default_convergence(plan.env.name));
         }
+        check_env_keys(source, &file_env_keys, overrides, &sets, &mut plan.env)?;
         if plan.env.name == EnvName::Usv {
             plan.env.fill_usv_defaults();
         }
@@ -369,9 +404,15 @@ impl Plan {
         self.convergence.unwrap_or_else(|| default_convergence(self.env.name))
     }
 
-    /// The plan as TOML, as saved in `plan.toml`.
+    /// The plan as TOML, as saved in `plan.toml`: only the `[env]` keys its env reads, so that
+    /// `--config plan.toml` passes the check that refuses keys an env would ignore.
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("a plan serializes to TOML")
+        let mut value = to_value(self);
+        if let Some(toml::Value::Table(env)) = value.get_mut("env") {
+            let read = self.env.name.keys();
+            env.retain(|k, _| read.contains(&k));
+        }
+        toml::to_string(&value).expect("a plan serializes to TOML")
     }
 
     fn validate(&self, source: &ConfigSource, sets: &[(String, String, toml::Value)]) -> Result<()> {
@@ -643,6 +684,104 @@ impl Plan {
     }
 }
 
+/// Every `[env]` key the config file, a flag or a `--set` writes must be one the env reads,
+/// or the env would ignore it without a word: an error at the key's `file:line:column`, or
+/// naming the flag. A start or goal flag beside the file's `random_start_goal = true` wins
+/// over it (it is what the user typed last); beside a `--set` of it, it is an error.
+fn check_env_keys(
+    source: &ConfigSource,
+    file_keys: &[String],
+    overrides: &Overrides,
+    sets: &[(String, String, toml::Value)],
+    env: &mut EnvConfig,
+) -> Result<()> {
+    let name = env.name;
+    let read = name.keys();
+    let help = || format!("remove it; the {name} env reads {}", list_keys(name));
+    let help = |key: &str| {
+        let top = key.split('.').nth(1).unwrap_or("");
+        match EnvName::ALL.iter().find(|n| n.keys().contains(&top)) {
+            Some(other) => format!("{}; {key} is a key of the {other} env (--env {other})", help()),
+            None => help(),
+        }
+    };
+    let unread = |key: &str| !read.contains(&key.split('.').nth(1).unwrap_or(""));
+    for key in file_keys {
+        let dotted = format!("env.{key}");
+        if unread(&dotted) {
+            let (line, column) = locate(&source.text, &dotted).unwrap_or((1, 1));
+            let message = format!("{dotted} is not read by the {name} env: it would be ignored");
+            return Err(ParseError::at(&source.name, line, column, message, help(&dotted)).into());
+        }
+    }
+    for (key, _) in &overrides.flags {
+        if key.starts_with("env.") && unread(key) {
+            let flag = format!("--{}", key.trim_start_matches("env.").replace('_', "-"));
+            return Err(Error::invalid(
+                format!("{flag} sets {key}, which the {name} env does not read: it would be ignored"),
+                help(key).replacen("remove it", &format!("remove {flag}"), 1),
+            ));
+        }
+    }
+    for (raw, key, _) in sets {
+        if key.starts_with("env.") && unread(key) {
+            return Err(Error::invalid(
+                format!("--set {raw}: {key} is not read by the {name} env: it would be ignored"),
+                help(key),
+            ));
+        }
+    }
+    let pair_flags: Vec<&str> = overrides
+        .flags
+        .iter()
+        .map(|(k, _)| k.as_str())
+        .filter(|k| {
+            [
+                "env.start",
+                "env.goal",
+                "env.start_lonlat",
+                "env.goal_lonlat",
+                "env.scen",
+            ]
+            .contains(k)
+        })
+        .collect();
+    if env.random_start_goal == Some(true) && !pair_flags.is_empty() {
+        if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == "env.random_start_goal") {
+            return Err(Error::invalid(
+                format!(
+                    "--set {raw} draws a new start and goal every episode, but {} gives them",
+                    pair_flags.join(" and ")
+                ),
+                "drop one of the two",
+            ));
+        }
+        env.random_start_goal = Some(false);
+    }
+    if let Some((message, help)) = env.ignored_beside() {
+        let key = [
+            "env.random_start_goal",
+            "env.min_distance_m",
+            "env.start",
+            "env.goal",
+            "env.start_lonlat",
+            "env.goal_lonlat",
+            "env.scen",
+        ]
+        .into_iter()
+        .find(|k| message.starts_with(k))
+        .unwrap_or("env");
+        if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == key) {
+            return Err(Error::invalid(format!("--set {raw}: {message}"), help));
+        }
+        if let Some((line, column)) = locate(&source.text, key) {
+            return Err(ParseError::at(&source.name, line, column, message, help).into());
+        }
+        return Err(Error::invalid(message, help));
+    }
+    Ok(())
+}
+
 const ALGO_HELP: &str = "give algo = one of \"dqn\", \"d3qn\", \"pdqn\", \"pd2qn\", \"pd3qn\", \"ipd3qn\" (a preset of the five switches), or \"custom\" to use [agent]'s switches as written";
 
 /// The `algo` key of a config table: absent (`None`), `Some(None)` for "custom", or a preset.
@@ -741,6 +880,10 @@ fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
         let line = raw.split('#').next().unwrap_or("").trim();
         if let Some(header) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
             section = header.trim().to_string();
+            if section == key {
+                // A table written as its own section: its header.
+                return Some((i + 1, raw.find('[').map_or(1, |p| p + 2)));
+            }
             continue;
         }
         if let Some((k, _)) = line.split_once('=') {

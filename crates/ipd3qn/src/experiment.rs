@@ -361,7 +361,7 @@ impl PairTest {
             (None, None)
         } else {
             let (point, ci) = metrics::percent_lower(&sa, &sb);
-            (Some(point), ci.map(|(lo, hi)| [lo, hi]))
+            (point, ci.map(|(lo, hi)| [lo, hi]))
         };
         PairTest {
             convergence_u: u,

@@ -292,9 +292,13 @@ pub fn estimate(values: &[f64]) -> Estimate {
 /// `100 * (1 - mean(a) / mean(b))`: by how many percent `a`'s mean is lower than `b`'s, with a
 /// bootstrap 95% interval resampling each group independently (`None` when either group has
 /// fewer than [`MIN_INTERVAL_N`] values).
-pub fn percent_lower(a: &[f64], b: &[f64]) -> (f64, Option<(f64, f64)>) {
+pub fn percent_lower(a: &[f64], b: &[f64]) -> (Option<f64>, Option<(f64, f64)>) {
     use rand::{Rng, SeedableRng};
-    let point = 100.0 * (1.0 - mean(a) / mean(b));
+    // Relative to a baseline mean of 0 there is no percentage (it would print inf or NaN).
+    if mean(b) == 0.0 || !mean(b).is_finite() {
+        return (None, None);
+    }
+    let point = Some(100.0 * (1.0 - mean(a) / mean(b)));
     if a.len() < MIN_INTERVAL_N || b.len() < MIN_INTERVAL_N {
         return (point, None);
     }
@@ -307,8 +311,14 @@ pub fn percent_lower(a: &[f64], b: &[f64]) -> (f64, Option<(f64, f64)>) {
             100.0 * (1.0 - ma / mb)
         })
         .collect();
+    // A resample whose baseline mean is 0 has no percentage either; the interval is over the
+    // others, and undefined when they are fewer than all but 5%.
+    stats.retain(|x| x.is_finite());
+    if stats.len() < resamples * 95 / 100 {
+        return (point, None);
+    }
     stats.sort_by(f64::total_cmp);
-    let at = |q: f64| stats[(q * (resamples - 1) as f64).round() as usize];
+    let at = |q: f64| stats[(q * (stats.len() - 1) as f64).round() as usize];
     (point, Some((at(0.025), at(0.975))))
 }
 
@@ -423,8 +433,11 @@ mod across_seed_tests {
 
     #[test]
     fn percent_lower_is_relative_to_the_baseline() {
-        assert_eq!(percent_lower(&[1.0; 5], &[4.0; 5]), (75.0, Some((75.0, 75.0))));
+        assert_eq!(percent_lower(&[1.0; 5], &[4.0; 5]), (Some(75.0), Some((75.0, 75.0))));
         // One value against three: a point, no interval.
-        assert_eq!(percent_lower(&[1.0], &[4.0, 4.0, 4.0]), (75.0, None));
+        assert_eq!(percent_lower(&[1.0], &[4.0, 4.0, 4.0]), (Some(75.0), None));
+        // A baseline whose stability std is 0: undefined, not -inf or NaN.
+        assert_eq!(percent_lower(&[1.0; 5], &[0.0; 5]), (None, None));
+        assert_eq!(percent_lower(&[0.0; 5], &[0.0; 5]), (None, None));
     }
 }

@@ -6,6 +6,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
+
+/// How far below 1 an optimality may be and still count as optimal: lengths summed in another
+/// order (the greedy path's moves against A*'s) differ in their last bits.
+const OPTIMAL_TOLERANCE: f64 = 1e-9;
+
+fn is_optimal(optimality: f64) -> bool {
+    optimality >= 1.0 - OPTIMAL_TOLERANCE
+}
 use clap::Args;
 use ipd3qn::config::Plan;
 use ipd3qn::env::{Cell, EnvConfig, EnvName, GridMap, shortest_path};
@@ -347,7 +355,7 @@ fn table(args: &GeneralizeArgs, plan: &Plan, rows: &[Row]) -> String {
         md.push_str(&format!(
             "| {g} | {n} | {} | {mean_opt} | {} | {} | {} | {} | {:.0} | {:.0} |\n",
             pct(reached.len()),
-            pct(rs.iter().filter(|r| r.optimality == 1.0).count()),
+            pct(rs.iter().filter(|r| is_optimal(r.optimality)).count()),
             pct(count(EndReason::Loop)),
             pct(count(EndReason::Obstacle)),
             pct(count(EndReason::StepLimit)),
@@ -356,4 +364,23 @@ fn table(args: &GeneralizeArgs, plan: &Plan, rows: &[Row]) -> String {
         ));
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn an_optimal_path_counts_as_optimal_whatever_order_its_moves_were_summed_in() {
+        // Eight-way moves: the same moves in two orders give lengths that differ in the last
+        // bit, so their ratio is not exactly 1.
+        let moves = [0.1, 0.2, 0.3];
+        let forward: f64 = moves.iter().sum();
+        let backward: f64 = moves.iter().rev().sum();
+        let optimality = backward / forward;
+        assert_ne!(
+            optimality, 1.0,
+            "the two sums must differ for this test to mean anything"
+        );
+        assert!(super::is_optimal(optimality));
+        assert!(!super::is_optimal(0.999));
+    }
 }

@@ -41,12 +41,13 @@ pub struct PlanArgs {
     /// A trained model (model.safetensors from `train`); without it, one is trained first.
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Without --model: the algorithm to train (dqn, d3qn, pdqn, pd2qn, pd3qn or ipd3qn).
-    #[arg(long, default_value = "ipd3qn", value_parser = |s: &str| s.parse::<Algo>())]
-    pub algo: Algo,
-    /// Without --model: training episodes.
-    #[arg(long, default_value_t = 1000)]
-    pub episodes: usize,
+    /// Without --model: the algorithm to train (dqn, d3qn, pdqn, pd2qn, pd3qn or ipd3qn;
+    /// default ipd3qn).
+    #[arg(long = "algo", value_name = "ALGO", value_parser = |s: &str| s.parse::<Algo>())]
+    pub algo_flag: Option<Algo>,
+    /// Without --model: training episodes (default 1000).
+    #[arg(long = "episodes", value_name = "EPISODES")]
+    pub episodes_flag: Option<usize>,
     /// Without --model: the training seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -153,7 +154,68 @@ pub fn maze_for(env: &EnvConfig, net: &QNetwork, model: &Path) -> anyhow::Result
     Ok(maze)
 }
 
+impl PlanArgs {
+    fn algo(&self) -> Algo {
+        self.algo_flag.unwrap_or(Algo::Ipd3qn)
+    }
+
+    fn episodes(&self) -> usize {
+        self.episodes_flag.unwrap_or(1000)
+    }
+
+    /// Flags that this planner would ignore are errors that say why.
+    fn check_flags(&self) -> anyhow::Result<()> {
+        let training = [
+            ("--algo", self.algo_flag.is_some()),
+            ("--episodes", self.episodes_flag.is_some()),
+        ];
+        let given = |flags: &[(&'static str, bool)]| -> Vec<&'static str> {
+            flags.iter().filter_map(|(f, set)| set.then_some(*f)).collect()
+        };
+        if self.env == EnvName::Usv && self.planner != Planner::Learned {
+            let unused = given(&[training[0], training[1], ("--model", self.model.is_some())]);
+            if !unused.is_empty() {
+                anyhow::bail!(
+                    "{} given, but --planner {} uses no network\n  help: remove {}, or plan with --planner learned",
+                    unused.join(" and "),
+                    self.planner.as_str(),
+                    unused.join(" and ")
+                );
+            }
+        }
+        if self.model.is_some() {
+            let mut unused = given(&training);
+            if self.env == EnvName::Maze {
+                // The maze model's own plan gives the env; nothing is trained.
+                unused.extend(given(&[
+                    ("--config", self.config.is_some()),
+                    ("--set", !self.sets.is_empty()),
+                ]));
+            }
+            if !unused.is_empty() {
+                anyhow::bail!(
+                    "{} given with --model, which is trained already\n  help: remove {}, or drop --model to train a new one",
+                    unused.join(" and "),
+                    unused.join(" and ")
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Planner {
+    fn as_str(self) -> &'static str {
+        match self {
+            Planner::Learned => "learned",
+            Planner::Los => "los",
+            Planner::Search => "search",
+        }
+    }
+}
+
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
+    args.check_flags()?;
     match args.env {
         EnvName::Maze if args.planner != Planner::Learned => {
             anyhow::bail!(
@@ -210,7 +272,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 }
             };
             let plan = training_plan(&args, &source, &env_args)?;
-            let mut trainer = Trainer::new(&plan, format!("plan/{}/seed-{}", args.algo, args.seed))?;
+            let mut trainer = Trainer::new(&plan, format!("plan/{}/seed-{}", args.algo(), args.seed))?;
             trainer.run(&mut |_| {})?;
             ipd3qn::output::write_plan(&args.out, &plan)?;
             ipd3qn::output::write_run(&args.out, &trainer)?;
@@ -223,8 +285,8 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 agent.online_params().to_vec(),
                 format!(
                     "{} after {} episodes ({:?} encoding, seed {})",
-                    args.algo.label(),
-                    args.episodes,
+                    args.algo().label(),
+                    args.episodes(),
                     plan.env.encoding,
                     args.seed
                 ),
@@ -233,7 +295,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     };
     let (algorithm, seed) = match &args.model {
         Some(m) => (format!("model {}", m.display()), None),
-        None => (args.algo.label().to_string(), Some(args.seed)),
+        None => (args.algo().label().to_string(), Some(args.seed)),
     };
     let planned = write_path_outputs(&args.out, &mut env, &net, &params, &what, &algorithm, seed)?;
     print!("{}", render_text(env.inner(), &planned.cells));
@@ -253,22 +315,68 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
 /// and `--set` (a window N above a short budget shrinks to it, so that a quick plan runs).
 fn training_plan(args: &PlanArgs, source: &ConfigSource, env_args: &EnvArgs) -> anyhow::Result<Plan> {
     let mut flags = env_args.overrides();
-    flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes as i64)));
+    flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes() as i64)));
     flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
-    if args.episodes < 50 {
+    if args.episodes() < 50 {
         flags.push((
             "convergence.window".into(),
-            toml::Value::Integer(args.episodes.max(1) as i64),
+            toml::Value::Integer(args.episodes().max(1) as i64),
         ));
     }
     Ok(Plan::resolve(
         source,
         &Overrides {
             flags,
-            algo: Some(args.algo),
+            algo: Some(args.algo()),
             sets: args.sets.clone(),
         },
     )?)
+}
+
+/// The vessel keys that decide what a network sees and what its actions do: a model planning
+/// in an env that differs in any of them is refused, naming them.
+const MODEL_ENV_KEYS: [&str; 6] = [
+    "cell_m",
+    "vessel",
+    "rudder_commands_deg",
+    "decision_s",
+    "sensors",
+    "guidance",
+];
+
+fn check_model_env(trained: &EnvConfig, planning: &EnvConfig, model: &Path) -> anyhow::Result<()> {
+    let table = |c: &EnvConfig| {
+        let mut c = c.clone();
+        c.fill_usv_defaults();
+        // A range in cells is a range in metres on this chart.
+        let cell_m = c.cell_m.expect("filled");
+        if let Some(sensors) = &mut c.sensors
+            && let Some(cells) = sensors.range_cells.take()
+        {
+            sensors.range_m = Some(cells * cell_m);
+        }
+        match toml::Value::try_from(&c) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        }
+    };
+    let (a, b) = (table(trained), table(planning));
+    let differ: Vec<String> = MODEL_ENV_KEYS
+        .iter()
+        .filter(|k| a.get(**k) != b.get(**k))
+        .map(|k| {
+            let show = |t: &toml::Table| t.get(*k).map_or("absent".into(), |v| v.to_string());
+            format!("env.{k} (model {}, here {})", show(&a), show(&b))
+        })
+        .collect();
+    if !differ.is_empty() {
+        anyhow::bail!(
+            "{}: the model was trained with another vessel env: {}\n  help: drop the --config or --set that changes them (the model's own plan gives the env), or train a model for this env",
+            model.display(),
+            differ.join("; ")
+        );
+    }
+    Ok(())
 }
 
 /// `plan --env usv`: train (or load) a model and roll out its greedy policy, or run a
@@ -287,8 +395,34 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
             "--connectivity and --encoding are the maze's\n  help: the vessel's observation is set by [env.sensors] and env.guidance"
         );
     }
-    let source = super::train::config_source(&args.config, &env_args)?;
+    // A model's own plan: the env it was trained in, by default the env it plans in.
+    let model_plan = match (args.planner, &args.model) {
+        (Planner::Learned, Some(model)) => {
+            let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
+            let (_, _, meta) = nn::load_safetensors(&bytes, model)?;
+            meta.get("plan").and_then(|t| toml::from_str::<Plan>(t).ok())
+        }
+        _ => None,
+    };
+    let source = match (&args.config, &model_plan) {
+        (None, Some(trained)) => {
+            let mut trained = trained.clone();
+            let chart_given = args.chart.map.is_some() || args.chart.scen.is_some();
+            if chart_given {
+                // The chart to plan on replaces the charts it was trained on.
+                trained.env.chart_generator = None;
+            }
+            ConfigSource {
+                text: trained.to_toml(),
+                name: format!("{} (the model's plan)", args.model.as_ref().expect("a model").display()),
+            }
+        }
+        _ => super::train::config_source(&args.config, &env_args)?,
+    };
     let plan = training_plan(&args, &source, &env_args)?;
+    if let (Some(trained), Some(model)) = (&model_plan, &args.model) {
+        check_model_env(&trained.env, &plan.env, model)?;
+    }
     super::warn_chart(&plan.env);
     let mut env = plan.env.make_usv()?;
     // The network, for the learned planner.
@@ -312,7 +446,7 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
             Some((net, params, format!("model {}", model.display())))
         }
         (Planner::Learned, None) => {
-            let mut trainer = Trainer::new(&plan, format!("plan/usv/{}/seed-{}", args.algo, args.seed))?;
+            let mut trainer = Trainer::new(&plan, format!("plan/usv/{}/seed-{}", args.algo(), args.seed))?;
             trainer.run(&mut |_| {})?;
             ipd3qn::output::write_plan(&args.out, &plan)?;
             ipd3qn::output::write_run(&args.out, &trainer)?;
@@ -322,8 +456,8 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 agent.online_params().to_vec(),
                 format!(
                     "{} after {} episodes, seed {}",
-                    args.algo.label(),
-                    args.episodes,
+                    args.algo().label(),
+                    args.episodes(),
                     args.seed
                 ),
             ))
@@ -373,7 +507,7 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
         use ipd3qn::map::route::{RouteLine, routes_geojson};
         let algorithm = match (args.planner, &args.model) {
             (Planner::Learned, Some(m)) => format!("model {}", m.display()),
-            (Planner::Learned, None) => args.algo.label().to_string(),
+            (Planner::Learned, None) => args.algo().label().to_string(),
             (Planner::Los, _) => "LOS guidance".into(),
             (Planner::Search, _) => "search over 3 decisions".into(),
         };

@@ -25,11 +25,15 @@ pub struct TraceArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     /// The initial state, comma-separated (CartPole: x,x_dot,theta,theta_dot; MountainCar:
-    /// position,velocity; maze: row,col; usv: north_m,east_m,psi_deg,r_deg_s,delta_deg, in
-    /// metres from the chart's south-west corner). Negative values work: --init=-0.01,0.2 or
-    /// --init -0.01,0.2.
-    #[arg(long, allow_hyphen_values = true)]
+    /// position,velocity; maze: row,col; usv: north_m,east_m,psi_rad,r_rad_s,delta_rad, in
+    /// metres from the chart's south-west corner, in the units the output's "state" prints).
+    /// Negative values work: --init=-0.01,0.2 or --init -0.01,0.2.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "init_deg")]
     pub init: Option<String>,
+    /// The vessel's initial state with its angles in degrees:
+    /// north_m,east_m,psi_deg,r_deg_s,delta_deg (usv only).
+    #[arg(long, allow_hyphen_values = true)]
+    pub init_deg: Option<String>,
     /// Reset as Gymnasium's `reset(seed=SEED)` does (numpy's PCG64 and SeedSequence, bit for
     /// bit). With --init too, the state is overwritten after the seeded reset.
     #[arg(long)]
@@ -100,15 +104,26 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
 
     let mut rng = NumpyPcg64::from_seed(args.seed.unwrap_or(0));
     let _ = env.reset(&mut rng);
-    match (&args.init, args.seed, config.name) {
+    if args.init_deg.is_some() && config.name != EnvName::Usv {
+        bail!(
+            "--init-deg is the vessel's state with its angles in degrees, but the env is {}\n  help: use --init",
+            config.name
+        );
+    }
+    let (flag, init) = match (&args.init, &args.init_deg) {
+        (Some(i), _) => ("--init", Some(i)),
+        (None, Some(i)) => ("--init-deg", Some(i)),
+        (None, None) => ("--init", None),
+    };
+    match (init, args.seed, config.name) {
         (Some(init), _, _) => {
             let values = parse_list(init, "a number", |v| v.parse::<f64>().ok()).map_err(|e| {
                 anyhow::anyhow!(
-                    "--init: {e}\n  help: write the state as comma-separated numbers, e.g. --init=-0.01,0.2,0.03,-0.1"
+                    "{flag}: {e}\n  help: write the state as comma-separated numbers, e.g. --init=-0.01,0.2,0.03,-0.1"
                 )
             })?;
-            let values = if config.name == EnvName::Usv && values.len() == 5 {
-                // The vessel's angles are given in degrees and kept in radians.
+            let values = if flag == "--init-deg" && values.len() == 5 {
+                // Degrees in, radians kept (and printed).
                 vec![
                     values[0],
                     values[1],
@@ -119,7 +134,7 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
             } else {
                 values
             };
-            env.set_state(&values).map_err(|e| anyhow::anyhow!("--init: {e}"))?;
+            env.set_state(&values).map_err(|e| anyhow::anyhow!("{flag}: {e}"))?;
         }
         (None, Some(_), _) | (None, None, EnvName::Maze | EnvName::Usv) => {}
         (None, None, _) => bail!(

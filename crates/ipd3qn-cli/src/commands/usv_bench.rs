@@ -143,6 +143,14 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         max_steps: None,
     };
     let source = super::train::config_source(&args.config, &env_args)?;
+    // The config's env first: the flags below are the vessel's, and would be refused as keys
+    // another env does not read before the clearer message.
+    let named = toml::from_str::<toml::Table>(&source.text)
+        .ok()
+        .and_then(|t| t.get("env")?.get("name")?.as_str().map(str::to_string));
+    if let Some(name) = named.filter(|n| n != "usv") {
+        anyhow::bail!("usv-bench is for the vessel env, but the config's env is {name}\n  help: give a usv config");
+    }
     let mut flags = env_args.overrides();
     // A --config names its own env (checked below); only the embedded default is made usv.
     if args.config.is_some() {

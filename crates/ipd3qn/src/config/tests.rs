@@ -282,3 +282,131 @@ fn the_configs_follow_eq_11_and_evaluate_the_greedy_policy() {
         Sampling::Prioritized { clip: Some(1.0), .. }
     ));
 }
+
+fn resolve_err(text: &str, flags: &[(&str, toml::Value)], sets: &[&str]) -> String {
+    let overrides = Overrides {
+        flags: flags.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+        algo: None,
+        sets: sets.iter().map(|s| s.to_string()).collect(),
+    };
+    Plan::resolve(&source(text), &overrides).unwrap_err().to_string()
+}
+
+fn embedded(env: EnvName) -> String {
+    default_config(env).0.to_string()
+}
+
+#[test]
+fn keys_the_env_does_not_read_are_errors_naming_the_env_and_its_keys() {
+    // A --set: the flag is named.
+    let e = resolve_err(&embedded(EnvName::CartPole), &[], &["env.guidance=geodesic"]);
+    assert!(e.contains("--set env.guidance=geodesic"), "{e}");
+    assert!(e.contains("not read by the cartpole env"), "{e}");
+    assert!(e.contains("env.reset_bounds"), "the keys cartpole reads: {e}");
+    let e = resolve_err(&embedded(EnvName::Usv), &[], &["env.encoding=onehot"]);
+    assert!(e.contains("env.encoding is not read by the usv env"), "{e}");
+    let e = resolve_err(&embedded(EnvName::Usv), &[], &["env.rewards.goal=5"]);
+    assert!(e.contains("env.rewards.goal is not read by the usv env"), "{e}");
+    // A command-line flag: named as the flag.
+    let map = toml::Value::String("maps/default-8x8.txt".into());
+    let e = resolve_err(&embedded(EnvName::CartPole), &[("env.map", map)], &[]);
+    assert!(e.contains("--map sets env.map"), "{e}");
+    // The file: at its line and column.
+    let text = embedded(EnvName::Usv).replace("[env]\n", "[env]\nconnectivity = 8\n");
+    let e = resolve_err(&text, &[], &[]);
+    let line = text.lines().position(|l| l.starts_with("connectivity")).unwrap() + 1;
+    assert!(e.contains(&format!("test.toml:{line}:16: env.connectivity")), "{e}");
+    let text = embedded(EnvName::Usv) + "\n[env.rewards]\ngoal = 1.0\n";
+    let e = resolve_err(&text, &[], &[]);
+    let line = text.lines().position(|l| l == "[env.rewards]").unwrap() + 1;
+    assert!(
+        e.contains(&format!("test.toml:{line}:2: env.rewards is not read")),
+        "{e}"
+    );
+    // The vessel's keys on the maze, and the maze's patch on CartPole.
+    let e = resolve_err(&embedded(EnvName::Maze), &[], &["env.cell_m=100"]);
+    assert!(e.contains("env.cell_m is not read by the maze env"), "{e}");
+    let e = resolve_err(&embedded(EnvName::MountainCar), &[], &["env.patch_size=5"]);
+    assert!(e.contains("not read by the mountaincar env"), "{e}");
+}
+
+#[test]
+fn every_saved_plan_resolves_again_with_no_key_refused() {
+    for env in EnvName::ALL {
+        let plan = Plan::default_for(env, Algo::Ipd3qn).unwrap();
+        let again = Plan::resolve(&source(&plan.to_toml()), &with(None, &[])).unwrap();
+        assert_eq!(again, plan, "{env}");
+        let text = plan.to_toml();
+        if env != EnvName::Maze {
+            assert!(!text.contains("encoding"), "{env}: {text}");
+        }
+    }
+}
+
+#[test]
+fn keys_a_chart_generator_or_random_pairs_would_ignore_are_errors() {
+    let general = include_str!("../../../../configs/usv-general.toml");
+    let e = resolve_err(general, &[], &["env.random_start_goal=true"]);
+    assert!(e.contains("--set env.random_start_goal=true"), "{e}");
+    assert!(e.contains("[env.chart_generator]"), "{e}");
+    let e = resolve_err(general, &[], &["env.min_distance_m=5000"]);
+    assert!(e.contains("env.min_distance_m set beside [env.chart_generator]"), "{e}");
+    // The file writes both: at the ignored key's line.
+    let text = general.replace("[env]\n", "[env]\nmin_distance_m = 5000.0\n");
+    let e = resolve_err(&text, &[], &[]);
+    let line = text.lines().position(|l| l.starts_with("min_distance_m")).unwrap() + 1;
+    assert!(e.contains(&format!("test.toml:{line}:")), "{e}");
+    // A start in the file beside random pairs in the file.
+    let text = embedded(EnvName::Usv).replace("random_start_goal = false", "random_start_goal = true\nstart = [0, 0]");
+    let e = resolve_err(&text, &[], &[]);
+    assert!(e.contains("env.start set beside env.random_start_goal = true"), "{e}");
+}
+
+#[test]
+fn a_start_or_goal_flag_wins_over_the_files_random_pairs_and_not_over_a_set() {
+    let text = embedded(EnvName::Usv).replace("random_start_goal = false", "random_start_goal = true");
+    let cell = toml::Value::Array(vec![toml::Value::Integer(0), toml::Value::Integer(0)]);
+    let overrides = Overrides {
+        flags: vec![("env.start".into(), cell.clone())],
+        algo: None,
+        sets: Vec::new(),
+    };
+    let plan = Plan::resolve(&source(&text), &overrides).unwrap();
+    assert_eq!(plan.env.random_start_goal, Some(false));
+    assert_eq!(plan.env.start, Some([0, 0]));
+    let e = resolve_err(
+        &embedded(EnvName::Usv),
+        &[("env.start", cell)],
+        &["env.random_start_goal=true"],
+    );
+    assert!(e.contains("--set env.random_start_goal=true draws a new start"), "{e}");
+}
+
+#[test]
+fn a_length_set_in_metres_replaces_the_files_length_in_cells() {
+    let usv = embedded(EnvName::Usv);
+    assert!(usv.contains("range_cells") && usv.contains("goal_radius_cells"));
+    let plan = Plan::resolve(
+        &source(&usv),
+        &with(None, &["env.sensors.range_m=4000", "env.goal_radius_m=300"]),
+    )
+    .unwrap();
+    let sensors = plan.env.sensors.clone().unwrap();
+    assert_eq!((sensors.range_m, sensors.range_cells), (Some(4000.0), None));
+    assert_eq!(
+        (plan.env.goal_radius_m, plan.env.goal_radius_cells),
+        (Some(300.0), None)
+    );
+    // Both in one file: an error, not one silently chosen.
+    let both = usv.replace(
+        "goal_radius_cells = 1.0",
+        "goal_radius_cells = 1.0\ngoal_radius_m = 300.0",
+    );
+    let plan = Plan::resolve(&source(&both), &with(None, &[])).unwrap();
+    let map = crate::map::GridMap::parse(crate::env::DEFAULT_MAP, "default").unwrap();
+    let e = plan.env.usv_params(&map).unwrap_err().to_string();
+    assert!(
+        e.contains("env.goal_radius_m and env.goal_radius_cells are both given"),
+        "{e}"
+    );
+}

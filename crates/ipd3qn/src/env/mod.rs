@@ -27,7 +27,7 @@ pub use cartpole::CartPole;
 pub use maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 pub use mountain_car::MountainCar;
 pub use shortest_path::{ShortestPath, shortest_path};
-pub use spec::{EnvConfig, EnvName, make};
+pub use spec::{DEFAULT_MAP, EnvConfig, EnvName, list_keys, make};
 pub use time_limit::TimeLimit;
 
 use rand::RngCore;

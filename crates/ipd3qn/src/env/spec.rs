@@ -17,6 +17,10 @@ use crate::map::{Cell, GridMap, parse_scenarios};
 /// a bare checkout.
 pub const DEFAULT_MAP: &str = include_str!("../../../../maps/default-8x8.txt");
 
+/// Metres per cell of a chart that says nothing of its own (issue #26: at 250 m, the
+/// Mariner cannot steer between the default chart's reefs).
+pub const DEFAULT_CELL_M: f64 = 500.0;
+
 /// The named environments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
@@ -70,6 +74,62 @@ impl EnvName {
             EnvName::Maze => 250,
             EnvName::Usv => 500,
         }
+    }
+}
+
+/// The keys an env reads, for messages: `env.map, env.scen, ...`.
+pub fn list_keys(name: EnvName) -> String {
+    let keys: Vec<String> = name.keys().iter().map(|k| format!("env.{k}")).collect();
+    keys.join(", ")
+}
+
+/// The `[env]` keys a chart env (the maze and the vessel) reads.
+const CHART_KEYS: [&str; 10] = [
+    "map",
+    "scen",
+    "scen_index",
+    "start",
+    "goal",
+    "start_lonlat",
+    "goal_lonlat",
+    "chart_generator",
+    "guidance",
+    "max_steps",
+];
+
+impl EnvName {
+    /// The `[env]` keys this env reads. A config that writes any other is refused rather
+    /// than run with that key ignored (`Plan::resolve`, [`EnvConfig::check_keys`]).
+    pub fn keys(self) -> Vec<&'static str> {
+        let mut keys = vec!["name"];
+        match self {
+            EnvName::CartPoleV0
+            | EnvName::CartPoleV1
+            | EnvName::CartPole
+            | EnvName::MountainCarV0
+            | EnvName::MountainCar => keys.extend(["max_steps", "reset_bounds"]),
+            EnvName::Maze => {
+                keys.extend(CHART_KEYS);
+                keys.extend(["encoding", "connectivity", "rewards", "patch_size", "patch_memory"]);
+            }
+            EnvName::Usv => {
+                keys.extend(CHART_KEYS);
+                keys.extend([
+                    "cell_m",
+                    "vessel",
+                    "rudder_commands_deg",
+                    "decision_s",
+                    "current",
+                    "sensors",
+                    "goal_radius_m",
+                    "goal_radius_cells",
+                    "random_start_goal",
+                    "min_distance_m",
+                    "usv_rewards",
+                ]);
+            }
+        }
+        keys
     }
 }
 
@@ -153,7 +213,7 @@ pub struct EnvConfig {
     pub chart_generator: Option<crate::planning::generator::ChartGenerator>,
     // The vessel's keys (`usv` only; absent for the other envs, so their plans read as
     // before). `Plan::resolve` fills them in for `usv`, so a run's plan.toml says every value.
-    /// Metres per cell (default 250).
+    /// Metres per cell: [`DEFAULT_CELL_M`], or a georeferenced chart's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -170,9 +230,14 @@ pub struct EnvConfig {
     pub sensors: Option<SensorConfig>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guidance: Option<Guidance>,
-    /// Reached within this distance of the goal's centre, m (default one cell).
+    /// Reached within this distance of the goal's centre, m (default `goal_radius_cells`
+    /// cells, else one cell).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal_radius_m: Option<f64>,
+    /// The goal radius in cells, for a config that works on charts of any cell size (not
+    /// beside `goal_radius_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_radius_cells: Option<f64>,
     /// A random start (free, reachable, random heading) and goal every episode.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random_start_goal: Option<bool>,
@@ -211,34 +276,93 @@ impl EnvConfig {
             sensors: None,
             guidance: None,
             goal_radius_m: None,
+            goal_radius_cells: None,
             random_start_goal: None,
             min_distance_m: None,
             usv_rewards: None,
         }
     }
 
-    /// The names of the vessel's keys that are set (for the check that they are set only on
-    /// `usv`).
-    pub fn usv_keys_set(&self) -> Vec<&'static str> {
-        let mut out = Vec::new();
-        let keys: [(&str, bool); 10] = [
-            ("cell_m", self.cell_m.is_some()),
-            ("vessel", self.vessel.is_some()),
-            ("rudder_commands_deg", self.rudder_commands_deg.is_some()),
-            ("decision_s", self.decision_s.is_some()),
-            ("current", self.current.is_some()),
-            ("sensors", self.sensors.is_some()),
-            ("goal_radius_m", self.goal_radius_m.is_some()),
-            ("random_start_goal", self.random_start_goal.is_some()),
-            ("min_distance_m", self.min_distance_m.is_some()),
-            ("usv_rewards", self.usv_rewards.is_some()),
-        ];
-        for (k, set) in keys {
-            if set {
-                out.push(k);
+    /// The `[env]` keys whose values differ from a bare config of this env (`EnvConfig::new`).
+    pub fn keys_set(&self) -> Vec<String> {
+        let table = |c: &EnvConfig| match toml::Value::try_from(c) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        };
+        let (this, bare) = (table(self), table(&EnvConfig::new(self.name)));
+        this.into_iter()
+            .filter(|(k, v)| bare.get(k) != Some(v))
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    /// Refuses a config that sets a key its env does not read, or two keys of which the env
+    /// would read only one: each would be ignored without a word.
+    pub fn check_keys(&self) -> Result<()> {
+        let read = self.name.keys();
+        let foreign: Vec<String> = self
+            .keys_set()
+            .into_iter()
+            .filter(|k| !read.contains(&k.as_str()))
+            .map(|k| format!("env.{k}"))
+            .collect();
+        if !foreign.is_empty() {
+            return Err(Error::invalid(
+                format!("{} set, but the {} env does not read it", foreign.join(", "), self.name),
+                format!("remove it; the {} env reads {}", self.name, list_keys(self.name)),
+            ));
+        }
+        if let Some(conflict) = self.ignored_beside() {
+            return Err(Error::invalid(conflict.0, conflict.1));
+        }
+        Ok(())
+    }
+
+    /// A pair of set keys of which the env reads only one: the message and its help.
+    pub fn ignored_beside(&self) -> Option<(String, String)> {
+        if self.name != EnvName::Usv {
+            return None;
+        }
+        if self.chart_generator.is_some() {
+            let ignored: Vec<&str> = [
+                ("env.random_start_goal", self.random_start_goal.is_some()),
+                ("env.min_distance_m", self.min_distance_m.is_some()),
+            ]
+            .into_iter()
+            .filter_map(|(k, set)| set.then_some(k))
+            .collect();
+            if !ignored.is_empty() {
+                return Some((
+                    format!(
+                        "{} set beside [env.chart_generator], which draws every episode's chart, start and goal itself",
+                        ignored.join(" and ")
+                    ),
+                    "remove it (the generator keeps start and goal apart by its own rule), or remove [env.chart_generator]".into(),
+                ));
             }
         }
-        out
+        if self.random_start_goal == Some(true) {
+            let fixed: Vec<&str> = [
+                ("env.start", self.start.is_some()),
+                ("env.goal", self.goal.is_some()),
+                ("env.start_lonlat", self.start_lonlat.is_some()),
+                ("env.goal_lonlat", self.goal_lonlat.is_some()),
+                ("env.scen", self.scen.is_some()),
+            ]
+            .into_iter()
+            .filter_map(|(k, set)| set.then_some(k))
+            .collect();
+            if !fixed.is_empty() {
+                return Some((
+                    format!(
+                        "{} set beside env.random_start_goal = true, which draws a new start and goal every episode",
+                        fixed.join(" and ")
+                    ),
+                    "remove it, or set env.random_start_goal = false to start from it".into(),
+                ));
+            }
+        }
+        None
     }
 
     /// Fills in every vessel key with its default (for `usv`), so that the plan states them.
@@ -252,7 +376,7 @@ impl EnvConfig {
                 .map(|g| g.cell_m)
         };
         if self.cell_m.is_none() {
-            self.cell_m = Some(charted().unwrap_or(250.0));
+            self.cell_m = Some(charted().unwrap_or(DEFAULT_CELL_M));
         }
         let cell_m = self.cell_m.expect("just set");
         let vessel_cfg = self.vessel.get_or_insert_with(VesselConfig::default).clone();
@@ -264,11 +388,20 @@ impl EnvConfig {
             self.decision_s = Some(cell_m / v.speed);
         }
         self.current.get_or_insert_with(CurrentConfig::default);
+        // A length in cells stays in cells (the plan then works on any chart); one in metres
+        // stays in metres; only a length given in neither is filled, in metres.
         let sensors = self.sensors.get_or_insert_with(SensorConfig::default);
-        sensors.range_m.get_or_insert(4.0 * cell_m);
+        if sensors.range_cells.is_none() {
+            sensors.range_m.get_or_insert(4.0 * cell_m);
+        }
         self.guidance.get_or_insert(Guidance::None);
-        self.goal_radius_m.get_or_insert(cell_m);
-        self.random_start_goal.get_or_insert(false);
+        if self.goal_radius_cells.is_none() {
+            self.goal_radius_m.get_or_insert(cell_m);
+        }
+        if self.chart_generator.is_none() {
+            // A generator draws its own start and goal; the key is not read beside it.
+            self.random_start_goal.get_or_insert(false);
+        }
         self.usv_rewards.get_or_insert_with(UsvRewards::default);
     }
 
@@ -328,8 +461,24 @@ impl EnvConfig {
         current
             .validate()
             .map_err(|e| Error::invalid(e, "see the [env.current] keys in the README"))?;
-        let sensors = filled.sensors.clone().expect("filled");
-        let range = sensors.range_m.expect("filled");
+        let mut sensors = filled.sensors.clone().expect("filled");
+        let in_cells = |m: Option<f64>, cells: Option<f64>, key: &str, cells_key: &str| match (m, cells) {
+            (Some(_), Some(_)) => Err(Error::invalid(
+                format!("env.{key} and env.{cells_key} are both given"),
+                format!("give the length once: {key} in metres, or {cells_key} in cells"),
+            )),
+            (Some(m), None) => Ok(m),
+            (None, Some(c)) => Ok(c * cell_m),
+            (None, None) => unreachable!("filled"),
+        };
+        let range = in_cells(
+            sensors.range_m,
+            sensors.range_cells,
+            "sensors.range_m",
+            "sensors.range_cells",
+        )?;
+        sensors.range_m = Some(range);
+        sensors.range_cells = None;
         if !(range.is_finite() && range > 0.0 && sensors.sector_deg > 0.0 && sensors.sector_deg <= 360.0) {
             return bad(
                 format!(
@@ -339,7 +488,12 @@ impl EnvConfig {
                 "e.g. range_m = 1000, sector_deg = 360",
             );
         }
-        let goal_radius_m = filled.goal_radius_m.expect("filled");
+        let goal_radius_m = in_cells(
+            filled.goal_radius_m,
+            filled.goal_radius_cells,
+            "goal_radius_m",
+            "goal_radius_cells",
+        )?;
         if !(goal_radius_m.is_finite() && goal_radius_m > 0.0) {
             return bad(
                 format!("env.goal_radius_m = {goal_radius_m} is not a positive number"),
@@ -367,7 +521,7 @@ impl EnvConfig {
             sensors,
             guidance: filled.guidance.expect("filled"),
             goal_radius_m,
-            random_start_goal: filled.random_start_goal.expect("filled"),
+            random_start_goal: filled.random_start_goal.unwrap_or(false),
             min_distance_m,
             generator: filled.chart_generator.clone(),
             rewards: filled.usv_rewards.expect("filled"),
@@ -627,14 +781,16 @@ impl EnvConfig {
 /// Builds the env a config names, wrapped in its [`TimeLimit`].
 pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
     let limit = config.max_steps();
-    if config.name != EnvName::Usv
-        && let Some(key) = config.usv_keys_set().first()
-    {
+    if matches!(config.name, EnvName::Maze | EnvName::Usv) && config.reset_bounds.is_some() {
         return Err(Error::invalid(
-            format!("env.{key} is a key of the vessel env, but the env is {}", config.name),
-            "remove it, or use --env usv",
+            format!(
+                "env.reset_bounds is for CartPole and MountainCar; the {} always starts at its start cell (or, with random starts, anywhere)",
+                config.name
+            ),
+            "remove reset_bounds (or --reset-low/--reset-high)",
         ));
     }
+    config.check_keys()?;
     if limit == 0 {
         return Err(Error::invalid("env.max_steps is 0", "give a step limit of at least 1"));
     }
@@ -665,19 +821,7 @@ pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
             }
             Box::new(TimeLimit::new(env, limit))
         }
-        EnvName::Maze if config.reset_bounds.is_some() => {
-            return Err(Error::invalid(
-                "env.reset_bounds is for CartPole and MountainCar; the maze always starts at its start cell",
-                "remove reset_bounds (or --reset-low/--reset-high)",
-            ));
-        }
         EnvName::Maze => Box::new(config.make_maze()?),
-        EnvName::Usv if config.reset_bounds.is_some() => {
-            return Err(Error::invalid(
-                "env.reset_bounds is for CartPole and MountainCar",
-                "remove reset_bounds; the vessel starts at the start cell or, with env.random_start_goal, anywhere",
-            ));
-        }
         EnvName::Usv => Box::new(config.make_usv()?),
     })
 }

@@ -175,11 +175,68 @@ impl RunList {
         self
     }
 
-    /// Writes `root/runs.json` (atomically; every shard writes the same bytes).
+    /// Writes `root/runs.json` (atomically), or checks the one there: a list on disk with
+    /// other runs (a shard started with other arguments) is an error naming the difference,
+    /// since the shards would partition two different experiments into one directory.
     pub fn save(&self, root: &Path) -> Result<()> {
         std::fs::create_dir_all(root).map_err(|e| Error::io(root, "cannot create the output directory", e))?;
+        let path = root.join(Self::FILE);
+        if path.is_file() {
+            let old = RunList::load(root)?;
+            return match self.difference(&old) {
+                // The first writer's command stays (shards may differ in --jobs alone).
+                None => Ok(()),
+                Some(what) => Err(Error::invalid(
+                    format!(
+                        "{}: the experiment there was planned with other arguments: {what}",
+                        path.display()
+                    ),
+                    "start every shard with the same command (only --shard differs), give another --out, or remove the directory to plan afresh",
+                )),
+            };
+        }
         let json = serde_json::to_vec_pretty(self).expect("a run list serializes");
-        atomic_write(&root.join(Self::FILE), &json)
+        atomic_write(&path, &json)
+    }
+
+    /// How this list differs from `old` (the one on disk), if it does, in what it runs.
+    fn difference(&self, old: &RunList) -> Option<String> {
+        if self.kind != old.kind {
+            return Some(format!(
+                "it is a {} experiment, this command is {}",
+                old.kind, self.kind
+            ));
+        }
+        if self.done_file != old.done_file {
+            return Some(format!(
+                "its runs are done at {}, here at {}",
+                old.done_file, self.done_file
+            ));
+        }
+        if self.runs.len() != old.runs.len() {
+            return Some(format!(
+                "it has {} runs, this command {}",
+                old.runs.len(),
+                self.runs.len()
+            ));
+        }
+        for (i, (a, b)) in old.runs.iter().zip(&self.runs).enumerate() {
+            if a.dir != b.dir {
+                return Some(format!(
+                    "run {i} is {} there and {} here",
+                    a.dir.display(),
+                    b.dir.display()
+                ));
+            }
+            if a.plan != b.plan {
+                return Some(format!(
+                    "run {} has another plan (differing keys: {})",
+                    a.dir.display(),
+                    super::differing_keys(&a.plan, &b.plan).join(", ")
+                ));
+            }
+        }
+        None
     }
 
     pub fn load(root: &Path) -> Result<RunList> {
@@ -254,6 +311,60 @@ mod tests {
             assert_eq!(seen, runs, "the {n} shards together run every run once");
         }
         assert!(Shard::WHOLE.is_whole() && Shard::WHOLE.select(&runs) == runs);
+    }
+
+    #[test]
+    fn a_run_list_on_disk_for_other_runs_is_refused_naming_the_difference() {
+        let root = std::env::temp_dir().join(format!("ipd3qn-runlist-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let plan = |seed: u64| {
+            let mut p = Plan::default_for(crate::env::EnvName::CartPole, crate::agent::Algo::Dqn).unwrap();
+            p.train.seed = seed;
+            p
+        };
+        let specs = |seeds: &[u64], lr: f64| -> Vec<RunSpec> {
+            seeds
+                .iter()
+                .map(|&s| {
+                    let mut p = plan(s);
+                    p.agent.lr = lr;
+                    RunSpec {
+                        group: "dqn".into(),
+                        seed: s,
+                        plan: p,
+                        dir: root.join("dqn").join(format!("seed-{s}")),
+                    }
+                })
+                .collect()
+        };
+        RunList::of("compare", &specs(&[0, 1, 2], 0.01), &root)
+            .save(&root)
+            .unwrap();
+        let before = std::fs::read(root.join(RunList::FILE)).unwrap();
+        // The same runs again (another shard of the same experiment): accepted, untouched.
+        RunList::of("compare", &specs(&[0, 1, 2], 0.01), &root)
+            .save(&root)
+            .unwrap();
+        for (list, needle) in [
+            (
+                RunList::of("compare", &specs(&[0, 1], 0.01), &root),
+                "it has 3 runs, this command 2",
+            ),
+            (
+                RunList::of("sweep", &specs(&[0, 1, 2], 0.01), &root),
+                "it is a compare experiment",
+            ),
+            (
+                RunList::of("compare", &specs(&[0, 1, 2], 0.02), &root),
+                "differing keys: agent.lr",
+            ),
+        ] {
+            let e = list.save(&root).unwrap_err();
+            assert!(e.is_input_error());
+            assert!(e.to_string().contains(needle), "{e}");
+        }
+        assert_eq!(std::fs::read(root.join(RunList::FILE)).unwrap(), before);
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]

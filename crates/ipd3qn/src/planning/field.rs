@@ -59,6 +59,10 @@ impl DistanceField {
         self.distance.clear();
         self.distance.resize(map.height() * w, f64::INFINITY);
         self.heap.clear();
+        // Each cell is pushed at most once per neighbour that lowers it (8), and the goal once:
+        // room for that from the first fill means no reset on this chart allocates again.
+        let bound = 8 * map.height() * w + 1;
+        self.heap.reserve(bound.saturating_sub(self.heap.len()));
         if !map.is_blocked(goal) {
             self.distance[goal.0 * w + goal.1] = 0.0;
             self.heap.push(Item(0.0, goal.0 * w + goal.1));

@@ -61,16 +61,12 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
     let goal = env.inner().goal_m();
     let mut trajectory = vec![point(env.inner())];
     let mut observation = env.observation().to_vec();
-    let mut length_m = 0.0;
     let end = loop {
         let action = policy(env.inner(), &observation);
         let step = env.step(action);
         let (terminated, truncated) = (step.terminated, step.truncated);
         observation.copy_from_slice(step.observation);
-        let p = point(env.inner());
-        let last = trajectory.last().copied().expect("non-empty");
-        length_m += (p.north - last.north).hypot(p.east - last.east);
-        trajectory.push(p);
+        trajectory.push(point(env.inner()));
         if terminated {
             break env.inner().end_reason();
         }
@@ -79,6 +75,8 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
         }
     };
     let u = env.inner();
+    // Over the substeps: the chords between decision points would cut each turn's corners.
+    let length_m = u.sailed_m();
     let map = u.map();
     let cell_m = u.params().cell_m;
     let h = map.height() as f64;

@@ -171,6 +171,7 @@ fn beams_read_the_chart_by_hand() {
             beams: 4,
             sector_deg: 360.0,
             range_m: Some(400.0),
+            range_cells: None,
         });
     });
     env.set_state(&[350.0, 150.0, 90.0 * DEG, 0.0, 0.0]).unwrap();
@@ -469,4 +470,60 @@ fn a_generated_chart_every_episode_keeps_the_observation_and_is_reproducible() {
     // A chart beside a generator is an error.
     c.map = Some("maps/default-8x8.txt".into());
     assert!(c.make_usv().unwrap_err().to_string().contains("env.map"));
+}
+
+#[test]
+fn non_finite_states_are_refused_whichever_value_it_is() {
+    let mut env = env_on(open_chart(8), |_| {});
+    for i in 0..5 {
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut state = [1000.0, 1000.0, 0.5, 0.01, 0.1];
+            state[i] = bad;
+            let e = env.set_state(&state).unwrap_err().to_string();
+            assert!(e.contains("not a finite number"), "{i}: {e}");
+        }
+    }
+    // Out of range: the rudder beyond its limit, a position off the chart.
+    assert!(env.set_state(&[1000.0, 1000.0, 0.0, 0.0, 90.0 * DEG]).is_err());
+    assert!(env.set_state(&[-1.0, 1000.0, 0.0, 0.0, 0.0]).is_err());
+    env.set_state(&[1000.0, 1000.0, 0.5, 0.01, 0.1]).unwrap();
+}
+
+#[test]
+fn time_and_track_end_at_the_moment_the_vessel_leaves_the_chart() {
+    // Heading south, straight, 100 m from the southern edge in still water: off the chart
+    // after exactly 100 / U s and 100 m, partway through a substep.
+    let mut env = env_on(open_chart(8), |_| {});
+    env.set_state(&[100.0, 1000.0, 180.0 * DEG, 0.0, 0.0]).unwrap();
+    assert!(env.step(ZERO).terminated);
+    let u = env.params().vessel.speed;
+    let h = env.params().decision_s / env.params().substeps as f64;
+    assert!((100.0 / u / h).fract() > 0.01, "the event falls inside a substep");
+    assert!((env.time_s() - 100.0 / u).abs() < 1e-9, "time_s {}", env.time_s());
+    assert!((env.sailed_m() - 100.0).abs() < 1e-9, "sailed {}", env.sailed_m());
+}
+
+#[test]
+fn the_track_length_follows_the_arcs_of_the_turns() {
+    // A hard turn on open water in still water: over ground the vessel sails at U all the
+    // time, so its track is U t. Chords between 16 s decisions would cut every arc's corner.
+    let mut env = ipd3qn::env::TimeLimit::new(env_on(open_chart(60), |c| c.decision_s = Some(16.0)), 30);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let _ = env.reset(&mut rng);
+    env.inner_mut().set_state(&[15000.0, 15000.0, 0.0, 0.0, 0.0]).unwrap();
+    let path = ipd3qn::planning::rollout::rollout(&mut env, "hard turn", &mut |_, _| TWENTY);
+    assert_eq!(path.end_reason, "step_limit");
+    let u = env.inner().params().vessel.speed;
+    let expected = u * path.time_s;
+    assert!(
+        (path.length_m - expected).abs() < 1e-6 * expected,
+        "length {} m, U t = {expected} m",
+        path.length_m
+    );
+    let chords: f64 = path
+        .trajectory
+        .windows(2)
+        .map(|w| (w[1].north - w[0].north).hypot(w[1].east - w[0].east))
+        .sum();
+    assert!(chords < 0.99 * expected, "the decision chords are shorter: {chords}");
 }

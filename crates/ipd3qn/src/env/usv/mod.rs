@@ -45,9 +45,13 @@ pub struct SensorConfig {
     /// The sector the beams span, centred on the heading; 360 spreads them all round.
     #[serde(default = "default_sector")]
     pub sector_deg: f64,
-    /// Range, m; 4 cells when absent.
+    /// Range, m; `range_cells` cells when absent, else 4 cells.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub range_m: Option<f64>,
+    /// Range in cells, for a config that works on charts of any cell size (not beside
+    /// `range_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_cells: Option<f64>,
 }
 
 fn default_beams() -> usize {
@@ -63,6 +67,7 @@ impl Default for SensorConfig {
             beams: default_beams(),
             sector_deg: default_sector(),
             range_m: None,
+            range_cells: None,
         }
     }
 }
@@ -187,6 +192,9 @@ pub struct Usv {
     east: f64,
     yaw: Yaw,
     time_s: f64,
+    /// The track sailed this episode over ground, m: the substeps' chords, each cut where
+    /// the episode ended in it.
+    sailed_m: f64,
     distance_cells: f64,
     episode_return: f64,
     end: EndReason,
@@ -251,6 +259,7 @@ impl Usv {
                 delta: 0.0,
             },
             time_s: 0.0,
+            sailed_m: 0.0,
             distance_cells: 0.0,
             episode_return: 0.0,
             end: EndReason::Running,
@@ -311,8 +320,15 @@ impl Usv {
     pub fn yaw(&self) -> Yaw {
         self.yaw
     }
+    /// The time since the reset, s, to the moment of the goal or collision when the episode
+    /// ended partway through a substep.
     pub fn time_s(&self) -> f64 {
         self.time_s
+    }
+    /// The track length sailed over ground since the reset, m: each substep's arc by Simpson's
+    /// rule (not the chords between decisions, which cut the corners of a turn).
+    pub fn sailed_m(&self) -> f64 {
+        self.sailed_m
     }
     pub fn end_reason(&self) -> EndReason {
         self.end
@@ -404,6 +420,7 @@ impl Usv {
             delta: 0.0,
         };
         self.time_s = 0.0;
+        self.sailed_m = 0.0;
         self.episode_return = 0.0;
         self.end = EndReason::Running;
         let (x, y) = self.to_cells(n, e);
@@ -523,12 +540,14 @@ impl Usv {
         let end_yaw = vessel::advance(&v, start, command, h);
         // The vessel's own displacement: composite Simpson over the exact heading.
         let (mut sn, mut se) = (0.0, 0.0);
+        let mut psis = [0.0; 5];
         for (j, w) in SIMPSON.iter().enumerate() {
             let psi = match j {
                 0 => start.psi,
                 4 => end_yaw.psi,
                 _ => vessel::advance(&v, start, command, h * j as f64 / 4.0).psi,
             };
+            psis[j] = psi;
             sn += w * psi.cos();
             se += w * psi.sin();
         }
@@ -540,14 +559,26 @@ impl Usv {
         let (c0n, c0e) = self.current.at(self.north, self.east);
         let (cn, ce) = self.current.at(mn + 0.5 * h * c0n, me + 0.5 * h * c0e);
         let (n1, e1) = (self.north + own_n + h * cn, self.east + own_e + h * ce);
-        let end = self.yaw_and_move(command, h, end_yaw, n1, e1);
-        self.time_s += h;
+        // The track over ground: the same Simpson rule over the ground speed |U e(psi) + c|,
+        // an arc rather than the substep's chord, which cuts a tight turn's corner.
+        let ground: f64 = SIMPSON
+            .iter()
+            .zip(psis)
+            .map(|(w, psi)| w * (v.speed * psi.cos() + cn).hypot(v.speed * psi.sin() + ce))
+            .sum::<f64>()
+            * h
+            / 12.0;
+        let (end, frac) = self.yaw_and_move(command, h, end_yaw, n1, e1);
+        // An event partway through the substep ends the episode at that moment, there.
+        self.time_s += h * frac;
+        self.sailed_m += ground * frac;
         end
     }
 
     /// Moves along the chord to `(n1, e1)` and checks it; on an event the vessel stops where
-    /// it happened (the yaw advanced to that fraction of the substep).
-    fn yaw_and_move(&mut self, command: f64, h: f64, end_yaw: Yaw, n1: f64, e1: f64) -> EndReason {
+    /// it happened (the yaw advanced to that fraction of the substep). Returns the end and the
+    /// fraction of the substep sailed.
+    fn yaw_and_move(&mut self, command: f64, h: f64, end_yaw: Yaw, n1: f64, e1: f64) -> (EndReason, f64) {
         let v = self.p.vessel;
         let (x0, y0) = self.to_cells(self.north, self.east);
         let (x1, y1) = self.to_cells(n1, e1);
@@ -607,7 +638,7 @@ impl Usv {
             self.north += (n1 - self.north) * frac;
             self.east += (e1 - self.east) * frac;
         }
-        end
+        (end, frac)
     }
 }
 
@@ -778,6 +809,21 @@ impl Env for Usv {
             return Err(Error::invalid(
                 format!("the position ({n} m north, {e} m east) is in the blocked cell {cell:?}"),
                 "give a position in free water",
+            ));
+        }
+        // NaN fails every comparison, so each value is checked to be finite first: a NaN
+        // heading would pass a range test and poison every later step.
+        let names = [
+            "north",
+            "east",
+            "heading psi (rad)",
+            "yaw rate r (rad/s)",
+            "rudder angle delta (rad)",
+        ];
+        if let Some(i) = state.iter().position(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                format!("the state's {} is {}, not a finite number", names[i], state[i]),
+                "give the state [north m, east m, psi rad, r rad/s, delta rad] as finite numbers",
             ));
         }
         let max = self.p.vessel.rudder_max;
