@@ -3077,3 +3077,77 @@ fn plan_with_a_vessel_model_takes_its_env_and_the_typed_start_and_goal() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn two_identical_shards_on_one_out_train_each_run_once_and_merge_to_the_unsharded_result() {
+    let dir = temp_dir("twin-shards");
+    let (whole, twin) = (dir.join("whole"), dir.join("twin"));
+    let args = |out: &Path, shard: Option<&str>| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "compare",
+            "--env",
+            "maze",
+            "--algos",
+            "dqn,ipd3qn",
+            "--seeds",
+            "3",
+            "--episodes",
+            "60",
+            "--jobs",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.push(out.display().to_string());
+        if let Some(s) = shard {
+            a.extend(["--shard".to_string(), s.to_string()]);
+        }
+        a
+    };
+    let refs = |v: &[String]| -> Vec<String> { v.to_vec() };
+    let o = ipd3qn(&refs(&args(&whole, None)).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Two processes of the same shard at once, then the other shard, then merge.
+    let shard0 = args(&twin, Some("0/2"));
+    let shard0: Vec<&str> = shard0.iter().map(String::as_str).collect();
+    let (a, b) = (spawn(&shard0), spawn(&shard0));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(
+        a.status.success() && b.status.success(),
+        "{}\n{}",
+        stderr(&a),
+        stderr(&b)
+    );
+    // The shard's 3 runs (of 6) were each trained by one process; the other found them done.
+    let trained = |o: &Output| {
+        stderr(o)
+            .lines()
+            .filter(|l| l.contains("final mean score") && !l.contains("(already done)"))
+            .count()
+    };
+    let skipped = |o: &Output| stderr(o).lines().filter(|l| l.contains("(already done)")).count();
+    assert_eq!(trained(&a) + trained(&b), 3, "{}\n{}", stderr(&a), stderr(&b));
+    assert_eq!(skipped(&a) + skipped(&b), 3, "{}\n{}", stderr(&a), stderr(&b));
+    let shard1 = args(&twin, Some("1/2"));
+    let o = ipd3qn(&shard1.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = ipd3qn(&["merge", twin.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(whole.join("comparison.csv")).unwrap(),
+        std::fs::read_to_string(twin.join("comparison.csv")).unwrap()
+    );
+    // A shard started with other arguments is refused: the run list on disk says another
+    // experiment.
+    let other: Vec<String> = args(&twin, Some("0/2"))
+        .into_iter()
+        .map(|a| if a == "3" { "2".to_string() } else { a })
+        .collect();
+    assert_bad_input(
+        &ipd3qn(&other.iter().map(String::as_str).collect::<Vec<_>>()),
+        &["planned with other arguments", "it has 6 runs, this command 4"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

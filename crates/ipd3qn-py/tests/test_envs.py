@@ -44,8 +44,10 @@ def test_the_chart_envs_take_their_kwargs(repo):
         current={"speed": 0.5, "direction_deg": 90.0},
         sensors={"beams": 8},
         rudder_commands_deg=[-20.0, 0.0, 20.0],
+        guidance="none",
     )
     assert usv.action_space.n == 3
+    # 8 beams and 7 own-ship inputs; no guidance (the default's geodesic adds 2).
     assert usv.observation_space.shape == (8 + 7,)
     assert 'preset = "zeefakkel"' in usv.unwrapped.config
 
