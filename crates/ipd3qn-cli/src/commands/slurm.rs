@@ -25,6 +25,10 @@ pub struct SlurmArgs {
     /// Cores per task; the experiment's --jobs within a shard, unless the command sets it.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub cpus_per_task: u32,
+    /// Cores for the merge job (for tune and usv-bench it runs the final phase); the tasks'
+    /// --cpus-per-task when absent.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub merge_cpus: Option<u32>,
     /// Submit both scripts (sbatch), the merge after the array succeeds, and print the ids.
     #[arg(long)]
     pub submit: bool,
@@ -55,6 +59,34 @@ fn quote(word: &str) -> String {
     } else {
         format!("'{}'", word.replace('\'', r"'\''"))
     }
+}
+
+/// A value for an `#SBATCH` line, in sbatch's own quoting: its directive parser knows double
+/// quotes and backslash escapes, not bash's single quotes. A value sbatch cannot carry on one
+/// line (a newline, a control character) is refused.
+fn sbatch_value(flag: &str, value: &str) -> anyhow::Result<String> {
+    if let Some(c) = value.chars().find(|c| c.is_control()) {
+        bail!(
+            "{flag} {value:?} holds the control character {c:?}, which an #SBATCH line cannot carry (a newline would end the directive and run the rest as a command)\n  help: give {flag} without it"
+        );
+    }
+    let plain = !value.is_empty()
+        && value
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    Ok(if plain {
+        value.to_string()
+    } else {
+        format!("\"{}\"", value.replace('\\', "\\\\").replace('"', "\\\""))
+    })
+}
+
+/// Whether the ipd3qn command `kind` has the flag `--long`.
+fn takes_flag(kind: &str, long: &str) -> bool {
+    use clap::CommandFactory;
+    Cli::command()
+        .find_subcommand(kind)
+        .is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(long)))
 }
 
 fn has_flag(command: &[String], flag: &str) -> bool {
@@ -88,20 +120,28 @@ struct Scripts {
     merge: String,
 }
 
-fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> Scripts {
+fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> anyhow::Result<Scripts> {
     let n = args.shards;
     let logs = out.join("slurm");
+    let partition = args
+        .partition
+        .as_deref()
+        .map(|p| sbatch_value("--partition", p))
+        .transpose()?;
+    let time = args.time.as_deref().map(|t| sbatch_value("--time", t)).transpose()?;
+    let shard_log = sbatch_value("--out", &logs.join("shard-%a.out").display().to_string())?;
+    let merge_log = sbatch_value("--out", &logs.join("merge.out").display().to_string())?;
     let header = |name: &str, extra: &[String]| {
         let mut s = String::from("#!/bin/bash\n");
         s += &format!("#SBATCH --job-name={}\n", quote(name));
         for line in extra {
             s += &format!("#SBATCH {line}\n");
         }
-        if let Some(p) = &args.partition {
-            s += &format!("#SBATCH --partition={}\n", quote(p));
+        if let Some(p) = &partition {
+            s += &format!("#SBATCH --partition={p}\n");
         }
-        if let Some(t) = &args.time {
-            s += &format!("#SBATCH --time={}\n", quote(t));
+        if let Some(t) = &time {
+            s += &format!("#SBATCH --time={t}\n");
         }
         s += "# Written by `ipd3qn slurm`; resubmitting skips the runs already finished.\n";
         s += "set -euo pipefail\n";
@@ -114,14 +154,15 @@ fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> Scripts {
         &[
             format!("--array=0-{}", n - 1),
             format!("--cpus-per-task={}", args.cpus_per_task),
-            format!("--output={}", quote(&logs.join("shard-%a.out").display().to_string())),
+            format!("--output={shard_log}"),
         ],
     );
     let mut words: Vec<String> = std::iter::once(bin.display().to_string())
         .chain(args.command.iter().cloned())
         .map(|w| quote(&w))
         .collect();
-    if !has_flag(&args.command, "--jobs") {
+    // Only a command that has --jobs gets one (generalize has none).
+    if takes_flag(kind, "jobs") && !has_flag(&args.command, "--jobs") {
         words.push(format!("--jobs {}", args.cpus_per_task));
     }
     words.push(format!("--shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\""));
@@ -129,8 +170,8 @@ fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> Scripts {
     let mut merge = header(
         &format!("ipd3qn-{kind}-merge"),
         &[
-            "--cpus-per-task=1".to_string(),
-            format!("--output={}", quote(&logs.join("merge.out").display().to_string())),
+            format!("--cpus-per-task={}", args.merge_cpus.unwrap_or(args.cpus_per_task)),
+            format!("--output={merge_log}"),
         ],
     );
     merge += &format!(
@@ -138,7 +179,7 @@ fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> Scripts {
         quote(&bin.display().to_string()),
         quote(&out.display().to_string())
     );
-    Scripts { array, merge }
+    Ok(Scripts { array, merge })
 }
 
 /// `sbatch --parsable ...`: the job id it prints (`123`, or `123;cluster`).
@@ -179,7 +220,7 @@ pub fn run(args: SlurmArgs) -> anyhow::Result<ExitCode> {
     // The scripts run elsewhere and later: absolute paths, the same binary.
     let out = if out.is_absolute() { out } else { cwd.join(out) };
     let bin = std::env::current_exe().context("the path of this ipd3qn binary")?;
-    let s = scripts(&args, &bin, &cwd, &out);
+    let s = scripts(&args, &bin, &cwd, &out)?;
     let dir = out.join("slurm");
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let (array, merge) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
@@ -238,7 +279,8 @@ mod tests {
             Path::new("/opt/ipd3qn"),
             Path::new("/home/me"),
             Path::new("/home/me/runs/x"),
-        );
+        )
+        .unwrap();
         assert!(s.array.contains("#SBATCH --array=0-3\n"), "{}", s.array);
         assert!(s.array.contains("#SBATCH --partition=cpu\n#SBATCH --time=01:00:00\n"));
         assert!(s.array.contains("#SBATCH --cpus-per-task=2\n"));
@@ -252,6 +294,58 @@ mod tests {
             s.merge
         );
         assert!(s.merge.contains("#SBATCH --output=/home/me/runs/x/slurm/merge.out\n"));
+        // The merge asks for the tasks' cores unless told otherwise.
+        assert!(s.merge.contains("#SBATCH --cpus-per-task=2\n"), "{}", s.merge);
+    }
+
+    #[test]
+    fn only_commands_with_jobs_get_jobs_and_the_merge_takes_its_own_cpus() {
+        let args = SlurmArgs::try_parse_from_cli(&[
+            "--shards",
+            "2",
+            "--cpus-per-task",
+            "3",
+            "--merge-cpus",
+            "4",
+            "--",
+            "generalize",
+            "--model",
+            "m",
+            "--out",
+            "o",
+        ]);
+        let s = scripts(&args, Path::new("/b"), Path::new("/c"), Path::new("/c/o")).unwrap();
+        assert!(!s.array.contains("--jobs"), "generalize has no --jobs: {}", s.array);
+        assert!(s.merge.contains("#SBATCH --cpus-per-task=4\n"), "{}", s.merge);
+        assert!(super::takes_flag("compare", "jobs") && super::takes_flag("tune", "jobs"));
+        assert!(!super::takes_flag("generalize", "jobs"));
+    }
+
+    #[test]
+    fn sbatch_values_are_in_sbatchs_quoting_and_a_newline_is_refused() {
+        assert_eq!(super::sbatch_value("--time", "01:00:00").unwrap(), "01:00:00");
+        assert_eq!(
+            super::sbatch_value("--out", "/r/a b#c/slurm/merge.out").unwrap(),
+            "\"/r/a b#c/slurm/merge.out\""
+        );
+        assert_eq!(super::sbatch_value("--partition", r#"a"b\c"#).unwrap(), r#""a\"b\\c""#);
+        let e = super::sbatch_value("--partition", "cpu\nrm -rf /")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("control character") && e.contains("--partition"), "{e}");
+        let args = SlurmArgs::try_parse_from_cli(&[
+            "--shards",
+            "2",
+            "--time",
+            "1:00\necho hi",
+            "--",
+            "compare",
+            "--env",
+            "maze",
+            "--out",
+            "o",
+        ]);
+        assert!(scripts(&args, Path::new("/b"), Path::new("/c"), Path::new("/c/o")).is_err());
     }
 
     impl SlurmArgs {
