@@ -3151,3 +3151,59 @@ fn two_identical_shards_on_one_out_train_each_run_once_and_merge_to_the_unsharde
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_whose_summary_does_not_parse_is_named_and_rerun() {
+    let dir = temp_dir("bad-summary");
+    let out = dir.join("c");
+    let args = [
+        "compare",
+        "--env",
+        "maze",
+        "--algos",
+        "dqn",
+        "--seeds",
+        "2",
+        "--episodes",
+        "60",
+        "--jobs",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = ipd3qn(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = std::fs::read_to_string(out.join("comparison.csv")).unwrap();
+    let summary = out.join("dqn/seed-1/summary.json");
+    let text = std::fs::read_to_string(&summary).unwrap();
+    std::fs::write(&summary, &text[..text.len() / 2]).unwrap();
+    // The tables are not redrawn from one run of two: the run is named.
+    assert_bad_input(
+        &ipd3qn(&["plot", out.to_str().unwrap()]),
+        &[
+            "1 of the experiment's runs cannot be used",
+            "dqn/seed-1 (summary.json does not parse)",
+        ],
+    );
+    // The same command reruns it (and only it) to the same tables.
+    let o = ipd3qn(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("seed-0") && err.lines().filter(|l| l.contains("(already done)")).count() == 1,
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(out.join("comparison.csv")).unwrap(), table);
+    // A summary of another budget is not this run's either.
+    let text = std::fs::read_to_string(&summary).unwrap();
+    std::fs::write(&summary, text.replace("\"episodes\": 60", "\"episodes\": 59")).unwrap();
+    let o = ipd3qn(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).lines().filter(|l| l.contains("(already done)")).count(),
+        1,
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

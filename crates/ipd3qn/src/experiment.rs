@@ -133,9 +133,17 @@ fn lock_run(dir: &Path, stop: &AtomicBool) -> Result<Option<std::fs::File>> {
 
 /// Runs one spec to completion (or to `stop`), writing its directory, under the directory's
 /// lock: a second process on the same run waits for the first and then finds it done.
+/// The summary of a finished run: `summary.json` parses and is the summary of this plan (its
+/// env, seed and whole episode budget). Anything else is not a finished run, and is rerun.
+pub fn finished_summary(dir: &Path, plan: &Plan) -> Option<RunSummary> {
+    read_json::<RunSummary>(&dir.join("summary.json")).filter(|s| {
+        s.env == plan.env.name.to_string() && s.seed == plan.train.seed && s.episodes == plan.train.episodes
+    })
+}
+
 pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
     // A finished run needs no lock (nor a lock file left in its directory).
-    if let Some(summary) = read_json::<RunSummary>(&spec.dir.join("summary.json")) {
+    if let Some(summary) = finished_summary(&spec.dir, &spec.plan) {
         return Ok(RunStatus::AlreadyDone(summary));
     }
     let Some(_lock) = lock_run(&spec.dir, stop)? else {
@@ -145,7 +153,7 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
 }
 
 fn run_one_locked(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
-    if let Some(summary) = read_json::<RunSummary>(&spec.dir.join("summary.json")) {
+    if let Some(summary) = finished_summary(&spec.dir, &spec.plan) {
         return Ok(RunStatus::AlreadyDone(summary));
     }
     if let Some(failure) = read_json::<Failure>(&spec.dir.join("failure.json")) {
@@ -455,17 +463,26 @@ struct SeedSeries {
 }
 
 /// The complete runs of a group, read from their CSV files, and the errors of the runs that
-/// failed.
+/// failed. A run that neither failed nor has a summary that parses is an error naming every
+/// such run: the tables would otherwise hold fewer runs than the experiment has.
 fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<SeedSeries>, Vec<String>)> {
     let mut series = Vec::new();
     let mut failed = Vec::new();
+    let mut unusable = Vec::new();
     for &seed in &manifest.seeds {
         let run = dir.join(group).join(format!("seed-{seed}"));
         if let Some(failure) = read_json::<Failure>(&run.join("failure.json")) {
             failed.push(failure.error);
             continue;
         }
-        let Some(summary) = read_json::<RunSummary>(&run.join("summary.json")) else {
+        let path = run.join("summary.json");
+        let Some(summary) = read_json::<RunSummary>(&path) else {
+            let why = if path.is_file() {
+                "summary.json does not parse"
+            } else {
+                "no summary.json"
+            };
+            unusable.push(format!("{} ({why})", run.display()));
             continue;
         };
         let scores = read_episodes_csv(&run.join("episodes.csv"))?
@@ -487,6 +504,16 @@ fn group_series(dir: &Path, manifest: &Manifest, group: &str) -> Result<(Vec<See
             scores,
             evals,
         });
+    }
+    if !unusable.is_empty() {
+        return Err(Error::invalid(
+            format!(
+                "{} of the experiment's runs cannot be used: {}",
+                unusable.len(),
+                unusable.join(", ")
+            ),
+            "run the experiment's command again: it reruns them (with --shard, the shard that has them), then merge",
+        ));
     }
     Ok((series, failed))
 }

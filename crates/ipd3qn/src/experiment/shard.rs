@@ -279,7 +279,13 @@ impl RunList {
         let mut census = RunCensus::default();
         for run in &self.runs {
             let dir = root.join(&run.dir);
-            let bucket = if dir.join(&self.done_file).is_file() {
+            let done = if self.done_file == "summary.json" {
+                // Done only when its summary parses and is this plan's.
+                super::finished_summary(&dir, &run.plan).is_some()
+            } else {
+                dir.join(&self.done_file).is_file()
+            };
+            let bucket = if done {
                 &mut census.done
             } else if dir.join("failure.json").is_file() {
                 &mut census.failed
