@@ -3207,3 +3207,104 @@ fn a_run_whose_summary_does_not_parse_is_named_and_rerun() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every file under `dir`, recursively.
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn sigkill_at_five_moments_then_a_rerun_equals_an_uninterrupted_compare() {
+    let dir = temp_dir("sigkill");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "compare",
+            "--env",
+            "mountaincar",
+            "--algos",
+            "dqn,ipd3qn",
+            "--seeds",
+            "3",
+            "--episodes",
+            "60",
+            "--jobs",
+            "2",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = ipd3qn(&args(&a).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let b_args = args(&b);
+    let b_refs: Vec<&str> = b_args.iter().map(String::as_str).collect();
+    // Moments: after a pseudo-random delay (mid-training), and the instant a file is being
+    // written atomically (a `.NAME.PID.tmp` exists: a summary, a CSV, a plan or a model).
+    let mut x: u64 = 0x2545_f491;
+    let mut kinds = Vec::new();
+    for k in 0..5 {
+        let mut child = spawn(&b_refs);
+        let started = std::time::Instant::now();
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let delay = std::time::Duration::from_millis(100 + (x >> 33) % 900);
+        let mid_write = k % 2 == 1;
+        loop {
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            let writing = files_under(&b).iter().any(|p| p.to_string_lossy().ends_with(".tmp"));
+            if (mid_write && writing) || (!mid_write && started.elapsed() >= delay) || started.elapsed().as_secs() > 60
+            {
+                child.kill().unwrap();
+                kinds.push(if writing { "during a write" } else { "during training" });
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        let _ = child.wait();
+    }
+    assert!(kinds.len() >= 3, "killed only {} times: {kinds:?}", kinds.len());
+    let rerun = ipd3qn(&b_refs);
+    assert!(rerun.status.success(), "{}", stderr(&rerun));
+    assert_eq!(
+        std::fs::read_to_string(a.join("comparison.csv")).unwrap(),
+        std::fs::read_to_string(b.join("comparison.csv")).unwrap(),
+        "kills: {kinds:?}"
+    );
+    for algo in ["dqn", "ipd3qn"] {
+        for seed in 0..3 {
+            let run = format!("{algo}/seed-{seed}");
+            let x = std::fs::read_to_string(a.join(&run).join("episodes.csv")).unwrap();
+            let y = std::fs::read_to_string(b.join(&run).join("episodes.csv")).unwrap();
+            assert_eq!(strip_wall_time(&x), strip_wall_time(&y), "{run}");
+            assert_eq!(
+                std::fs::read(a.join(&run).join("model.safetensors")).unwrap(),
+                std::fs::read(b.join(&run).join("model.safetensors")).unwrap(),
+                "{run}"
+            );
+        }
+    }
+    // Nothing half-written is left under any name.
+    let litter: Vec<PathBuf> = files_under(&b)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(litter.is_empty(), "{litter:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -149,6 +149,7 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
     let Some(_lock) = lock_run(&spec.dir, stop)? else {
         return Ok(RunStatus::Interrupted);
     };
+    output::remove_stale_temporaries(&spec.dir);
     run_one_locked(spec, stop)
 }
 

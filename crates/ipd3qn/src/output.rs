@@ -9,6 +9,28 @@ use crate::error::{Error, Result};
 use crate::train::{EpisodeRecord, EvalRecord};
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
+/// Removes what killed writers left of an atomic write in `dir`: the `.NAME.PID.tmp` files
+/// of [`atomic_write`] whose process is gone (a live one's write is in flight). Nothing is
+/// ever half-written under a final name; this only clears the litter.
+pub fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")) else {
+            continue;
+        };
+        let Some(pid) = stem.rsplit('.').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new("/proc").join(pid.to_string()).exists();
+        if !alive {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path
         .parent()

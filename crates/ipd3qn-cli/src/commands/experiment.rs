@@ -172,6 +172,7 @@ pub fn run_shard(
     jobs: usize,
     shard: Option<Shard>,
 ) -> anyhow::Result<bool> {
+    ipd3qn::output::remove_stale_temporaries(root);
     RunList::of(kind, specs, root).save(root)?;
     let shard = shard.unwrap_or(Shard::WHOLE);
     let mine = shard.select(specs);
