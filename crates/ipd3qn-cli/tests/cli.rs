@@ -3308,3 +3308,151 @@ fn sigkill_at_five_moments_then_a_rerun_equals_an_uninterrupted_compare() {
     assert!(litter.is_empty(), "{litter:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A small tmpfs mounted for one test (as root, as CI runs), unmounted when dropped.
+struct Tmpfs(PathBuf);
+
+impl Tmpfs {
+    fn mount(dir: &Path, size: &str) -> Tmpfs {
+        std::fs::create_dir_all(dir).unwrap();
+        let o = Command::new("mount")
+            .args([
+                "-t",
+                "tmpfs",
+                "-o",
+                &format!("size={size}"),
+                "tmpfs",
+                dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "the disk-full test mounts a tmpfs and needs root: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        Tmpfs(dir.to_path_buf())
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Every final file under `dir` is whole: its JSON, TOML, CSV or safetensors reads.
+fn assert_every_file_whole(dir: &Path) {
+    for p in files_under(dir) {
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.starts_with('.') || name == "lock" || name == "filler" {
+            continue;
+        }
+        let bytes = std::fs::read(&p).unwrap();
+        let text = || String::from_utf8(bytes.clone()).unwrap();
+        if name.ends_with(".json") {
+            assert!(
+                serde_json::from_slice::<serde_json::Value>(&bytes).is_ok(),
+                "{}",
+                p.display()
+            );
+        } else if name.ends_with(".toml") {
+            assert!(text().parse::<toml::Table>().is_ok(), "{}", p.display());
+        } else if name.ends_with(".csv") {
+            let t = text();
+            assert!(t.ends_with('\n'), "{} ends mid-line", p.display());
+            let widths: Vec<usize> = t.lines().map(|l| l.split(',').count()).collect();
+            assert!(widths.windows(2).all(|w| w[0] == w[1]), "{}", p.display());
+        } else if name.ends_with(".safetensors") {
+            assert!(bytes.len() > 8, "{}", p.display());
+            let header = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+            assert!(8 + header <= bytes.len(), "{} is cut", p.display());
+        }
+    }
+}
+
+#[test]
+fn a_full_disk_is_a_clear_error_leaves_nothing_half_written_and_the_command_resumes() {
+    let dir = temp_dir("disk-full");
+    let reference = dir.join("reference");
+    let mnt = dir.join("mnt");
+    let _fs = Tmpfs::mount(&mnt, "2m");
+    let out = mnt.join("c");
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "compare",
+            "--env",
+            "maze",
+            "--algos",
+            "dqn,ipd3qn",
+            "--seeds",
+            "3",
+            "--episodes",
+            "60",
+            "--jobs",
+            "1",
+            "--set",
+            "agent.hidden=[128,128]",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = ipd3qn(&args(&reference).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    // The experiment needs about 6 x 70 kB of models and their CSVs: leave 200 kB.
+    let filler = mnt.join("filler");
+    std::fs::write(&filler, vec![0u8; 2 * 1024 * 1024 - 200 * 1024]).unwrap();
+    let refs = args(&out);
+    let refs: Vec<&str> = refs.iter().map(String::as_str).collect();
+    let full = ipd3qn(&refs);
+    let err = stderr(&full);
+    assert!(!full.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("No space left on device") && err.contains("no space left"),
+        "{err}"
+    );
+    assert!(err.contains(mnt.to_str().unwrap()), "the message names the path: {err}");
+    assert_every_file_whole(&out);
+    // Space freed: the same command finishes, to the same tables.
+    std::fs::remove_file(&filler).unwrap();
+    let resumed = ipd3qn(&refs);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert_eq!(
+        std::fs::read_to_string(reference.join("comparison.csv")).unwrap(),
+        std::fs::read_to_string(out.join("comparison.csv")).unwrap()
+    );
+    assert_every_file_whole(&out);
+    // train alike: a clear error, then the same command resumes.
+    std::fs::remove_dir_all(&out).unwrap();
+    let filler_size = 2 * 1024 * 1024 - 40 * 1024;
+    std::fs::write(&filler, vec![0u8; filler_size]).unwrap();
+    let t = mnt.join("t");
+    let train = [
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--set",
+        "agent.hidden=[128,128]",
+        "--out",
+        t.to_str().unwrap(),
+    ];
+    let o = ipd3qn(&train);
+    assert!(
+        !o.status.success() && stderr(&o).contains("no space left"),
+        "{}",
+        stderr(&o)
+    );
+    assert_every_file_whole(&t);
+    std::fs::remove_file(&filler).unwrap();
+    let o = ipd3qn(&train);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(t.join("summary.json").is_file());
+    drop(_fs);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -74,7 +74,7 @@ pub enum Error {
 
     /// A file could not be read or written. The OS error is part of the message rather than
     /// a `source`, so that a printed error chain (`{:#}`) says it once.
-    #[error("{}: {action}: {cause}\n  help: check the path and its permissions", path.display())]
+    #[error("{}: {action}: {cause}\n  help: {}", path.display(), io_help(cause))]
     Io {
         path: PathBuf,
         action: &'static str,
@@ -113,6 +113,16 @@ impl Error {
     /// itself failed (exit code 1).
     pub fn is_input_error(&self) -> bool {
         !matches!(self, Error::Divergence { .. })
+    }
+}
+
+/// What to do about an I/O error, by its kind.
+fn io_help(cause: &std::io::Error) -> &'static str {
+    if cause.kind() == std::io::ErrorKind::StorageFull {
+        // Every result file is written whole or not at all (`output::atomic_write`).
+        "no space left on the device: free some, or give an --out on another disk; the same command then resumes where it stopped"
+    } else {
+        "check the path and its permissions"
     }
 }
 
