@@ -1715,10 +1715,13 @@ fn usv_bench_writes_one_table_and_does_not_depend_on_the_threads() {
     for planner in ["| learned | 8 |", "| los | 4 |", "| search | 4 |"] {
         assert!(table.contains(planner), "{planner} in {table}");
     }
-    // A run again reuses the trained models (same plan).
+    // A run again reuses the trained models (same plan): none is written again.
+    let models = mtimes(&a, "model.safetensors");
+    assert_eq!(models.len(), 2, "{models:?}");
     let again = run("2", a.to_str().unwrap());
     assert!(again.status.success());
     assert_eq!(rows, std::fs::read_to_string(a.join("pairs.csv")).unwrap());
+    assert_eq!(mtimes(&a, "model.safetensors"), models, "the models were retrained");
     // A config of another env, and a chart with too few connected pairs: clear errors, exit 2.
     let maze = ipd3qn(&[
         "usv-bench",
@@ -2629,8 +2632,16 @@ fn usv_bench_and_generalize_shards_merge_to_the_unsharded_results() {
             run(args, &parts, &["--shard", &format!("{i}/{shards}")]);
             assert!(!parts.join(table).exists(), "no shard writes the tables");
         }
+        // The merge trains nothing the shards trained: their models and summaries stay.
+        let trained = (mtimes(&parts, "model.safetensors"), mtimes(&parts, "summary.json"));
         let o = ipd3qn(&["merge", &parts.display().to_string()]);
         assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            (mtimes(&parts, "model.safetensors"), mtimes(&parts, "summary.json")),
+            trained,
+            "{}: the merge retrained the shards' runs",
+            args[0]
+        );
         if args[0] == "usv-bench" {
             // The merged table names the bench's command, not merge's.
             let md = std::fs::read_to_string(parts.join("USV-BENCH.md")).unwrap();
@@ -2948,8 +2959,21 @@ fn tune_shards_merge_to_the_unsharded_study() {
     run(&parts, &["--shard", "0/3"]);
     run(&parts, &["--shard", "2/3"]);
     assert!(!parts.join("TUNING.md").exists(), "no shard writes the report");
+    // The merge runs the final phase only: the search runs the shards made stay as they are.
+    let search = mtimes(&parts, "summary.json");
+    assert_eq!(search.len(), 2 * 2 * 2, "2 algorithms x 2 points x 2 seeds: {search:?}");
     let o = ipd3qn(&["merge", &parts.display().to_string()]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let after = mtimes(&parts, "summary.json");
+    for (path, t) in &search {
+        assert_eq!(
+            after.get(path),
+            Some(t),
+            "{}: the merge retrained a search run",
+            path.display()
+        );
+    }
+    assert_eq!(after.len(), search.len() + 2 * 5, "and the 2 x 5 final runs");
     run(&whole, &[]);
     assert_eq!(
         std::fs::read_to_string(parts.join("TUNING.md")).unwrap(),
@@ -3206,6 +3230,19 @@ fn a_run_whose_summary_does_not_parse_is_named_and_rerun() {
         stderr(&o)
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The modification times of every file called `name` under `dir`: a run retrained (its
+/// files written again, even with the same bytes) changes them.
+fn mtimes(dir: &Path, name: &str) -> std::collections::BTreeMap<PathBuf, std::time::SystemTime> {
+    files_under(dir)
+        .into_iter()
+        .filter(|p| p.file_name().is_some_and(|n| n == name))
+        .map(|p| {
+            let t = std::fs::metadata(&p).unwrap().modified().unwrap();
+            (p, t)
+        })
+        .collect()
 }
 
 /// Every file under `dir`, recursively.
