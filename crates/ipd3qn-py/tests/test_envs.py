@@ -216,3 +216,21 @@ def test_bad_calls_raise_value_errors_and_never_panic():
         raw.reset()
     with pytest.raises(ValueError, match="unknown environment"):
         ipd3qn._ipd3qn.RawEnv("lake")
+
+
+def test_the_stated_python_floor_is_the_one_tested(repo):
+    """pyproject.toml's requires-python names the interpreter these tests run on: a floor
+    below it would be a claim nothing checks."""
+    import re
+    import sys
+
+    text = (repo / "crates" / "ipd3qn-py" / "pyproject.toml").read_text()
+    floor = re.search(r'requires-python = ">=(\d+)\.(\d+)"', text)
+    assert floor, "pyproject.toml states requires-python as >=X.Y"
+    stated = (int(floor.group(1)), int(floor.group(2)))
+    assert stated == sys.version_info[:2], (
+        f"requires-python says >={stated[0]}.{stated[1]} but the tests run on "
+        f"{sys.version_info[0]}.{sys.version_info[1]}: test the floor you state, or state the one tested"
+    )
+    readme = (repo / "README.md").read_text()
+    assert f"Python {stated[0]}.{stated[1]}+" in readme
