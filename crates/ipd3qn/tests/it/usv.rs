@@ -486,6 +486,12 @@ fn non_finite_states_are_refused_whichever_value_it_is() {
     // Out of range: the rudder beyond its limit, a position off the chart.
     assert!(env.set_state(&[1000.0, 1000.0, 0.0, 0.0, 90.0 * DEG]).is_err());
     assert!(env.set_state(&[-1.0, 1000.0, 0.0, 0.0, 0.0]).is_err());
+    let v = env.params().vessel;
+    let e = env
+        .set_state(&[1000.0, 1000.0, 0.0, 1.01 * v.k * v.rudder_max, 0.0])
+        .unwrap_err();
+    assert!(e.to_string().contains("exceeds K delta_max"), "{e}");
+    env.set_state(&[1000.0, 1000.0, 0.0, v.k * v.rudder_max, 0.0]).unwrap();
     env.set_state(&[1000.0, 1000.0, 0.5, 0.01, 0.1]).unwrap();
 }
 

@@ -827,6 +827,18 @@ impl Env for Usv {
             ));
         }
         let max = self.p.vessel.rudder_max;
+        // Under Nomoto's T r' + r = K delta with |delta| <= delta_max, |r| never leaves
+        // K delta_max once within it; the observation's bounds rely on that.
+        let r_max = self.p.vessel.k * max;
+        if state[3].abs() > r_max * (1.0 + 1e-12) {
+            return Err(Error::invalid(
+                format!(
+                    "the yaw rate r = {} rad/s exceeds K delta_max = {r_max} rad/s, the steady turn at full rudder",
+                    state[3]
+                ),
+                "give a yaw rate within K delta_max",
+            ));
+        }
         if state[4].abs() > max + 1e-12 {
             return Err(Error::invalid(
                 format!(
