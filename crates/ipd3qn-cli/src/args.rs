@@ -112,6 +112,8 @@ impl EnvArgs {
         }
         if self.chart.scen.is_some() {
             config.scen = self.chart.scen.clone();
+        }
+        if self.chart.scen.is_some() || self.chart.scen_index != 0 {
             config.scen_index = self.chart.scen_index;
         }
         if self.chart.start.is_some() {
@@ -159,6 +161,9 @@ impl EnvArgs {
         }
         if let Some(s) = &self.chart.scen {
             out.push(("env.scen".into(), path(s)));
+        }
+        // Also without --scen, so that an index of no scenario file is refused, not ignored.
+        if self.chart.scen.is_some() || self.chart.scen_index != 0 {
             out.push(("env.scen_index".into(), Value::Integer(self.chart.scen_index as i64)));
         }
         if let Some(c) = self.chart.start {

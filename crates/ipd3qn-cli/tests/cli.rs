@@ -3051,6 +3051,22 @@ fn flags_and_keys_an_env_or_planner_would_ignore_are_errors() {
         ]),
         &["--episodes given with --model"],
     );
+    assert_bad_input(
+        &ipd3qn(&["train", "--env", "maze", "--scen-index", "3", "--out", &out]),
+        &["env.scen_index = 3 set without env.scen"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--map",
+            "maps/default-8x8.txt",
+            "--scen-index",
+            "2",
+            "--out",
+            &out,
+        ]),
+        &["env.scen_index = 2 set without env.scen"],
+    );
     assert!(!dir.join("o").exists(), "nothing written");
     std::fs::remove_dir_all(&dir).unwrap();
 }

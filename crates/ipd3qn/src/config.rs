@@ -760,6 +760,7 @@ fn check_env_keys(
     }
     if let Some((message, help)) = env.ignored_beside() {
         let key = [
+            "env.scen_index",
             "env.random_start_goal",
             "env.min_distance_m",
             "env.start",

@@ -320,6 +320,15 @@ impl EnvConfig {
 
     /// A pair of set keys of which the env reads only one: the message and its help.
     pub fn ignored_beside(&self) -> Option<(String, String)> {
+        if matches!(self.name, EnvName::Maze | EnvName::Usv) && self.scen_index != 0 && self.scen.is_none() {
+            return Some((
+                format!(
+                    "env.scen_index = {} set without env.scen, the scenario file it indexes",
+                    self.scen_index
+                ),
+                "give the .scen file (--scen FILE), or remove scen_index".into(),
+            ));
+        }
         if self.name != EnvName::Usv {
             return None;
         }
@@ -530,6 +539,7 @@ impl EnvConfig {
 
     /// The vessel env this config describes, inside its time limit.
     pub fn make_usv(&self) -> Result<TimeLimit<Usv>> {
+        self.check_keys()?;
         if let Some(g) = &self.chart_generator {
             let first = self.first_generated_chart(g)?;
             let map = Arc::new(first.map);
@@ -754,6 +764,7 @@ impl EnvConfig {
     /// first chart is a draw from seed 0 (each reset draws a new one from the episode's
     /// generator) and `map`, `start` and `goal` must not be given.
     pub fn make_maze(&self) -> Result<TimeLimit<Maze>> {
+        self.check_keys()?;
         let view = self.maze_view()?;
         let maze = match &self.chart_generator {
             Some(g) => {
