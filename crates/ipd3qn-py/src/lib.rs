@@ -265,14 +265,8 @@ impl RawEnv {
         let held = &mut *held;
         let bounds = match (low, high) {
             (None, None) => held.config.reset_bounds,
-            _ => {
-                // Gymnasium's defaults for the bound not given, as `trace --reset-low` takes.
-                let (l, h) = match held.config.name {
-                    EnvName::MountainCar | EnvName::MountainCarV0 => (-0.6, -0.4),
-                    _ => (-0.05, 0.05),
-                };
-                Some([low.unwrap_or(l), high.unwrap_or(h)])
-            }
+            // Gymnasium's defaults for the bound not given, as `trace --reset-low` takes.
+            _ => Some(held.config.name.reset_bounds_with(low, high).map_err(py_err)?),
         };
         if bounds != held.bounds {
             let mut config = held.config.clone();

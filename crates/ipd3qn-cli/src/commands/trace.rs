@@ -76,12 +76,7 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
         args.env.to_config()?
     };
     if args.reset_low.is_some() || args.reset_high.is_some() {
-        // Gymnasium's defaults for the bound that was not given.
-        let (low, high) = match config.name {
-            EnvName::MountainCar | EnvName::MountainCarV0 => (-0.6, -0.4),
-            _ => (-0.05, 0.05),
-        };
-        config.reset_bounds = Some([args.reset_low.unwrap_or(low), args.reset_high.unwrap_or(high)]);
+        config.reset_bounds = Some(config.name.reset_bounds_with(args.reset_low, args.reset_high)?);
     }
     super::warn_chart(&config);
     let mut env = env::make(&config)?;

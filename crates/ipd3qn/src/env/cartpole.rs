@@ -29,13 +29,16 @@ pub struct CartPole {
 }
 
 impl CartPole {
+    /// Gymnasium's default reset bounds: every state variable uniform in [-0.05, 0.05].
+    pub const RESET_BOUNDS: [f64; 2] = [-0.05, 0.05];
+
     pub fn new(reward_scheme: RewardScheme) -> Self {
         CartPole {
             state: [0.0; 4],
             observation: [0.0; 4],
             reward_scheme,
-            reset_low: -0.05,
-            reset_high: 0.05,
+            reset_low: Self::RESET_BOUNDS[0],
+            reset_high: Self::RESET_BOUNDS[1],
             steps: 0,
         }
     }

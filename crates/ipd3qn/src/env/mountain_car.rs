@@ -25,13 +25,16 @@ pub struct MountainCar {
 }
 
 impl MountainCar {
+    /// Gymnasium's default reset bounds: the position uniform in [-0.6, -0.4].
+    pub const RESET_BOUNDS: [f64; 2] = [-0.6, -0.4];
+
     pub fn new(reward_scheme: RewardScheme) -> Self {
         MountainCar {
             state: [0.0; 2],
             observation: [0.0; 2],
             reward_scheme,
-            reset_low: -0.6,
-            reset_high: -0.4,
+            reset_low: Self::RESET_BOUNDS[0],
+            reset_high: Self::RESET_BOUNDS[1],
             steps: 0,
         }
     }

@@ -77,6 +77,26 @@ impl EnvName {
     }
 }
 
+impl EnvName {
+    /// Gymnasium's reset options `low` and `high`, each bound not given taking the env's own
+    /// default (as `reset(options={"low": ...})` does); an error for the envs without them.
+    pub fn reset_bounds_with(self, low: Option<f64>, high: Option<f64>) -> Result<[f64; 2]> {
+        let [l, h] = match self {
+            EnvName::CartPoleV0 | EnvName::CartPoleV1 | EnvName::CartPole => CartPole::RESET_BOUNDS,
+            EnvName::MountainCarV0 | EnvName::MountainCar => MountainCar::RESET_BOUNDS,
+            EnvName::Maze | EnvName::Usv => {
+                return Err(Error::invalid(
+                    format!(
+                        "env.reset_bounds is for CartPole and MountainCar; the {self} always starts at its start cell (or, with random starts, anywhere)"
+                    ),
+                    "remove reset_bounds (or --reset-low/--reset-high)",
+                ));
+            }
+        };
+        Ok([low.unwrap_or(l), high.unwrap_or(h)])
+    }
+}
+
 /// The keys an env reads, for messages: `env.map, env.scen, ...`.
 pub fn list_keys(name: EnvName) -> String {
     let keys: Vec<String> = name.keys().iter().map(|k| format!("env.{k}")).collect();
@@ -792,14 +812,9 @@ impl EnvConfig {
 /// Builds the env a config names, wrapped in its [`TimeLimit`].
 pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
     let limit = config.max_steps();
-    if matches!(config.name, EnvName::Maze | EnvName::Usv) && config.reset_bounds.is_some() {
-        return Err(Error::invalid(
-            format!(
-                "env.reset_bounds is for CartPole and MountainCar; the {} always starts at its start cell (or, with random starts, anywhere)",
-                config.name
-            ),
-            "remove reset_bounds (or --reset-low/--reset-high)",
-        ));
+    if config.reset_bounds.is_some() {
+        // Its own message for the envs without reset bounds, before the general key check.
+        config.name.reset_bounds_with(None, None)?;
     }
     config.check_keys()?;
     if limit == 0 {
@@ -835,4 +850,30 @@ pub fn make(config: &EnvConfig) -> Result<Box<dyn Env>> {
         EnvName::Maze => Box::new(config.make_maze()?),
         EnvName::Usv => Box::new(config.make_usv()?),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reset_bounds_take_gymnasiums_default_for_the_bound_not_given() {
+        assert_eq!(
+            EnvName::CartPoleV1.reset_bounds_with(None, Some(0.2)).unwrap(),
+            [-0.05, 0.2]
+        );
+        assert_eq!(
+            EnvName::MountainCar.reset_bounds_with(Some(-0.5), None).unwrap(),
+            [-0.5, -0.4]
+        );
+        assert_eq!(
+            EnvName::MountainCarV0.reset_bounds_with(None, None).unwrap(),
+            [-0.6, -0.4]
+        );
+        let e = EnvName::Maze
+            .reset_bounds_with(Some(0.1), None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("reset_bounds is for CartPole and MountainCar"), "{e}");
+    }
 }
