@@ -761,30 +761,34 @@ fn spawn(args: &[&str]) -> std::process::Child {
         .unwrap()
 }
 
+/// `compare --env ENV --algos dqn,ipd3qn --seeds 3 --episodes 60 --jobs JOBS`, then `extra`
+/// and `--out OUT`: the small experiment the interrupt and fault tests share.
+fn compare_args(env: &str, jobs: &str, extra: &[&str], out: &Path) -> Vec<String> {
+    let head = [
+        "compare",
+        "--env",
+        env,
+        "--algos",
+        "dqn,ipd3qn",
+        "--seeds",
+        "3",
+        "--episodes",
+        "60",
+        "--jobs",
+        jobs,
+    ];
+    head.iter()
+        .chain(extra)
+        .map(|s| s.to_string())
+        .chain(["--out".to_string(), out.display().to_string()])
+        .collect()
+}
+
 #[test]
 fn sigint_keeps_finished_runs_and_the_rerun_equals_an_uninterrupted_experiment() {
     let dir = temp_dir("sigint");
     let (a, b) = (dir.join("a"), dir.join("b"));
-    let args = |out: &Path| -> Vec<String> {
-        [
-            "compare",
-            "--env",
-            "mountaincar",
-            "--algos",
-            "dqn,ipd3qn",
-            "--seeds",
-            "3",
-            "--episodes",
-            "60",
-            "--jobs",
-            "2",
-            "--out",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([out.display().to_string()])
-        .collect()
-    };
+    let args = |out: &Path| compare_args("mountaincar", "2", &[], out);
     let whole = ipd3qn(&args(&a).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(whole.status.success(), "{}", stderr(&whole));
     let b_args = args(&b);
@@ -3122,32 +3126,11 @@ fn plan_with_a_vessel_model_takes_its_env_and_the_typed_start_and_goal() {
 fn two_identical_shards_on_one_out_train_each_run_once_and_merge_to_the_unsharded_result() {
     let dir = temp_dir("twin-shards");
     let (whole, twin) = (dir.join("whole"), dir.join("twin"));
-    let args = |out: &Path, shard: Option<&str>| -> Vec<String> {
-        let mut a: Vec<String> = [
-            "compare",
-            "--env",
-            "maze",
-            "--algos",
-            "dqn,ipd3qn",
-            "--seeds",
-            "3",
-            "--episodes",
-            "60",
-            "--jobs",
-            "1",
-            "--out",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        a.push(out.display().to_string());
-        if let Some(s) = shard {
-            a.extend(["--shard".to_string(), s.to_string()]);
-        }
-        a
+    let args = |out: &Path, shard: Option<&str>| match shard {
+        Some(s) => compare_args("maze", "1", &["--shard", s], out),
+        None => compare_args("maze", "1", &[], out),
     };
-    let refs = |v: &[String]| -> Vec<String> { v.to_vec() };
-    let o = ipd3qn(&refs(&args(&whole, None)).iter().map(String::as_str).collect::<Vec<_>>());
+    let o = ipd3qn(&args(&whole, None).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(o.status.success(), "{}", stderr(&o));
     // Two processes of the same shard at once, then the other shard, then merge.
     let shard0 = args(&twin, Some("0/2"));
@@ -3283,26 +3266,7 @@ fn files_under(dir: &Path) -> Vec<PathBuf> {
 fn sigkill_at_five_moments_then_a_rerun_equals_an_uninterrupted_compare() {
     let dir = temp_dir("sigkill");
     let (a, b) = (dir.join("a"), dir.join("b"));
-    let args = |out: &Path| -> Vec<String> {
-        [
-            "compare",
-            "--env",
-            "mountaincar",
-            "--algos",
-            "dqn,ipd3qn",
-            "--seeds",
-            "3",
-            "--episodes",
-            "60",
-            "--jobs",
-            "2",
-            "--out",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([out.display().to_string()])
-        .collect()
-    };
+    let args = |out: &Path| compare_args("mountaincar", "2", &[], out);
     let whole = ipd3qn(&args(&a).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(whole.status.success(), "{}", stderr(&whole));
     let b_args = args(&b);
@@ -3431,28 +3395,7 @@ fn a_full_disk_is_a_clear_error_leaves_nothing_half_written_and_the_command_resu
     let mnt = dir.join("mnt");
     let _fs = Tmpfs::mount(&mnt, "2m");
     let out = mnt.join("c");
-    let args = |out: &Path| -> Vec<String> {
-        [
-            "compare",
-            "--env",
-            "maze",
-            "--algos",
-            "dqn,ipd3qn",
-            "--seeds",
-            "3",
-            "--episodes",
-            "60",
-            "--jobs",
-            "1",
-            "--set",
-            "agent.hidden=[128,128]",
-            "--out",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .chain([out.display().to_string()])
-        .collect()
-    };
+    let args = |out: &Path| compare_args("maze", "1", &["--set", "agent.hidden=[128,128]"], out);
     let whole = ipd3qn(&args(&reference).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(whole.status.success(), "{}", stderr(&whole));
     // The experiment needs about 6 x 70 kB of models and their CSVs: leave 200 kB.

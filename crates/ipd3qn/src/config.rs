@@ -758,20 +758,7 @@ fn check_env_keys(
         }
         env.random_start_goal = Some(false);
     }
-    if let Some((message, help)) = env.ignored_beside() {
-        let key = [
-            "env.scen_index",
-            "env.random_start_goal",
-            "env.min_distance_m",
-            "env.start",
-            "env.goal",
-            "env.start_lonlat",
-            "env.goal_lonlat",
-            "env.scen",
-        ]
-        .into_iter()
-        .find(|k| message.starts_with(k))
-        .unwrap_or("env");
+    if let Some((key, message, help)) = env.ignored_beside() {
         if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == key) {
             return Err(Error::invalid(format!("--set {raw}: {message}"), help));
         }

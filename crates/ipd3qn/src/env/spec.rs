@@ -332,16 +332,22 @@ impl EnvConfig {
                 format!("remove it; the {} env reads {}", self.name, list_keys(self.name)),
             ));
         }
-        if let Some(conflict) = self.ignored_beside() {
-            return Err(Error::invalid(conflict.0, conflict.1));
+        if let Some((_, message, help)) = self.ignored_beside() {
+            return Err(Error::invalid(message, help));
         }
         Ok(())
     }
 
-    /// A pair of set keys of which the env reads only one: the message and its help.
-    pub fn ignored_beside(&self) -> Option<(String, String)> {
+    /// A pair of set keys of which the env reads only one: the key it would ignore, the
+    /// message and its help.
+    pub fn ignored_beside(&self) -> Option<(&'static str, String, String)> {
+        // The keys of `pairs` that are set.
+        let set = |pairs: &[(&'static str, bool)]| -> Vec<&'static str> {
+            pairs.iter().filter_map(|&(k, is_set)| is_set.then_some(k)).collect()
+        };
         if matches!(self.name, EnvName::Maze | EnvName::Usv) && self.scen_index != 0 && self.scen.is_none() {
             return Some((
+                "env.scen_index",
                 format!(
                     "env.scen_index = {} set without env.scen, the scenario file it indexes",
                     self.scen_index
@@ -352,44 +358,37 @@ impl EnvConfig {
         if self.name != EnvName::Usv {
             return None;
         }
-        if self.chart_generator.is_some() {
-            let ignored: Vec<&str> = [
-                ("env.random_start_goal", self.random_start_goal.is_some()),
-                ("env.min_distance_m", self.min_distance_m.is_some()),
-            ]
-            .into_iter()
-            .filter_map(|(k, set)| set.then_some(k))
-            .collect();
-            if !ignored.is_empty() {
-                return Some((
-                    format!(
-                        "{} set beside [env.chart_generator], which draws every episode's chart, start and goal itself",
-                        ignored.join(" and ")
-                    ),
-                    "remove it (the generator keeps start and goal apart by its own rule), or remove [env.chart_generator]".into(),
-                ));
-            }
+        let ignored = set(&[
+            ("env.random_start_goal", self.random_start_goal.is_some()),
+            ("env.min_distance_m", self.min_distance_m.is_some()),
+        ]);
+        if self.chart_generator.is_some() && !ignored.is_empty() {
+            return Some((
+                ignored[0],
+                format!(
+                    "{} set beside [env.chart_generator], which draws every episode's chart, start and goal itself",
+                    ignored.join(" and ")
+                ),
+                "remove it (the generator keeps start and goal apart by its own rule), or remove [env.chart_generator]"
+                    .into(),
+            ));
         }
-        if self.random_start_goal == Some(true) {
-            let fixed: Vec<&str> = [
-                ("env.start", self.start.is_some()),
-                ("env.goal", self.goal.is_some()),
-                ("env.start_lonlat", self.start_lonlat.is_some()),
-                ("env.goal_lonlat", self.goal_lonlat.is_some()),
-                ("env.scen", self.scen.is_some()),
-            ]
-            .into_iter()
-            .filter_map(|(k, set)| set.then_some(k))
-            .collect();
-            if !fixed.is_empty() {
-                return Some((
-                    format!(
-                        "{} set beside env.random_start_goal = true, which draws a new start and goal every episode",
-                        fixed.join(" and ")
-                    ),
-                    "remove it, or set env.random_start_goal = false to start from it".into(),
-                ));
-            }
+        let fixed = set(&[
+            ("env.start", self.start.is_some()),
+            ("env.goal", self.goal.is_some()),
+            ("env.start_lonlat", self.start_lonlat.is_some()),
+            ("env.goal_lonlat", self.goal_lonlat.is_some()),
+            ("env.scen", self.scen.is_some()),
+        ]);
+        if self.random_start_goal == Some(true) && !fixed.is_empty() {
+            return Some((
+                fixed[0],
+                format!(
+                    "{} set beside env.random_start_goal = true, which draws a new start and goal every episode",
+                    fixed.join(" and ")
+                ),
+                "remove it, or set env.random_start_goal = false to start from it".into(),
+            ));
         }
         None
     }

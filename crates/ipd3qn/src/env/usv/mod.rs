@@ -540,16 +540,18 @@ impl Usv {
         let end_yaw = vessel::advance(&v, start, command, h);
         // The vessel's own displacement: composite Simpson over the exact heading.
         let (mut sn, mut se) = (0.0, 0.0);
-        let mut psis = [0.0; 5];
+        // The heading's (cos, sin) at the five Simpson nodes, kept for the track length.
+        let mut nodes = [(0.0, 0.0); 5];
         for (j, w) in SIMPSON.iter().enumerate() {
             let psi = match j {
                 0 => start.psi,
                 4 => end_yaw.psi,
                 _ => vessel::advance(&v, start, command, h * j as f64 / 4.0).psi,
             };
-            psis[j] = psi;
-            sn += w * psi.cos();
-            se += w * psi.sin();
+            let (sin, cos) = psi.sin_cos();
+            nodes[j] = (cos, sin);
+            sn += w * cos;
+            se += w * sin;
         }
         let scale = v.speed * h / 12.0;
         let (own_n, own_e) = (sn * scale, se * scale);
@@ -563,8 +565,8 @@ impl Usv {
         // an arc rather than the substep's chord, which cuts a tight turn's corner.
         let ground: f64 = SIMPSON
             .iter()
-            .zip(psis)
-            .map(|(w, psi)| w * (v.speed * psi.cos() + cn).hypot(v.speed * psi.sin() + ce))
+            .zip(nodes)
+            .map(|(w, (cos, sin))| w * (v.speed * cos + cn).hypot(v.speed * sin + ce))
             .sum::<f64>()
             * h
             / 12.0;
