@@ -3123,6 +3123,28 @@ fn plan_with_a_vessel_model_takes_its_env_and_the_typed_start_and_goal() {
 }
 
 #[test]
+fn plan_with_the_shipped_general_vessel_model_plans_on_its_own_generated_chart() {
+    // Its metadata, written before keys beside [env.chart_generator] were refused, still has
+    // random_start_goal = false there: the model's own plan must not be refused.
+    let dir = temp_dir("general-model");
+    let out = dir.join("p");
+    let o = ipd3qn(&[
+        "plan",
+        "--env",
+        "usv",
+        "--model",
+        "models/usv-general-ipd3qn.safetensors",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let path: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+    assert!(path["shortest_length_m"].as_f64().unwrap() > 0.0, "{path}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn two_identical_shards_on_one_out_train_each_run_once_and_merge_to_the_unsharded_result() {
     let dir = temp_dir("twin-shards");
     let (whole, twin) = (dir.join("whole"), dir.join("twin"));

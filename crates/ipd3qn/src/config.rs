@@ -411,6 +411,12 @@ impl Plan {
         if let Some(toml::Value::Table(env)) = value.get_mut("env") {
             let read = self.env.name.keys();
             env.retain(|k, _| read.contains(&k));
+            // Beside a generator these are not read either (`EnvConfig::ignored_beside`); a
+            // model's plan from before that check has them, and must plan again.
+            if self.env.chart_generator.is_some() {
+                env.remove("random_start_goal");
+                env.remove("min_distance_m");
+            }
         }
         toml::to_string(&value).expect("a plan serializes to TOML")
     }
