@@ -239,15 +239,7 @@ pub fn parse_connectivity(s: &str) -> Result<Connectivity, String> {
 }
 
 pub fn parse_encoding(s: &str) -> Result<Encoding, String> {
-    match s {
-        "coords" => Ok(Encoding::Coords),
-        "onehot" => Ok(Encoding::Onehot),
-        "local" => Ok(Encoding::Local),
-        "patch" => Ok(Encoding::Patch),
-        _ => Err(format!(
-            "unknown encoding {s:?}; the encodings are coords, onehot, local, patch"
-        )),
-    }
+    s.parse()
 }
 
 /// A comma-separated list, each item parsed by `item`; `what` names an item in messages.

@@ -7,7 +7,6 @@ use clap::Parser;
 
 mod args;
 mod commands;
-mod figures;
 
 fn main() -> ExitCode {
     let cli = match args::Cli::try_parse() {
@@ -30,12 +29,10 @@ fn main() -> ExitCode {
 /// 130 when a signal stopped an experiment, 1 when a run itself failed (training diverged),
 /// 2 for everything the user can fix.
 fn exit_code(err: &anyhow::Error) -> u8 {
-    if err.downcast_ref::<commands::experiment::Interrupted>().is_some() {
+    let library = || err.chain().filter_map(|e| e.downcast_ref::<ipd3qn::Error>());
+    if library().any(|e| e.is_interrupted()) {
         return 130;
     }
-    let failed_run = err
-        .chain()
-        .filter_map(|e| e.downcast_ref::<ipd3qn::Error>())
-        .any(|e| !e.is_input_error());
+    let failed_run = library().any(|e| !e.is_input_error());
     if failed_run { 1 } else { 2 }
 }

@@ -69,7 +69,7 @@ pub enum Error {
     Parse(#[from] ParseError),
 
     /// A value the user gave (a flag, a config value, an action) is out of range.
-    #[error("{what}\n  help: {help}")]
+    #[error("{what}{}", if help.is_empty() { String::new() } else { format!("\n  help: {help}") })]
     Invalid { what: String, help: String },
 
     /// A file could not be read or written. The OS error is part of the message rather than
@@ -80,6 +80,14 @@ pub enum Error {
         action: &'static str,
         cause: std::io::Error,
     },
+
+    /// An experiment stopped by its cancel flag (a signal, in the CLI: exit code 130).
+    #[error("interrupted: finished runs are kept; run the same command again to finish the experiment")]
+    Interrupted,
+
+    /// An error with what was being done when it happened, printed `context: error`.
+    #[error("{context}: {inner}")]
+    Context { context: String, inner: Box<Error> },
 
     /// Training diverged: a loss or Q-value became NaN or infinite.
     #[error(
@@ -109,11 +117,96 @@ impl Error {
         }
     }
 
-    /// True when the error comes from what the user gave (exit code 2), false when a run
-    /// itself failed (exit code 1).
-    pub fn is_input_error(&self) -> bool {
-        !matches!(self, Error::Divergence { .. })
+    /// A message of the form "what\n  help: how" (or just "what"), as an input error.
+    pub fn msg(text: impl Into<String>) -> Self {
+        let text = text.into();
+        match text.split_once("\n  help: ") {
+            Some((what, help)) => Error::invalid(what, help),
+            None => Error::Invalid {
+                what: text,
+                help: String::new(),
+            },
+        }
     }
+
+    /// True when the error comes from what the user gave (exit code 2), false when a run
+    /// itself failed (exit code 1) or was interrupted.
+    pub fn is_input_error(&self) -> bool {
+        match self {
+            Error::Divergence { .. } | Error::Interrupted => false,
+            Error::Context { inner, .. } => inner.is_input_error(),
+            _ => true,
+        }
+    }
+
+    /// True when the cancel flag stopped it, under any context.
+    pub fn is_interrupted(&self) -> bool {
+        match self {
+            Error::Interrupted => true,
+            Error::Context { inner, .. } => inner.is_interrupted(),
+            _ => false,
+        }
+    }
+}
+
+/// Errors of the crates underneath, as messages: an I/O error without a path, a value
+/// that does not serialize. (Paths and what was being done come from `Context`.)
+macro_rules! from_as_message {
+    ($($t:ty),* $(,)?) => {$(
+        impl From<$t> for Error {
+            fn from(e: $t) -> Self {
+                Error::Invalid { what: e.to_string(), help: String::new() }
+            }
+        }
+    )*};
+}
+
+from_as_message!(
+    std::io::Error,
+    std::fmt::Error,
+    serde_json::Error,
+    toml::de::Error,
+    toml::ser::Error,
+    csv::Error,
+    rayon::ThreadPoolBuildError,
+);
+
+impl<W> From<csv::IntoInnerError<W>> for Error {
+    fn from(e: csv::IntoInnerError<W>) -> Self {
+        Error::Invalid {
+            what: e.to_string(),
+            help: String::new(),
+        }
+    }
+}
+
+/// What was being done, added to an error: `result.context("reading X")?`.
+pub trait Context<T> {
+    fn context(self, context: impl Into<String>) -> Result<T>;
+    fn with_context<S: Into<String>>(self, context: impl FnOnce() -> S) -> Result<T>;
+}
+
+impl<T, E: Into<Error>> Context<T> for std::result::Result<T, E> {
+    fn context(self, context: impl Into<String>) -> Result<T> {
+        self.map_err(|e| Error::Context {
+            context: context.into(),
+            inner: Box::new(e.into()),
+        })
+    }
+    fn with_context<S: Into<String>>(self, context: impl FnOnce() -> S) -> Result<T> {
+        self.map_err(|e| Error::Context {
+            context: context().into(),
+            inner: Box::new(e.into()),
+        })
+    }
+}
+
+/// Returns an input error from a format string ("what\n  help: how").
+#[macro_export]
+macro_rules! bail {
+    ($($t:tt)*) => {
+        return Err($crate::Error::msg(format!($($t)*)))
+    };
 }
 
 /// What to do about an I/O error, by its kind.
@@ -127,3 +220,11 @@ fn io_help(cause: &std::io::Error) -> &'static str {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// An input error from a format string ("what\n  help: how"), as a value.
+#[macro_export]
+macro_rules! error_msg {
+    ($($t:tt)*) => {
+        $crate::Error::msg(format!($($t)*))
+    };
+}

@@ -226,6 +226,11 @@ impl Trainer {
         &mut self.agent
     }
 
+    /// The run's name, as its summary and its messages give it.
+    pub fn run_name(&self) -> &str {
+        &self.run
+    }
+
     pub fn is_done(&self) -> bool {
         self.episodes.len() >= self.plan.train.episodes
     }

@@ -18,7 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::compare::parse_algos;
+use ipd3qn::experiments::compare::parse_algos;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {

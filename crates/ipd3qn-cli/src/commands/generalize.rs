@@ -1,29 +1,15 @@
-//! `ipd3qn generalize`: a trained maze model on charts it never saw, against A*.
+//! `ipd3qn generalize`: a trained maze model on charts it never saw, against A*
+//! ([`ipd3qn::experiments::generalize`]).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::time::Instant;
 
-use anyhow::Context;
-
-/// How far below 1 an optimality may be and still count as optimal: lengths summed in another
-/// order (the greedy path's moves against A*'s) differ in their last bits.
-const OPTIMAL_TOLERANCE: f64 = 1e-9;
-
-fn is_optimal(optimality: f64) -> bool {
-    optimality >= 1.0 - OPTIMAL_TOLERANCE
-}
 use clap::Args;
-use ipd3qn::config::Plan;
-use ipd3qn::env::{Cell, EnvConfig, EnvName, GridMap, shortest_path};
-use ipd3qn::experiment::RunSpec;
-use ipd3qn::experiment::shard::{Invocation, RunList, Shard};
-use ipd3qn::nn;
-use ipd3qn::output::atomic_write;
-use ipd3qn::path_planning::{EndReason, greedy_path};
-use ipd3qn::planning::generator::{ChartGenerator, ChartStyle};
-use serde::{Deserialize, Serialize};
+use ipd3qn::experiments::generalize::{self, GeneralizeRequest, parse_style};
+use ipd3qn::experiments::shard::{RunList, Shard};
+use ipd3qn::planning::generator::ChartStyle;
+
+use super::experiment::with_control;
 
 #[derive(Debug, Args)]
 pub struct GeneralizeArgs {
@@ -62,325 +48,41 @@ pub struct GeneralizeArgs {
     pub shard: Option<Shard>,
 }
 
-/// A shard's rows, `shards/I-of-N/rows.json`, each with its index in the whole bench.
-const ROWS_FILE: &str = "rows.json";
-
-fn parse_style(s: &str) -> Result<ChartStyle, String> {
-    match s {
-        "scattered" => Ok(ChartStyle::Scattered),
-        "islands" => Ok(ChartStyle::Islands),
-        _ => Err(format!("unknown style {s:?}; the styles are scattered, islands")),
+impl GeneralizeArgs {
+    fn request(&self) -> GeneralizeRequest {
+        GeneralizeRequest {
+            model: self.model.clone(),
+            maps: split_list(&self.maps),
+            pairs: self.pairs,
+            random_maps: self.random_maps,
+            random_size: self.random_size,
+            reef_fraction: self.reef_fraction,
+            style: self.style,
+            pair_seed: self.pair_seed,
+            out: self.out.clone(),
+            shard: self.shard,
+        }
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Row {
-    group: String,
-    chart: String,
-    pair: usize,
-    start: String,
-    goal: String,
-    reached_goal: bool,
-    end_reason: String,
-    length: f64,
-    shortest_length: f64,
-    optimality: f64,
-    /// The greedy rollout, microseconds (without its reference A*).
-    policy_us: f64,
-    /// A* (BFS for 4-way moves) on the same pair, microseconds.
-    astar_us: f64,
-}
-
-/// One chart to plan on, with its group for the table.
-struct Job {
-    group: String,
-    name: String,
-    map: Arc<GridMap>,
-    pairs: Vec<(Cell, Cell)>,
+/// A comma-separated list of paths (`--maps a.txt,dir`).
+pub fn split_list(list: &str) -> Vec<PathBuf> {
+    list.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(PathBuf::from)
+        .collect()
 }
 
 pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {
-    let bytes =
-        std::fs::read(&args.model).with_context(|| format!("{}: cannot read the model", args.model.display()))?;
-    let (net, params, meta) = nn::load_safetensors(&bytes, &args.model)?;
-    let plan: Plan = meta.get("plan").and_then(|t| toml::from_str(t).ok()).ok_or_else(|| {
-        anyhow::anyhow!(
-            "{}: the model carries no training plan\n  help: give a model written by `ipd3qn train` or `plan`",
-            args.model.display()
-        )
-    })?;
-    if plan.env.name == EnvName::Usv {
-        anyhow::bail!(
-            "{}: a model of the usv env; generalize plans the maze\n  help: measure a vessel model on a chart it never saw with `ipd3qn usv-bench --map CHART --model {} --no-search --out DIR` (success, length ratio against the any-angle path, ends, against LOS in the same currents), giving it the env keys it was trained with (see models/README.md)",
-            args.model.display(),
-            args.model.display()
-        );
+    if let Some(result) = with_control(|ctl| generalize::generalize(&args.request(), ctl))? {
+        print!("{}", result.markdown);
     }
-    if plan.env.name != EnvName::Maze {
-        anyhow::bail!(
-            "{}: a model of the {} env; generalize plans the maze\n  help: give a maze model",
-            args.model.display(),
-            plan.env.name
-        );
-    }
-    let mut jobs = Vec::new();
-    for path in super::path_bench::chart_files(&args.maps)? {
-        let map = GridMap::load(&path)?;
-        let name = path
-            .file_stem()
-            .map_or("chart".into(), |s| s.to_string_lossy().into_owned());
-        let pairs = if args.pairs == 0 {
-            match (map.start, map.goal) {
-                (Some(s), Some(g)) => vec![(s, g)],
-                _ => anyhow::bail!("{}: no S and G on the chart\n  help: give --pairs N", path.display()),
-            }
-        } else {
-            let diagonal = ((map.height().pow(2) + map.width().pow(2)) as f64).sqrt();
-            ipd3qn::planning::rollout::draw_pairs(&map, args.pairs, 0.25 * diagonal, args.pair_seed)
-        };
-        jobs.push(Job {
-            group: name.clone(),
-            name,
-            map: Arc::new(map),
-            pairs,
-        });
-    }
-    if args.random_maps > 0 {
-        let generator = ChartGenerator {
-            size: [args.random_size, args.random_size],
-            reef_fraction: [args.reef_fraction, args.reef_fraction],
-            style: args.style,
-            every: 1,
-        };
-        generator.validate("--random-size/--reef-fraction")?;
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(args.pair_seed);
-        let group = format!(
-            "generated {0}x{0}, {1:.0}% reefs ({2:?})",
-            args.random_size,
-            100.0 * args.reef_fraction,
-            args.style
-        )
-        .to_lowercase();
-        for k in 0..args.random_maps {
-            let c = generator.generate(&mut rng);
-            jobs.push(Job {
-                group: group.clone(),
-                name: format!("generated-{k}"),
-                map: Arc::new(c.map),
-                pairs: vec![(c.start, c.goal)],
-            });
-        }
-    }
-    if jobs.is_empty() {
-        anyhow::bail!("no charts: give --maps FILES_OR_DIRS or --random-maps N");
-    }
-    // The model's maze, with the first chart; each pair then swaps its chart in.
-    let mut config = EnvConfig::maze_as_trained(&plan.env);
-    config.max_steps = plan.env.max_steps;
-    let mut ws = net.workspace(1);
-    {
-        let (job, (start, goal)) = (&jobs[0], jobs[0].pairs[0]);
-        let env = maze_on(&config, &job.map, start, goal)?;
-        let dim = ipd3qn::env::Env::observation_dim(&env);
-        if dim != net.spec().input {
-            anyhow::bail!(
-                "{}: the model takes {} inputs but its plan's encoding gives {dim} on {}\n  help: the chart-size-free encodings are patch, local and coords",
-                args.model.display(),
-                net.spec().input,
-                job.name
-            );
-        }
-    }
-    let shard = args.shard.unwrap_or(Shard::WHOLE);
-    let mut rows = Vec::new();
-    let mut index = 0;
-    for job in &jobs {
-        for (k, &(start, goal)) in job.pairs.iter().enumerate() {
-            let mine = shard.contains(index);
-            index += 1;
-            if !mine {
-                continue;
-            }
-            let mut env = maze_on(&config, &job.map, start, goal)?;
-            let t = Instant::now();
-            let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.forward(&params, obs, 1, &mut ws)));
-            let total = t.elapsed().as_secs_f64();
-            // A* alone, timed over enough repeats to rise above the clock's resolution.
-            let reps = 20;
-            let t = Instant::now();
-            for _ in 0..reps {
-                std::hint::black_box(shortest_path(&job.map, start, goal, config.connectivity));
-            }
-            let astar = t.elapsed().as_secs_f64() / reps as f64;
-            rows.push((
-                index - 1,
-                Row {
-                    group: job.group.clone(),
-                    chart: job.name.clone(),
-                    pair: k,
-                    start: format!("{} {}", start.0, start.1),
-                    goal: format!("{} {}", goal.0, goal.1),
-                    reached_goal: p.reached_goal,
-                    end_reason: format!("{:?}", p.end_reason).to_lowercase(),
-                    length: p.length,
-                    shortest_length: p.shortest_length,
-                    optimality: p.optimality,
-                    policy_us: 1e6 * (total - astar).max(0.0),
-                    astar_us: 1e6 * astar,
-                },
-            ));
-        }
-    }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
-    if !shard.is_whole() {
-        // One "run" a shard: merge waits for all N of them.
-        let specs: Vec<RunSpec> = (0..shard.count)
-            .map(|i| RunSpec {
-                group: "shards".into(),
-                seed: i as u64,
-                plan: plan.clone(),
-                dir: args.out.join("shards").join(format!("{i}-of-{}", shard.count)),
-            })
-            .collect();
-        RunList::of("generalize", &specs, &args.out)
-            .done_when(ROWS_FILE)
-            .with_command(Invocation::current())
-            .save(&args.out)?;
-        let dir = &specs[shard.index].dir;
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-        ipd3qn::output::write_plan(dir, &plan)?;
-        atomic_write(&dir.join(ROWS_FILE), &serde_json::to_vec(&rows)?)?;
-        println!(
-            "shard {shard}: {} of {index} pairs planned in {}; when every shard is done: ipd3qn merge {}",
-            rows.len(),
-            args.out.display(),
-            args.out.display()
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
-    write_outputs(&args, &plan, &rows)?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_outputs(args: &GeneralizeArgs, plan: &Plan, rows: &[Row]) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for r in rows {
-        w.serialize(r)?;
-    }
-    atomic_write(&args.out.join("generalize_pairs.csv"), &w.into_inner()?)?;
-    let md = table(args, plan, rows);
-    atomic_write(&args.out.join("GENERALIZE.md"), md.as_bytes())?;
-    print!("{md}");
-    Ok(())
-}
-
-/// `merge` of a sharded generalize: every shard's rows in the bench's pair order, then the
-/// tables of the unsharded command (`args`, with the model's `plan`).
+/// `merge` of a sharded generalize, with the command its shards recorded.
 pub fn merge(args: &GeneralizeArgs, list: &RunList, root: &Path) -> anyhow::Result<()> {
-    let mut rows: Vec<(usize, Row)> = Vec::new();
-    for run in &list.runs {
-        let path = root.join(&run.dir).join(ROWS_FILE);
-        let text = std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?;
-        rows.extend(serde_json::from_str::<Vec<(usize, Row)>>(&text)?);
-    }
-    rows.sort_by_key(|(i, _)| *i);
-    let plan = &list
-        .runs
-        .first()
-        .ok_or_else(|| anyhow::anyhow!("no shards listed"))?
-        .plan;
-    write_outputs(args, plan, &rows.into_iter().map(|(_, r)| r).collect::<Vec<_>>())
-}
-
-fn maze_on(
-    config: &EnvConfig,
-    map: &Arc<GridMap>,
-    start: Cell,
-    goal: Cell,
-) -> anyhow::Result<ipd3qn::env::TimeLimit<ipd3qn::env::Maze>> {
-    let view = config.maze_view()?;
-    let maze = ipd3qn::env::Maze::new(
-        map.clone(),
-        start,
-        goal,
-        config.connectivity,
-        config.encoding,
-        config.rewards,
-    )?
-    .with_view(view)?;
-    // The step limit grows with the chart: a path on a 64x64 chart is longer than the
-    // training charts' limit allows.
-    let limit = config.max_steps().max(4 * (map.height() + map.width()) as u32);
-    Ok(ipd3qn::env::TimeLimit::new(maze, limit))
-}
-
-fn table(args: &GeneralizeArgs, plan: &Plan, rows: &[Row]) -> String {
-    let mut md = format!(
-        "# generalize: {} on charts it never saw\n\nModel `{}`: encoding {:?}, patch {} (memory {}), guidance {:?}, {}-way moves. Pairs drawn from seed {}. Optimality = A*'s length / the greedy path's (1 is optimal), over the paths that reached the goal; policy time is the greedy rollout's, A*'s the exact search on the same pair.\n\n| charts | pairs | reached the goal | mean optimality | optimal | loops | collisions | step limit | policy time (us) | A* time (us) |\n|---|---|---|---|---|---|---|---|---|---|\n",
-        args.model.display(),
-        args.model.display(),
-        plan.env.encoding,
-        plan.env.patch_size.unwrap_or(7),
-        plan.env.patch_memory.unwrap_or(false),
-        plan.env.guidance.unwrap_or_default(),
-        u8::from(plan.env.connectivity),
-        args.pair_seed
-    );
-    let mut groups: Vec<&str> = Vec::new();
-    for r in rows {
-        if !groups.contains(&r.group.as_str()) {
-            groups.push(&r.group);
-        }
-    }
-    for g in groups {
-        let rs: Vec<&Row> = rows.iter().filter(|r| r.group == g).collect();
-        let n = rs.len();
-        let reached: Vec<&&Row> = rs.iter().filter(|r| r.reached_goal).collect();
-        let count = |e: EndReason| {
-            rs.iter()
-                .filter(|r| r.end_reason == format!("{e:?}").to_lowercase())
-                .count()
-        };
-        let mean_opt = if reached.is_empty() {
-            "-".to_string()
-        } else {
-            format!(
-                "{:.3}",
-                reached.iter().map(|r| r.optimality).sum::<f64>() / reached.len() as f64
-            )
-        };
-        let pct = |k: usize| format!("{k} ({:.1}%)", 100.0 * k as f64 / n as f64);
-        let mean = |f: &dyn Fn(&Row) -> f64| rs.iter().map(|r| f(r)).sum::<f64>() / n as f64;
-        md.push_str(&format!(
-            "| {g} | {n} | {} | {mean_opt} | {} | {} | {} | {} | {:.0} | {:.0} |\n",
-            pct(reached.len()),
-            pct(rs.iter().filter(|r| is_optimal(r.optimality)).count()),
-            pct(count(EndReason::Loop)),
-            pct(count(EndReason::Obstacle)),
-            pct(count(EndReason::StepLimit)),
-            mean(&|r| r.policy_us),
-            mean(&|r| r.astar_us),
-        ));
-    }
-    md
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn an_optimal_path_counts_as_optimal_whatever_order_its_moves_were_summed_in() {
-        // Eight-way moves: the same moves in two orders give lengths that differ in the last
-        // bit, so their ratio is not exactly 1.
-        let moves = [0.1, 0.2, 0.3];
-        let forward: f64 = moves.iter().sum();
-        let backward: f64 = moves.iter().rev().sum();
-        let optimality = backward / forward;
-        assert_ne!(
-            optimality, 1.0,
-            "the two sums must differ for this test to mean anything"
-        );
-        assert!(super::is_optimal(optimality));
-        assert!(!super::is_optimal(0.999));
-    }
+    print!("{}", generalize::merge(&args.request(), list, root)?.markdown);
+    Ok(())
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use ipd3qn::experiment::shard::RunList;
+use ipd3qn::experiments::shard::RunList;
 
 #[derive(Debug, Args)]
 pub struct MergeArgs {
@@ -37,11 +37,17 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
     }
     match list.kind.as_str() {
         "compare" | "sweep" => {
-            let comparison = super::experiment::write_tables_and_figures(&args.dir, args.smooth)?;
+            let comparison = ipd3qn::experiments::runs::write_tables_and_figures(&args.dir, args.smooth)?;
             print!("{}", comparison.to_markdown());
         }
-        "reproduce" => super::reproduce::finish(&args.dir)?,
-        "path-bench" => super::path_bench::write_tables(&args.dir, &list)?,
+        "reproduce" => {
+            let report = super::experiment::with_control(|ctl| ipd3qn::experiments::reproduce::finish(&args.dir, ctl))?;
+            println!("{}", report.display());
+        }
+        "path-bench" => print!(
+            "{}",
+            ipd3qn::experiments::path_bench::write_tables(&args.dir, &list)?.markdown
+        ),
         "usv-bench" | "generalize" | "tune" => {
             // The bench's own last steps, with the command its shards recorded.
             let root = std::path::absolute(&args.dir)?;

@@ -23,14 +23,8 @@ pub mod usv_bench;
 /// Prints each warning about a chart (text ignored after a Moving AI map or scenario list)
 /// once per process, however many runs read the chart.
 pub fn warn_chart(env: &ipd3qn::env::EnvConfig) {
-    use std::sync::Mutex;
-    static SHOWN: Mutex<Vec<String>> = Mutex::new(Vec::new());
     for w in env.chart_warnings() {
-        let mut shown = SHOWN.lock().unwrap_or_else(|e| e.into_inner());
-        if !shown.contains(&w) {
-            eprintln!("warning: {w}");
-            shown.push(w);
-        }
+        experiment::warn_once(&w);
     }
 }
 

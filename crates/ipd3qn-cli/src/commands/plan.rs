@@ -8,14 +8,13 @@ use anyhow::Context;
 use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
-use ipd3qn::env::{Encoding, EnvConfig, EnvName, Maze, TimeLimit};
-use ipd3qn::nn::{self, QNetwork};
+use ipd3qn::env::{Encoding, EnvConfig, EnvName};
+use ipd3qn::nn;
 use ipd3qn::output::atomic_write;
-use ipd3qn::path_planning::{PlannedPath, greedy_path, render_text};
+use ipd3qn::path_planning::{maze_for, render_text, write_path_outputs};
 use ipd3qn::train::Trainer;
 
 use crate::args::{ChartArgs, EnvArgs, parse_connectivity, parse_encoding};
-use crate::figures::PathFigure;
 
 /// Who plans the vessel's track (`--env usv`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -70,88 +69,6 @@ pub struct PlanArgs {
     /// training run's files (model.safetensors, episodes.csv, ...).
     #[arg(long)]
     pub out: PathBuf,
-}
-
-/// Writes `path.json`, `path.png` and `path.svg` for a greedy rollout of `net` on `env`.
-pub fn write_path_outputs(
-    out: &Path,
-    env: &mut TimeLimit<Maze>,
-    net: &QNetwork,
-    params: &[f32],
-    what: &str,
-    algorithm: &str,
-    seed: Option<u64>,
-) -> anyhow::Result<PlannedPath> {
-    let mut ws = net.workspace(1);
-    let planned = greedy_path(env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
-    atomic_write(&out.join("path.json"), &serde_json::to_vec_pretty(&planned)?)?;
-    let maze = env.inner();
-    let verdict = if planned.reached_goal {
-        format!(
-            "length {} (shortest {}), optimality {:.3}",
-            planned.length, planned.shortest_length, planned.optimality
-        )
-    } else {
-        format!(
-            "goal not reached ({:?}); shortest {}",
-            planned.end_reason, planned.shortest_length
-        )
-    };
-    if let Some(georef) = &maze.map().georef {
-        use ipd3qn::map::route::{RouteLine, routes_geojson};
-        let cell_m = georef.cell_m;
-        let route = RouteLine::through_cells(georef, &planned.cells)
-            .with("role", "route")
-            .with("env", "maze")
-            .with("algorithm", algorithm)
-            .with("seed", seed)
-            .with("reached_goal", planned.reached_goal)
-            .with("end_reason", format!("{:?}", planned.end_reason))
-            .with("length_m", planned.length * cell_m)
-            .with("shortest_length_m", planned.shortest_length * cell_m)
-            .with("optimality", planned.optimality);
-        let moves = format!("{}-way grid moves", u8::from(maze.connectivity()));
-        let shortest = RouteLine::through_cells(georef, &planned.shortest_path)
-            .with("role", "shortest path")
-            .with("method", format!("exact shortest path, {moves}"))
-            .with("length_m", planned.shortest_length * cell_m);
-        atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
-    }
-    let coast = crate::figures::coast_of(maze.map());
-    PathFigure {
-        title: format!("{what}\n{verdict}"),
-        map: maze.map(),
-        coast: coast.as_ref(),
-        start: maze.start(),
-        goal: maze.goal(),
-        path: &planned.cells,
-        shortest: &planned.shortest_path,
-    }
-    .write(&out.join("path"))?;
-    Ok(planned)
-}
-
-/// The maze of a plan, checked against a model's shape.
-pub fn maze_for(env: &EnvConfig, net: &QNetwork, model: &Path) -> anyhow::Result<TimeLimit<Maze>> {
-    super::warn_chart(env);
-    let maze = env.make_maze()?;
-    let (dim, actions) = (
-        ipd3qn::env::Env::observation_dim(&maze),
-        ipd3qn::env::Env::num_actions(&maze),
-    );
-    let spec = net.spec();
-    if spec.input != dim || spec.outputs != actions {
-        anyhow::bail!(
-            "{}: the model takes {} inputs and gives {} actions, but this chart with encoding {:?} and {}-connected moves needs {dim} inputs and {actions} actions\n  help: plan with the --encoding and --connectivity the model was trained with (see its plan metadata), or train a new model",
-            model.display(),
-            spec.input,
-            spec.outputs,
-            env.encoding,
-            u8::from(env.connectivity)
-        );
-    }
-    Ok(maze)
 }
 
 impl PlanArgs {
@@ -245,6 +162,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             let mut flags_only = env_args.clone();
             flags_only.encoding = args.encoding;
             flags_only.apply(&mut config);
+            super::warn_chart(&config);
             let env = maze_for(&config, &net, model)?;
             (
                 env,
@@ -535,8 +453,8 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
             routes_geojson(&[route, shortest]).as_bytes(),
         )?;
     }
-    let coast = crate::figures::coast_of(u.map());
-    crate::figures::TrackFigure {
+    let coast = ipd3qn::report::figures::coast_of(u.map());
+    ipd3qn::report::figures::TrackFigure {
         title: format!("{what}\n{verdict}"),
         map: u.map(),
         cell_m: u.params().cell_m,

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use super::experiment::write_tables_and_figures;
+use ipd3qn::experiments::runs::write_tables_and_figures;
 
 #[derive(Debug, Args)]
 pub struct PlotArgs {
@@ -57,7 +57,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
     for d in &dirs {
         // A results directory kept without its runs (only the tables, as in docs/results/):
         // redrawing from no runs would overwrite its tables with empty ones.
-        let m = ipd3qn::experiment::Manifest::load(d)?;
+        let m = ipd3qn::experiments::Manifest::load(d)?;
         let any_run = m
             .groups
             .iter()
@@ -70,7 +70,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<ExitCode> {
         println!("redrew {}", d.display());
     }
     if report {
-        super::reproduce::write_report(&args.dir)?;
+        ipd3qn::experiments::reproduce::write_report(&args.dir)?;
         println!("rewrote {}", args.dir.join("REPORT.md").display());
     }
     Ok(ExitCode::SUCCESS)

@@ -9,11 +9,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides, Plan};
 use ipd3qn::output;
+use ipd3qn::run::{FAILURE_FILE, RunEnd, RunFiles, run_to_end};
 use ipd3qn::train::Trainer;
 
 use std::sync::atomic::Ordering;
 
-use super::experiment::{Interrupted, STOP};
+use super::experiment::STOP;
 use crate::args::EnvArgs;
 
 #[derive(Debug, Args)]
@@ -105,33 +106,40 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     );
     bar.set_prefix(run_name.clone());
     bar.set_position(trainer.episodes.len() as u64);
-    while !trainer.is_done() {
-        if STOP.load(Ordering::SeqCst) {
-            bar.finish_and_clear();
-            output::write_checkpoint(&out, &trainer)?;
+    let files = RunFiles {
+        dir: Some(&out),
+        results: true,
+        checkpoint_every: args.checkpoint_every,
+    };
+    let end = run_to_end(
+        &mut trainer,
+        files,
+        &mut || STOP.load(Ordering::SeqCst),
+        &mut |_, record| {
+            bar.set_position(record.episode as u64);
+            if record.episode % 10 == 0 {
+                bar.set_message(format!("score {}", record.score));
+            }
+            Ok(())
+        },
+    )
+    .with_context(|| format!("writing the results of {run_name}"))?;
+    bar.finish_and_clear();
+    let summary = match end {
+        RunEnd::Finished(summary) => *summary,
+        RunEnd::Stopped => {
             eprintln!(
                 "{run_name}: stopped after episode {}; resume with: ipd3qn train --resume {}",
                 trainer.episodes.len(),
                 out.display()
             );
-            return Err(Interrupted.into());
+            return Err(ipd3qn::Error::Interrupted.into());
         }
-        let record = trainer.run_episode()?;
-        let episode = record.episode;
-        bar.set_position(episode as u64);
-        if episode % 10 == 0 {
-            bar.set_message(format!("score {}", record.score));
+        RunEnd::Diverged(error) => {
+            eprintln!("{run_name}: recorded in {}", out.join(FAILURE_FILE).display());
+            return Err(error.into());
         }
-        if let Some(k) = args.checkpoint_every
-            && (episode as u64).is_multiple_of(k)
-            && !trainer.is_done()
-        {
-            output::write_checkpoint(&out, &trainer)?;
-        }
-    }
-    bar.finish_and_clear();
-    let summary = output::write_run(&out, &trainer).with_context(|| format!("writing the results of {run_name}"))?;
-    let _ = std::fs::remove_file(out.join("checkpoint.json"));
+    };
     let converged = match summary.report.convergence_episode {
         Some(e) => format!(
             "converged at episode {e}, stability {:.3}",

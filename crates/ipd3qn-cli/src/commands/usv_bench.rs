@@ -1,28 +1,17 @@
-//! `ipd3qn usv-bench`: the vessel's planners on held-out start/goal pairs. IPD3QN is trained
-//! with random starts, headings and goals on the chart; LOS guidance has its gains tuned on
-//! validation pairs that are never test pairs; the 3-decision search needs no tuning. All
-//! three then plan from the same test pairs, in the same current, and write one table.
+//! `ipd3qn usv-bench`: the vessel's planners on held-out start/goal pairs
+//! ([`ipd3qn::experiments::usv_bench`]).
 
-use ipd3qn::experiment::RunSpec;
-use ipd3qn::experiment::shard::{Invocation, RunList, Shard};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::Args;
 use ipd3qn::agent::Algo;
-use ipd3qn::config::{Overrides, Plan};
-use ipd3qn::env::usv::Usv;
-use ipd3qn::env::{Cell, EnvName, TimeLimit};
-use ipd3qn::nn::{self, QNetwork};
-use ipd3qn::output::atomic_write;
-use ipd3qn::planning::los::LosGains;
-use ipd3qn::planning::rollout::{self, VesselPath};
-use ipd3qn::train::Trainer;
-use rand::SeedableRng;
-use rayon::prelude::*;
-use serde::Serialize;
+use ipd3qn::config::Overrides;
+use ipd3qn::env::EnvName;
+use ipd3qn::experiments::shard::Shard;
+use ipd3qn::experiments::usv_bench::{self, UsvBenchRequest, bench_plan};
 
+use super::experiment::with_control;
 use crate::args::{ChartArgs, EnvArgs};
 
 #[derive(Debug, Args)]
@@ -76,64 +65,6 @@ pub struct UsvBenchArgs {
     pub shard: Option<Shard>,
 }
 
-/// One row of `pairs.csv`.
-#[derive(Debug, Clone, Serialize)]
-struct Row {
-    planner: String,
-    seed: Option<u64>,
-    pair: usize,
-    start_row: usize,
-    start_col: usize,
-    goal_row: usize,
-    goal_col: usize,
-    reached_goal: bool,
-    end_reason: String,
-    length_m: f64,
-    shortest_length_m: f64,
-    length_ratio: Option<f64>,
-    time_s: f64,
-}
-
-fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &VesselPath) -> Row {
-    Row {
-        planner: planner.to_string(),
-        seed,
-        pair,
-        start_row: s.0,
-        start_col: s.1,
-        goal_row: g.0,
-        goal_col: g.1,
-        reached_goal: p.reached_goal,
-        end_reason: p.end_reason.clone(),
-        length_m: p.length_m,
-        shortest_length_m: p.shortest_length_m,
-        length_ratio: p.length_ratio,
-        time_s: p.time_s,
-    }
-}
-
-/// Starts the env on a pair; the pair's own generator draws the current's random part, so
-/// every planner meets the same water on the same pair.
-fn start_on(env: &mut TimeLimit<Usv>, pair: usize, (s, g): (Cell, Cell), pair_seed: u64) -> anyhow::Result<()> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(pair_seed ^ (pair as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    env.inner_mut().reset_to(s, g, Some(&mut rng))?;
-    env.restart_clock();
-    Ok(())
-}
-
-fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
-}
-
 pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
     let env_args = EnvArgs {
         env: Some(EnvName::Usv),
@@ -143,389 +74,32 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         max_steps: None,
     };
     let source = super::train::config_source(&args.config, &env_args)?;
-    // The config's env first: the flags below are the vessel's, and would be refused as keys
-    // another env does not read before the clearer message.
-    let named = toml::from_str::<toml::Table>(&source.text)
-        .ok()
-        .and_then(|t| t.get("env")?.get("name")?.as_str().map(str::to_string));
-    if let Some(name) = named.filter(|n| n != "usv") {
-        anyhow::bail!("usv-bench is for the vessel env, but the config's env is {name}\n  help: give a usv config");
-    }
     let mut flags = env_args.overrides();
-    // A --config names its own env (checked below); only the embedded default is made usv.
-    if args.config.is_some() {
-        flags.retain(|(k, _)| k != "env.name");
-    }
-    flags.push(("env.random_start_goal".into(), toml::Value::Boolean(true)));
     if let Some(e) = args.episodes {
         flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
     }
-    let base = Plan::resolve(
-        &source,
-        &Overrides {
-            flags,
-            algo: Some(args.algo),
-            sets: args.sets.clone(),
-        },
-    )?;
-    if base.env.name != EnvName::Usv {
-        anyhow::bail!(
-            "usv-bench is for the vessel env, but the config's env is {}\n  help: give a usv config",
-            base.env.name
-        );
-    }
-    super::warn_chart(&base.env);
-    let probe = base.env.make_usv()?;
-    let (map, params) = (probe.inner().map().clone(), probe.inner().params().clone());
-    let diagonal_cells = (map.height() as f64).hypot(map.width() as f64);
-    let test = rollout::draw_pairs(&map, args.pairs, 0.25 * diagonal_cells, args.pair_seed);
-    let validation: Vec<(Cell, Cell)> = rollout::draw_pairs(
-        &map,
-        4 * args.validation_pairs,
-        0.25 * diagonal_cells,
-        args.pair_seed + 1,
-    )
-    .into_iter()
-    .filter(|p| !test.contains(p))
-    .take(args.validation_pairs)
-    .collect();
-    if test.len() < args.pairs {
-        anyhow::bail!(
-            "{}: only {} start/goal pairs a quarter of the diagonal apart and connected were found of {}\n  help: give a chart with more connected free water",
-            map.source,
-            test.len(),
-            args.pairs
-        );
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
-
-    // 1. Train (or reuse) one model per seed; a shard trains its share and stops there.
-    if let Some(shard) = args.shard {
-        if !args.model.is_empty() {
-            anyhow::bail!("--shard splits the training, and --model trains nothing\n  help: leave out --shard");
-        }
-        let specs: Vec<RunSpec> = (0..args.seeds)
-            .map(|seed| {
-                let mut plan = base.clone();
-                plan.train.seed = seed;
-                RunSpec {
-                    group: "train".into(),
-                    seed,
-                    plan,
-                    dir: args.out.join("train").join(format!("seed-{seed}")),
-                }
-            })
-            .collect();
-        ipd3qn::experiment::check_existing_plans(&specs)?;
-        RunList::of("usv-bench", &specs, &args.out)
-            .with_command(Invocation::current())
-            .save(&args.out)?;
-        let mine = shard.select(&(0..args.seeds).collect::<Vec<_>>());
-        pool.install(|| {
-            mine.par_iter()
-                .map(|&seed| train_one(&base, seed, &args.out).map(|_| ()))
-                .collect::<anyhow::Result<Vec<_>>>()
-        })?;
-        println!(
-            "shard {shard}: {} of {} trainings done in {}; when every shard is done: ipd3qn merge {}",
-            mine.len(),
-            args.seeds,
-            args.out.display(),
-            args.out.display()
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    let started = std::time::Instant::now();
-    let models: Vec<(QNetwork, Vec<f32>, f64)> = if args.model.is_empty() {
-        pool.install(|| {
-            (0..args.seeds)
-                .into_par_iter()
-                .map(|seed| train_one(&base, seed, &args.out))
-                .collect::<anyhow::Result<Vec<_>>>()
-        })?
-    } else {
-        let (dim, actions) = (
-            ipd3qn::env::Env::observation_dim(&probe),
-            ipd3qn::env::Env::num_actions(&probe),
-        );
-        args.model
-            .iter()
-            .map(|m| -> anyhow::Result<(QNetwork, Vec<f32>, f64)> {
-                let bytes = std::fs::read(m).with_context(|| format!("{}: cannot read the model", m.display()))?;
-                let (net, params, _) = ipd3qn::nn::load_safetensors(&bytes, m)?;
-                if net.spec().input != dim || net.spec().outputs != actions {
-                    anyhow::bail!(
-                        "{}: the model takes {} inputs and gives {} actions, but this vessel env needs {dim} and {actions}\n  help: give the env keys the model was trained with (beams, guidance, rudder commands)",
-                        m.display(),
-                        net.spec().input,
-                        net.spec().outputs
-                    );
-                }
-                Ok((net, params, 0.0))
-            })
-            .collect::<anyhow::Result<Vec<_>>>()?
+    let overrides = Overrides {
+        flags,
+        algo: Some(args.algo),
+        sets: args.sets.clone(),
     };
-    let train_wall = started.elapsed().as_secs_f64();
-
-    // 2. Tune LOS on the validation pairs: success first, then the mean length ratio.
-    let defaults = LosGains::default_for(&params);
-    let mut grid = Vec::new();
-    for kp in [0.5, 1.0, 2.0, 4.0] {
-        for kd_t in [0.0, 0.25, 0.5, 1.0] {
-            for look in [0.5, 1.0, 2.0] {
-                for clear in [0.2, 0.35] {
-                    grid.push(LosGains {
-                        kp,
-                        kd: kd_t * params.vessel.t,
-                        lookahead_m: look * params.cell_m,
-                        acceptance_m: defaults.acceptance_m,
-                        clearance_m: clear * params.cell_m,
-                    });
-                }
-            }
-        }
+    let req = UsvBenchRequest {
+        base: bench_plan(&source, &overrides, args.config.is_some())?,
+        seeds: args.seeds,
+        pairs: args.pairs,
+        validation_pairs: args.validation_pairs,
+        pair_seed: args.pair_seed,
+        no_search: args.no_search,
+        models: args.model,
+        jobs: args.jobs,
+        out: args.out,
+        shard: args.shard,
+        command: args
+            .recorded_command
+            .unwrap_or_else(|| std::env::args().skip(1).collect()),
+    };
+    if let Some(result) = with_control(|ctl| usv_bench::usv_bench(&req, ctl))? {
+        print!("{}", result.markdown);
     }
-    let scored: Vec<(usize, f64, LosGains)> = pool.install(|| {
-        grid.par_iter()
-            .map(|&gains| {
-                let mut env = probe.clone();
-                let (mut ok, mut ratios) = (0, 0.0);
-                for (i, &pair) in validation.iter().enumerate() {
-                    if start_on(&mut env, i, pair, args.pair_seed + 1).is_err() {
-                        continue;
-                    }
-                    if let Some(p) = rollout::plan_los(&mut env, gains)
-                        && let Some(r) = p.length_ratio
-                    {
-                        ok += 1;
-                        ratios += r;
-                    }
-                }
-                (ok, if ok > 0 { ratios / ok as f64 } else { f64::INFINITY }, gains)
-            })
-            .collect()
-    });
-    let (best_ok, best_ratio, gains) = scored
-        .iter()
-        .copied()
-        .min_by(|a, b| {
-            b.0.cmp(&a.0)
-                .then(a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal))
-        })
-        .expect("a non-empty grid");
-
-    // 3. Every planner on every test pair.
-    let mut rows: Vec<Row> = pool
-        .install(|| {
-            test.par_iter()
-                .enumerate()
-                .map(|(i, &pair)| -> anyhow::Result<Vec<Row>> {
-                    let mut env = probe.clone();
-                    let mut out = Vec::new();
-                    for (seed, (net, params, _)) in models.iter().enumerate() {
-                        start_on(&mut env, i, pair, args.pair_seed)?;
-                        let p = rollout::plan_learned(&mut env, net, params);
-                        out.push(row("learned", Some(seed as u64), i, pair, &p));
-                    }
-                    start_on(&mut env, i, pair, args.pair_seed)?;
-                    if let Some(p) = rollout::plan_los(&mut env, gains) {
-                        out.push(row("los", None, i, pair, &p));
-                    }
-                    if !args.no_search {
-                        start_on(&mut env, i, pair, args.pair_seed)?;
-                        let p = rollout::plan_search(&mut env, 3);
-                        out.push(row("search", None, i, pair, &p));
-                    }
-                    Ok(out)
-                })
-                .collect::<anyhow::Result<Vec<_>>>()
-        })?
-        .into_iter()
-        .flatten()
-        .collect();
-    rows.sort_by(|a, b| (a.planner.as_str(), a.seed, a.pair).cmp(&(b.planner.as_str(), b.seed, b.pair)));
-    write_failure_figures(&args, &probe, &rows, &models, gains)?;
-
-    // 4. Tables.
-    let mut csv = csv::Writer::from_writer(Vec::new());
-    for r in &rows {
-        csv.serialize(r)?;
-    }
-    atomic_write(&args.out.join("pairs.csv"), &csv.into_inner()?)?;
-    let mut md = String::new();
-    md.push_str(&format!(
-        "# usv-bench: {} on {} ({}x{} cells of {} m)\n\n",
-        args.algo.label(),
-        map.source,
-        map.height(),
-        map.width(),
-        params.cell_m
-    ));
-    let command: Vec<String> = args
-        .recorded_command
-        .clone()
-        .unwrap_or_else(|| std::env::args().skip(1).collect());
-    md.push_str(&format!("Command: `ipd3qn {}`\n\n", command.join(" ")));
-    md.push_str(&format!(
-        "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {:?}.\n\n",
-        test.len(),
-        validation.len(),
-        args.pair_seed,
-        args.pair_seed + 1,
-        params.vessel.k,
-        params.vessel.t,
-        params.vessel.speed,
-        params.vessel.rudder_max.to_degrees(),
-        params.vessel.rudder_rate.to_degrees(),
-        params.decision_s,
-        params.current
-    ));
-    if args.model.is_empty() {
-        md.push_str(&format!(
-            "Training: {} seeds x {} episodes with random starts, headings and goals, {:.0} s wall on {} threads (per seed: {}).\n\n",
-            args.seeds,
-            base.train.episodes,
-            train_wall,
-            pool.current_num_threads(),
-            models.iter().map(|m| format!("{:.0} s", m.2)).collect::<Vec<_>>().join(", ")
-        ));
-    } else {
-        let names: Vec<String> = args.model.iter().map(|m| format!("`{}`", m.display())).collect();
-        md.push_str(&format!(
-            "No training: the learned planner is {} (seed k of the rows is the k-th model), trained elsewhere and never on this chart.\n\n",
-            names.join(", ")
-        ));
-    }
-    md.push_str(&format!(
-        "LOS gains tuned on the validation pairs (grid of {}: kp, kd, lookahead, clearance): kp {}, kd {:.1} s, lookahead {:.0} m, acceptance {:.0} m, clearance {:.0} m; {} of {} validation pairs reached, mean length ratio {:.3}.\n\n",
-        grid.len(),
-        gains.kp,
-        gains.kd,
-        gains.lookahead_m,
-        gains.acceptance_m,
-        gains.clearance_m,
-        best_ok,
-        validation.len(),
-        best_ratio
-    ));
-    md.push_str("| planner | runs | reached the goal | success rate | mean length ratio | median length ratio | mean time (s) | ends |\n|---|---|---|---|---|---|---|---|\n");
-    let mut planners: Vec<String> = rows.iter().map(|r| r.planner.clone()).collect();
-    planners.dedup();
-    for planner in &planners {
-        let these: Vec<&Row> = rows.iter().filter(|r| &r.planner == planner).collect();
-        let ok: Vec<&&Row> = these.iter().filter(|r| r.reached_goal).collect();
-        let mut ratios: Vec<f64> = ok.iter().filter_map(|r| r.length_ratio).collect();
-        let mean_ratio = if ratios.is_empty() {
-            "n/a".to_string()
-        } else {
-            format!("{:.3}", ratios.iter().sum::<f64>() / ratios.len() as f64)
-        };
-        let med = median(&mut ratios).map_or("n/a".into(), |m| format!("{m:.3}"));
-        let mean_time = if ok.is_empty() {
-            "n/a".to_string()
-        } else {
-            format!("{:.0}", ok.iter().map(|r| r.time_s).sum::<f64>() / ok.len() as f64)
-        };
-        let mut ends: Vec<(String, usize)> = Vec::new();
-        for r in &these {
-            match ends.iter_mut().find(|e| e.0 == r.end_reason) {
-                Some(e) => e.1 += 1,
-                None => ends.push((r.end_reason.clone(), 1)),
-            }
-        }
-        let ends: Vec<String> = ends.iter().map(|(e, n)| format!("{e} {n}")).collect();
-        md.push_str(&format!(
-            "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time} | {} |\n",
-            these.len(),
-            ok.len(),
-            100.0 * ok.len() as f64 / these.len().max(1) as f64,
-            ends.join(", ")
-        ));
-    }
-    md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
-    atomic_write(&args.out.join("USV-BENCH.md"), md.as_bytes())?;
-    print!("{md}");
     Ok(ExitCode::SUCCESS)
-}
-
-/// Trains seed `seed` (or loads its model when a finished run is on disk with the same plan).
-fn train_one(base: &Plan, seed: u64, out: &Path) -> anyhow::Result<(QNetwork, Vec<f32>, f64)> {
-    let mut plan = base.clone();
-    plan.train.seed = seed;
-    let dir = out.join("train").join(format!("seed-{seed}"));
-    let model = dir.join("model.safetensors");
-    if let Ok(text) = std::fs::read_to_string(dir.join("plan.toml"))
-        && toml::from_str::<Plan>(&text).ok().as_ref() == Some(&plan)
-        && let Ok(bytes) = std::fs::read(&model)
-    {
-        let (net, params, _) = nn::load_safetensors(&bytes, &model)?;
-        return Ok((net, params, 0.0));
-    }
-    let started = std::time::Instant::now();
-    let mut trainer = Trainer::new(&plan, format!("usv-bench/seed-{seed}"))?;
-    trainer.run(&mut |_| {})?;
-    let seconds = started.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    ipd3qn::output::write_run(&dir, &trainer)?;
-    ipd3qn::output::write_plan(&dir, &plan)?;
-    let agent = trainer.agent();
-    Ok((agent.network().clone(), agent.online_params().to_vec(), seconds))
-}
-
-/// `failures/<planner>.png`: the first test pair each planner failed on.
-fn write_failure_figures(
-    args: &UsvBenchArgs,
-    probe: &TimeLimit<Usv>,
-    rows: &[Row],
-    models: &[(QNetwork, Vec<f32>, f64)],
-    gains: LosGains,
-) -> anyhow::Result<()> {
-    let dir = args.out.join("failures");
-    let mut done: Vec<String> = Vec::new();
-    for r in rows.iter().filter(|r| !r.reached_goal) {
-        let key = match r.seed {
-            Some(s) => format!("{}-seed-{s}", r.planner),
-            None => r.planner.clone(),
-        };
-        if done.contains(&key) || (r.planner == "learned" && r.seed != Some(0)) {
-            continue;
-        }
-        let mut env = probe.clone();
-        let pair = ((r.start_row, r.start_col), (r.goal_row, r.goal_col));
-        start_on(&mut env, r.pair, pair, args.pair_seed)?;
-        let path = match r.planner.as_str() {
-            "learned" => {
-                let (net, params, _) = &models[r.seed.unwrap_or(0) as usize];
-                rollout::plan_learned(&mut env, net, params)
-            }
-            "los" => match rollout::plan_los(&mut env, gains) {
-                Some(p) => p,
-                None => continue,
-            },
-            _ => rollout::plan_search(&mut env, 3),
-        };
-        std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-        let u = env.inner();
-        let coast = crate::figures::coast_of(u.map());
-        crate::figures::TrackFigure {
-            title: format!(
-                "{key}: test pair {} {:?} -> {:?}\n{} after {:.0} m",
-                r.pair, pair.0, pair.1, path.end_reason, path.length_m
-            ),
-            map: u.map(),
-            cell_m: u.params().cell_m,
-            goal_radius_m: u.params().goal_radius_m,
-            path: &path,
-            current: u.current_field(),
-            coast: coast.as_ref(),
-        }
-        .write(&dir.join(&key))?;
-        done.push(key);
-    }
-    Ok(())
 }

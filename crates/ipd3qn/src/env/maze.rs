@@ -97,6 +97,21 @@ pub enum Encoding {
     Patch,
 }
 
+impl std::str::FromStr for Encoding {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "coords" => Ok(Encoding::Coords),
+            "onehot" => Ok(Encoding::Onehot),
+            "local" => Ok(Encoding::Local),
+            "patch" => Ok(Encoding::Patch),
+            _ => Err(format!(
+                "unknown encoding {s:?}; the encodings are coords, onehot, local, patch"
+            )),
+        }
+    }
+}
+
 impl Encoding {
     /// The observation's length on `map` with the view's extras.
     pub fn observation_dim(self, map: &GridMap) -> usize {

@@ -7,7 +7,15 @@
 //! skips every complete or failed run, so an interrupted experiment resumes where it stopped.
 //! [`shard`] splits the run list across machines and lets `merge` check it.
 
+pub mod compare;
+pub mod control;
+pub mod generalize;
+pub mod path_bench;
+pub mod reproduce;
+pub mod runs;
 pub mod shard;
+pub mod tune;
+pub mod usv_bench;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,6 +27,7 @@ use crate::config::Plan;
 use crate::error::{Error, Result};
 use crate::metrics::{self, Convergence, Direction, Estimate};
 use crate::output::{self, atomic_write, read_episodes_csv};
+use crate::run::{FAILURE_FILE, Failure, RunEnd, RunFiles, run_to_end};
 use crate::train::{RunSummary, Trainer};
 
 /// `DIR/experiment.json`.
@@ -89,12 +98,6 @@ pub enum RunStatus {
     Interrupted,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Failure {
-    run: String,
-    error: String,
-}
-
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
@@ -157,7 +160,7 @@ fn run_one_locked(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
     if let Some(summary) = finished_summary(&spec.dir, &spec.plan) {
         return Ok(RunStatus::AlreadyDone(summary));
     }
-    if let Some(failure) = read_json::<Failure>(&spec.dir.join("failure.json")) {
+    if let Some(failure) = read_json::<Failure>(&spec.dir.join(FAILURE_FILE)) {
         return Ok(RunStatus::Failed(failure.error));
     }
     let mut trainer = match output::read_checkpoint(&spec.dir)? {
@@ -167,32 +170,23 @@ fn run_one_locked(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
             Trainer::new(&spec.plan, spec.name())?
         }
     };
-    while !trainer.is_done() {
-        if stop.load(Ordering::Relaxed) {
-            // Stopped at an episode boundary: keep the progress for the next invocation.
-            if !trainer.episodes.is_empty() {
-                output::write_checkpoint(&spec.dir, &trainer)?;
-            }
-            return Ok(RunStatus::Interrupted);
-        }
-        if let Err(e) = trainer.run_episode() {
-            if e.is_input_error() {
-                return Err(e);
-            }
-            let failure = Failure {
-                run: spec.name(),
-                error: e.to_string(),
-            };
-            atomic_write(
-                &spec.dir.join("failure.json"),
-                &serde_json::to_vec_pretty(&failure).expect("serializes"),
-            )?;
-            return Ok(RunStatus::Failed(failure.error));
-        }
-    }
-    let summary = output::write_run(&spec.dir, &trainer)?;
-    let _ = std::fs::remove_file(spec.dir.join("checkpoint.json"));
-    Ok(RunStatus::Finished(summary))
+    let files = RunFiles {
+        dir: Some(&spec.dir),
+        results: true,
+        checkpoint_every: None,
+    };
+    Ok(
+        match run_to_end(
+            &mut trainer,
+            files,
+            &mut || stop.load(Ordering::Relaxed),
+            &mut |_, _| Ok(()),
+        )? {
+            RunEnd::Finished(summary) => RunStatus::Finished(*summary),
+            RunEnd::Diverged(error) => RunStatus::Failed(error.to_string()),
+            RunEnd::Stopped => RunStatus::Interrupted,
+        },
+    )
 }
 
 /// The dotted keys whose values differ between two plans (e.g. `agent.lr`,
@@ -709,7 +703,19 @@ impl Comparison {
 
     /// `comparison.csv`: one row per group.
     pub fn to_csv(&self) -> String {
+        let (header, rows) = self.table();
         let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(&header).expect("in memory");
+        for row in &rows {
+            w.write_record(row).expect("in memory");
+        }
+        String::from_utf8(w.into_inner().expect("in memory")).expect("utf-8")
+    }
+
+    /// The table of `comparison.csv`: its header and one row of cells per group (an empty
+    /// cell where a value does not exist).
+    pub fn table(&self) -> (Vec<String>, Vec<Vec<String>>) {
+        let mut rows = Vec::new();
         let mut header = vec![
             "env".to_string(),
             "group".into(),
@@ -736,7 +742,6 @@ impl Comparison {
             }
         }
         header.push("score_std_after_mean".into());
-        w.write_record(&header).expect("in memory");
         let cell = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
         for g in &self.groups {
             let mut row = vec![
@@ -765,9 +770,9 @@ impl Comparison {
                 ]);
             }
             row.push(cell(g.score_std_after.as_ref().map(|e| e.mean)));
-            w.write_record(&row).expect("in memory");
+            rows.push(row);
         }
-        String::from_utf8(w.into_inner().expect("in memory")).expect("utf-8")
+        (header, rows)
     }
 
     fn definition1_table(&self, s: &mut String, greedy: bool) {

@@ -4,14 +4,15 @@
 use std::path::Path;
 use std::sync::Once;
 
-use anyhow::{Context, anyhow};
-use ipd3qn::env::{Cell, GridMap};
-use ipd3qn::experiment::Curve;
-use ipd3qn::output::atomic_write;
+use crate::env::{Cell, GridMap};
+use crate::error::Context;
+use crate::experiments::Curve;
+use crate::output::atomic_write;
+use crate::{Error, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 fn register_font() {
@@ -39,9 +40,9 @@ pub fn colour(k: usize) -> RGBColor {
 fn render(
     stem: &Path,
     size: (u32, u32),
-    draw: &dyn Fn(DrawingArea<SVGBackend, Shift>) -> anyhow::Result<()>,
-    draw_png: &dyn Fn(DrawingArea<BitMapBackend, Shift>) -> anyhow::Result<()>,
-) -> anyhow::Result<()> {
+    draw: &dyn Fn(DrawingArea<SVGBackend, Shift>) -> Result<()>,
+    draw_png: &dyn Fn(DrawingArea<BitMapBackend, Shift>) -> Result<()>,
+) -> Result<()> {
     register_font();
     let mut svg = String::new();
     {
@@ -64,8 +65,8 @@ fn render(
     Ok(())
 }
 
-fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("drawing failed: {e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> Error {
+    Error::msg(format!("drawing failed: {e:?}"))
 }
 
 /// A learning-curve figure (the paper's Figures 2-4): one line per curve with its 95% band,
@@ -78,7 +79,7 @@ pub struct CurveFigure<'a> {
 }
 
 impl CurveFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
         let len = self
             .curves
@@ -172,7 +173,7 @@ impl CurveFigure<'_> {
         Ok(())
     }
 
-    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+    pub fn write(&self, stem: &Path) -> Result<()> {
         render(stem, (1000, 620), &|r| self.draw(r), &|r| self.draw(r))
     }
 }
@@ -206,7 +207,7 @@ pub fn coast_of(map: &GridMap) -> Option<geo::MultiPolygon<f64>> {
     let path = beside
         .filter(|p| p.exists())
         .unwrap_or_else(|| Path::new(land).to_path_buf());
-    match ipd3qn::map::coast::Land::load(&path) {
+    match crate::map::coast::Land::load(&path) {
         Ok(l) => Some(l.projected(georef)),
         Err(e) => {
             eprintln!("warning: the figure shows the chart's cells only: {e}");
@@ -223,7 +224,7 @@ fn draw_coast<DB: DrawingBackend>(
     coast: Option<&geo::MultiPolygon<f64>>,
     (x0, y0): (i32, i32),
     px: f64,
-) -> anyhow::Result<()> {
+) -> Result<()> {
     let Some(georef) = &map.georef else { return Ok(()) };
     let at = |x: f64, y: f64| (x0 + (x * px).round() as i32, y0 + (y * px).round() as i32);
     let (wm, hm) = (map.width() as f64 * georef.cell_m, map.height() as f64 * georef.cell_m);
@@ -339,7 +340,7 @@ fn draw_coast<DB: DrawingBackend>(
 }
 
 /// The title lines at the top of a chart figure.
-fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, x0: i32) -> anyhow::Result<()> {
+fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, x0: i32) -> Result<()> {
     for (i, line) in title.lines().enumerate() {
         root.draw(&Text::new(
             line.to_string(),
@@ -367,7 +368,7 @@ impl PathFigure<'_> {
         chart_size(self.map, 560, 8)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
         let (width, _) = self.size();
@@ -469,7 +470,7 @@ impl PathFigure<'_> {
         Ok(())
     }
 
-    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+    pub fn write(&self, stem: &Path) -> Result<()> {
         render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
     }
 }
@@ -482,8 +483,8 @@ pub struct TrackFigure<'a> {
     pub map: &'a GridMap,
     pub cell_m: f64,
     pub goal_radius_m: f64,
-    pub path: &'a ipd3qn::planning::rollout::VesselPath,
-    pub current: &'a ipd3qn::env::usv::current::CurrentField,
+    pub path: &'a crate::planning::rollout::VesselPath,
+    pub current: &'a crate::env::usv::current::CurrentField,
     /// The coastline, in the grid's metres, on a georeferenced chart ([`coast_of`]).
     pub coast: Option<&'a geo::MultiPolygon<f64>>,
 }
@@ -493,7 +494,7 @@ impl TrackFigure<'_> {
         chart_size(self.map, 640, 6)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
         let (width, _) = self.size();
@@ -614,7 +615,7 @@ impl TrackFigure<'_> {
         Ok(())
     }
 
-    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+    pub fn write(&self, stem: &Path) -> Result<()> {
         render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
     }
 }
@@ -638,7 +639,7 @@ pub struct ScatterFigure<'a> {
 }
 
 impl ScatterFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
         let root = root.titled(&self.title, ("sans-serif", 20)).map_err(err)?;
         let n = self.panels.len().max(1);
@@ -705,7 +706,7 @@ impl ScatterFigure<'_> {
         Ok(())
     }
 
-    pub fn write(&self, stem: &Path) -> anyhow::Result<()> {
+    pub fn write(&self, stem: &Path) -> Result<()> {
         let rows = self.panels.len().max(1).div_ceil(3) as u32;
         render(stem, (1200, 40 + 360 * rows), &|r| self.draw(r), &|r| self.draw(r))
     }
