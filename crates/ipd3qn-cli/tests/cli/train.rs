@@ -1,0 +1,559 @@
+//! `ipd3qn train`: the run files, reproducibility, checkpoints and resumption, bad input.
+
+use std::path::Path;
+
+use crate::common::*;
+
+#[test]
+fn train_writes_every_file_and_is_reproducible() {
+    let dir = temp_dir("train");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    for out in [&a, &b] {
+        let o = ipd3qn(&[
+            "train",
+            "--env",
+            "maze",
+            "--algo",
+            "ipd3qn",
+            "--episodes",
+            "60",
+            "--seed",
+            "4",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("maze/ipd3qn/seed-4: 60 episodes"));
+    }
+    for file in ["plan.toml", "episodes.csv", "summary.json", "model.safetensors"] {
+        assert!(a.join(file).is_file(), "{file} missing");
+    }
+    let csv_a = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let csv_b = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(csv_a.lines().count(), 61);
+    assert!(csv_a.starts_with(
+        "env,algo,seed,episode,score,shaped_return,steps,epsilon,td_loss,td_error,learn_steps,env_steps,wall_seconds\n"
+    ));
+    assert_eq!(strip_wall_time(&csv_a), strip_wall_time(&csv_b));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"], 60);
+    assert_eq!(summary["algo"], "ipd3qn");
+    // The saved plan is a config that trains the same run again.
+    let c = dir.join("c");
+    let o = ipd3qn(&[
+        "train",
+        "--config",
+        &a.join("plan.toml").display().to_string(),
+        "--out",
+        &c.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        strip_wall_time(&std::fs::read_to_string(c.join("episodes.csv")).unwrap()),
+        strip_wall_time(&csv_a)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_bad_input_writes_nothing() {
+    let dir = temp_dir("train-bad");
+    let bad_config = write_map(
+        &dir,
+        "bad.toml",
+        "[env]\nname = \"maze\"\n\n[agent]\nlearning_rate = 0.1\n",
+    );
+    let walled = write_map(&dir, "walled.txt", "S#.\n##.\n..G\n");
+    let out = dir.join("out");
+    let o = out.display().to_string();
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["--env", "maze", "--algo", "rainbow"],
+            vec!["unknown algorithm \"rainbow\""],
+        ),
+        (
+            vec!["--config", &bad_config],
+            vec!["bad.toml:5:1: unknown field `learning_rate`"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "dqn", "--set", "agent.lr=-1"],
+            vec!["--set agent.lr=-1", "learning rate is -1"],
+        ),
+        (
+            vec![
+                "--env",
+                "maze",
+                "--algo",
+                "ipd3qn",
+                "--set",
+                "agent.target_update.tau=0",
+            ],
+            vec!["tau is 0"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--set", "agent.nope=1"],
+            vec!["--set agent.nope=1", "unknown field `nope`"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--episodes", "0"],
+            vec!["budget is 0"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--episodes", "10"],
+            vec!["window N is 50", "10 episodes"],
+        ),
+        (
+            vec!["--env", "maze", "--algo", "ipd3qn", "--map", &walled],
+            vec!["cannot be reached"],
+        ),
+        (vec!["--algo", "ipd3qn"], vec!["--env NAME or --config FILE"]),
+    ];
+    for (args, needles) in &cases {
+        let mut all = vec!["train"];
+        all.extend(args.iter().copied());
+        all.extend(["--out", &o]);
+        assert_bad_input(&ipd3qn(&all), needles);
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_stops_on_sigint_with_a_checkpoint_and_resumes_to_the_same_result() {
+    let dir = temp_dir("resume");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "train",
+            "--env",
+            "mountaincar",
+            "--algo",
+            "ipd3qn",
+            "--episodes",
+            "50",
+            "--seed",
+            "2",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let whole = ipd3qn(&args(&a).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let b_args = args(&b);
+    let plan = b.join("plan.toml");
+    let out = interrupt_when(spawn(&b_args.iter().map(String::as_str).collect::<Vec<_>>()), || {
+        plan.is_file()
+    });
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(b.join("checkpoint.json").is_file());
+    assert!(!b.join("summary.json").exists());
+    let resumed = ipd3qn(&["train", "--resume", &b.display().to_string()]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(!b.join("checkpoint.json").exists());
+    let x = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let y = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(strip_wall_time(&x), strip_wall_time(&y));
+    assert_eq!(
+        std::fs::read(a.join("model.safetensors")).unwrap(),
+        std::fs::read(b.join("model.safetensors")).unwrap()
+    );
+    assert_bad_input(
+        &ipd3qn(&["train", "--resume", &a.display().to_string()]),
+        &["no checkpoint.json"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_unwritable_output_directory_is_a_clear_error() {
+    let dir = temp_dir("unwritable");
+    let file = write_map(&dir, "a-file", "x");
+    let out = format!("{file}/out");
+    assert_bad_input(
+        &ipd3qn(&[
+            "train",
+            "--env",
+            "maze",
+            "--algo",
+            "dqn",
+            "--episodes",
+            "60",
+            "--out",
+            &out,
+        ]),
+        &["a-file/out", "cannot create the output directory"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn checkpoint_every_writes_checkpoints_that_resume_to_the_same_result() {
+    let dir = temp_dir("ckpt-every");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let base = [
+        "train",
+        "--env",
+        "mountaincar",
+        "--algo",
+        "pd3qn",
+        "--episodes",
+        "50",
+        "--seed",
+        "5",
+        "--checkpoint-every",
+        "2",
+        "--out",
+    ];
+    let mut args_a: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    args_a.push(a.display().to_string());
+    let whole = ipd3qn(&args_a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    assert!(
+        !a.join("checkpoint.json").exists(),
+        "a finished run leaves no stale checkpoint"
+    );
+    let mut args_b: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    args_b.push(b.display().to_string());
+    let checkpoint = b.join("checkpoint.json");
+    let out = interrupt_when(spawn(&args_b.iter().map(String::as_str).collect::<Vec<_>>()), || {
+        checkpoint.is_file()
+    });
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let resumed = ipd3qn(&["train", "--resume", &b.display().to_string()]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let x = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    let y = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(strip_wall_time(&x), strip_wall_time(&y));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_without_algo_uses_the_envs_own_preset() {
+    let dir = temp_dir("no-algo");
+    let out = dir.join("maze");
+    let o = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = std::fs::read_to_string(out.join("plan.toml")).unwrap();
+    // The maze's Eq. 19, not CartPole's Eq. 17 (a = 1.5).
+    assert!(plan.starts_with("algo = \"ipd3qn\""), "{plan}");
+    assert!(
+        plan.contains("[agent.exploration]\nkind = \"dynamic\"\na = 1.8\n"),
+        "{plan}"
+    );
+    // The maze evaluates its greedy policy and says so in the summary.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["greedy"]["window_evals"], 10);
+    assert_eq!(summary["greedy"]["eval_every"], 5);
+    assert_eq!(
+        std::fs::read_to_string(out.join("evals.csv")).unwrap().lines().count(),
+        13
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_refuses_flags_it_would_ignore() {
+    let dir = temp_dir("train-flags");
+    let out = dir.join("out");
+    let o = out.display().to_string();
+    let zero = ipd3qn(&["train", "--env", "maze", "--checkpoint-every", "0", "--out", &o]);
+    assert_bad_input(&zero, &["--checkpoint-every", "0"]);
+    assert!(!out.exists());
+    for flags in [
+        vec!["--out", "elsewhere"],
+        vec!["--env", "cartpole"],
+        vec!["--map", "maps/detour-8x8.txt"],
+        vec!["--encoding", "local"],
+    ] {
+        let mut args = vec!["train", "--resume", &o];
+        args.extend(flags.iter().copied());
+        assert_bad_input(&ipd3qn(&args), &["--resume", "cannot be used with", flags[0]]);
+    }
+    let v0 = ipd3qn(&[
+        "train",
+        "--config",
+        "configs/mountaincar.toml",
+        "--env",
+        "mountaincar-v0",
+        "--out",
+        &o,
+    ]);
+    assert_bad_input(
+        &v0,
+        &[
+            "configs/mountaincar.toml:",
+            "convergence.threshold",
+            "cannot fail",
+            "help:",
+        ],
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_patch_model_plans_on_charts_of_any_size_and_generalize_measures_it() {
+    let dir = temp_dir("general");
+    let run = dir.join("train");
+    let o = ipd3qn(&[
+        "train",
+        "--config",
+        "configs/maze-general.toml",
+        "--algo",
+        "ipd3qn",
+        "--set",
+        "train.episodes=30",
+        "--set",
+        "agent.hidden=[16]",
+        "--set",
+        "agent.learning_starts=100",
+        "--set",
+        "convergence.window=10",
+        "--out",
+        &run.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let model = run.join("maze/ipd3qn/seed-0/model.safetensors");
+    let model = if model.exists() {
+        model
+    } else {
+        run.join("model.safetensors")
+    };
+    let model_s = model.display().to_string();
+    // Charts of other sizes than the training's 8-16 cells: 8x8 with S/G, and 38x45.
+    for (i, extra) in [
+        vec!["--map", "maps/default-8x8.txt"],
+        vec![
+            "--map",
+            "maps/coast/stockholm-1000m.txt",
+            "--start",
+            "34,18",
+            "--goal",
+            "7,43",
+        ],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let out = dir.join(format!("plan-{i}"));
+        let mut args = vec!["plan", "--model", &model_s];
+        args.extend(extra);
+        let out_s = out.display().to_string();
+        args.extend(["--out", &out_s]);
+        let o = ipd3qn(&args);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        let p: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+        assert!(p["shortest_length"].as_f64().unwrap() > 0.0);
+    }
+    // Another encoding than the model's: a clear error.
+    let o = ipd3qn(&[
+        "plan",
+        "--model",
+        &model_s,
+        "--encoding",
+        "local",
+        "--out",
+        &dir.join("bad").display().to_string(),
+    ]);
+    assert_bad_input(&o, &["env.patch_size"]);
+    // generalize: rows for every pair, a table per group, and the same numbers again.
+    let generalize = |name: &str| {
+        let out = dir.join(name);
+        let o = ipd3qn(&[
+            "generalize",
+            "--model",
+            &model_s,
+            "--maps",
+            "maps/coast/stockholm-1000m.txt",
+            "--pairs",
+            "3",
+            "--random-maps",
+            "5",
+            "--random-size",
+            "12",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out.join("generalize_pairs.csv")).unwrap()
+    };
+    let a = generalize("gen-a");
+    assert_eq!(a.lines().count(), 1 + 3 + 5, "{a}");
+    let md = std::fs::read_to_string(dir.join("gen-a/GENERALIZE.md")).unwrap();
+    assert!(
+        md.contains("| stockholm-1000m | 3 |") && md.contains("| generated 12x12, 25% reefs (scattered) | 5 |"),
+        "{md}"
+    );
+    // The timings differ between runs; everything else is the same.
+    let strip = |csv: &str| -> Vec<String> {
+        csv.lines()
+            .map(|l| l.rsplitn(3, ',').nth(2).unwrap_or("").to_string())
+            .collect()
+    };
+    assert_eq!(strip(&a), strip(&generalize("gen-b")));
+}
+
+#[test]
+fn flags_and_keys_an_env_or_planner_would_ignore_are_errors() {
+    let dir = temp_dir("ignored-flags");
+    let out = dir.join("o").display().to_string();
+    assert_bad_input(
+        &ipd3qn(&[
+            "train",
+            "--env",
+            "cartpole",
+            "--map",
+            "maps/default-8x8.txt",
+            "--out",
+            &out,
+        ]),
+        &["--map sets env.map", "cartpole env"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "train",
+            "--env",
+            "cartpole",
+            "--set",
+            "env.guidance=geodesic",
+            "--out",
+            &out,
+        ]),
+        &["--set env.guidance=geodesic", "not read by the cartpole env"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["train", "--env", "usv", "--set", "env.encoding=onehot", "--out", &out]),
+        &["env.encoding is not read by the usv env", "env.sensors"],
+    );
+    for planner in ["los", "search"] {
+        for flag in [
+            ["--algo", "dqn"],
+            ["--episodes", "5"],
+            ["--model", "models/usv-general-ipd3qn.safetensors"],
+        ] {
+            assert_bad_input(
+                &ipd3qn(&[
+                    "plan",
+                    "--env",
+                    "usv",
+                    "--planner",
+                    planner,
+                    flag[0],
+                    flag[1],
+                    "--out",
+                    &out,
+                ]),
+                &[&format!("{} given, but --planner {planner} uses no network", flag[0])],
+            );
+        }
+    }
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--model",
+            "models/maze-patch-8-16-ipd3qn.safetensors",
+            "--episodes",
+            "5",
+            "--out",
+            &out,
+        ]),
+        &["--episodes given with --model"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["train", "--env", "maze", "--scen-index", "3", "--out", &out]),
+        &["env.scen_index = 3 set without env.scen"],
+    );
+    assert_bad_input(
+        &ipd3qn(&[
+            "plan",
+            "--map",
+            "maps/default-8x8.txt",
+            "--scen-index",
+            "2",
+            "--out",
+            &out,
+        ]),
+        &["env.scen_index = 2 set without env.scen"],
+    );
+    assert!(!dir.join("o").exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_full_disk_is_a_clear_error_leaves_nothing_half_written_and_the_command_resumes() {
+    let dir = temp_dir("disk-full");
+    let reference = dir.join("reference");
+    let mnt = dir.join("mnt");
+    let _fs = Tmpfs::mount(&mnt, "2m");
+    let out = mnt.join("c");
+    let args = |out: &Path| compare_args("maze", "1", &["--set", "agent.hidden=[128,128]"], out);
+    let whole = ipd3qn(&args(&reference).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    // The experiment needs about 6 x 70 kB of models and their CSVs: leave 200 kB.
+    let filler = mnt.join("filler");
+    std::fs::write(&filler, vec![0u8; 2 * 1024 * 1024 - 200 * 1024]).unwrap();
+    let refs = args(&out);
+    let refs: Vec<&str> = refs.iter().map(String::as_str).collect();
+    let full = ipd3qn(&refs);
+    let err = stderr(&full);
+    assert!(!full.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("No space left on device") && err.contains("no space left"),
+        "{err}"
+    );
+    assert!(err.contains(mnt.to_str().unwrap()), "the message names the path: {err}");
+    assert_every_file_whole(&out);
+    // Space freed: the same command finishes, to the same tables.
+    std::fs::remove_file(&filler).unwrap();
+    let resumed = ipd3qn(&refs);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert_eq!(
+        std::fs::read_to_string(reference.join("comparison.csv")).unwrap(),
+        std::fs::read_to_string(out.join("comparison.csv")).unwrap()
+    );
+    assert_every_file_whole(&out);
+    // train alike: a clear error, then the same command resumes.
+    std::fs::remove_dir_all(&out).unwrap();
+    let filler_size = 2 * 1024 * 1024 - 40 * 1024;
+    std::fs::write(&filler, vec![0u8; filler_size]).unwrap();
+    let t = mnt.join("t");
+    let train = [
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--set",
+        "agent.hidden=[128,128]",
+        "--out",
+        t.to_str().unwrap(),
+    ];
+    let o = ipd3qn(&train);
+    assert!(
+        !o.status.success() && stderr(&o).contains("no space left"),
+        "{}",
+        stderr(&o)
+    );
+    assert_every_file_whole(&t);
+    std::fs::remove_file(&filler).unwrap();
+    let o = ipd3qn(&train);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(t.join("summary.json").is_file());
+    drop(_fs);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
