@@ -10,6 +10,8 @@
 //! The Gymnasium classes, the kwargs-to-config conversion and the registration are in
 //! `python/ipd3qn/`.
 
+mod experiments;
+
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -446,5 +448,9 @@ fn _ipd3qn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RawEnv>()?;
     m.add_class::<Agent>()?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::compare, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::usv_bench, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::generalize, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::path_bench, m)?)?;
     Ok(())
 }
