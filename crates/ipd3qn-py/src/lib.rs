@@ -21,6 +21,7 @@ use ipd3qn::config::{ConfigSource, Overrides, Plan};
 use ipd3qn::env::{self, Env, EnvConfig, EnvName, render, seeding::NumpyPcg64};
 use ipd3qn::nn::{self, QNetwork};
 use ipd3qn::output;
+use ipd3qn::run::{RunEnd, RunFiles, run_to_end};
 use ipd3qn::train::Trainer;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -138,34 +139,32 @@ fn train<'py>(
     if let Some(dir) = &out {
         output::write_plan(dir, &plan).map_err(py_err)?;
     }
-    // Slices short enough for a prompt Ctrl-C, long enough that taking the GIL back costs
-    // nothing next to the training.
+    // The one run loop, with the GIL released; every 50 ms (short enough for a prompt
+    // Ctrl-C, long enough that taking the GIL back costs nothing next to the training) the
+    // stop check takes it back to let a signal through.
     const SLICE: Duration = Duration::from_millis(50);
-    while !trainer.is_done() {
-        py.detach(|| -> ipd3qn::Result<()> {
-            let started = Instant::now();
-            while !trainer.is_done() && started.elapsed() < SLICE {
-                trainer.run_episode()?;
-            }
-            Ok(())
-        })
-        .map_err(py_err)?;
-        if let Err(interrupt) = py.check_signals() {
-            if let Some(dir) = &out
-                && !trainer.episodes.is_empty()
-            {
-                output::write_checkpoint(dir, &trainer).map_err(py_err)?;
-            }
-            return Err(interrupt);
+    let files = RunFiles {
+        dir: out.as_deref(),
+        results: true,
+        checkpoint_every: None,
+    };
+    let mut interrupt = None;
+    let mut last = Instant::now();
+    let mut stop = || {
+        if interrupt.is_none() && last.elapsed() >= SLICE {
+            last = Instant::now();
+            interrupt = Python::attach(|py| py.check_signals().err());
         }
+        interrupt.is_some()
+    };
+    let end = py.detach(|| run_to_end(&mut trainer, files, &mut stop, &mut |_, _| Ok(())));
+    if let Some(e) = interrupt {
+        return Err(e);
     }
-    let summary = match &out {
-        Some(dir) => {
-            let summary = output::write_run(dir, &trainer).map_err(py_err)?;
-            let _ = std::fs::remove_file(dir.join("checkpoint.json"));
-            summary
-        }
-        None => trainer.summary(),
+    let summary = match end.map_err(py_err)? {
+        RunEnd::Finished(summary) => *summary,
+        RunEnd::Diverged(e) => return Err(py_err(e)),
+        RunEnd::Stopped => unreachable!("only a signal stops it"),
     };
     let env_name = plan.env.name.to_string();
     let algo_name = plan.algo.map_or("custom".to_string(), |a| a.to_string());
