@@ -5,11 +5,13 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-mod args;
+mod cli;
 mod commands;
+mod flags;
+mod progress;
 
 fn main() -> ExitCode {
-    let cli = match args::Cli::try_parse() {
+    let cli = match cli::Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
             // Help and version go to stdout with code 0; usage errors are code 2.
@@ -17,7 +19,7 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
-    match commands::run(cli) {
+    match cli::run(cli) {
         Ok(code) => code,
         Err(err) => {
             eprintln!("error: {err:#}");

@@ -15,7 +15,7 @@
 //!   follows a [`schedule::Schedule`] (the paper's dynamic epsilon, Eq. 16).
 //! - [`train`]: the loop, [`Trainer`](train::Trainer), with checkpoints.
 //! - [`metrics`]: the paper's Definition 1 and across-seed statistics; [`experiment`]: many
-//!   runs in parallel, resumable, and their analysis; [`path_planning`]: greedy paths
+//!   runs in parallel, resumable, and their analysis; [`planners`]: greedy paths
 //!   against the shortest path; [`output`]: atomic result files.
 //!
 //! Training IPD3QN on the default maze for a few episodes:
@@ -57,7 +57,7 @@ pub mod map;
 pub mod metrics;
 pub mod nn;
 pub mod output;
-pub mod path_planning;
+pub mod planners;
 pub mod planning;
 pub mod replay;
 pub mod report;
@@ -65,6 +65,5 @@ pub mod run;
 pub mod schedule;
 pub mod train;
 pub mod tune;
-pub mod verdict;
 
 pub use error::{Error, ParseError, Result};

@@ -25,7 +25,7 @@ pub struct BenchArgs {
     /// The env and, for the maze, its chart and encoding (cartpole when neither --env nor
     /// --config is given).
     #[command(flatten)]
-    pub env: crate::args::EnvArgs,
+    pub env: crate::flags::EnvArgs,
     /// A TOML config (see configs/), as `train` takes: any env, encoding and `agent.hidden`.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -113,7 +113,7 @@ fn median(values: &mut [f64]) -> f64 {
 
 /// `64,128,128,4` into its sizes: the input, the hidden layers (any number), the actions.
 fn parse_shape(s: &str) -> Result<Shape, String> {
-    let sizes = crate::args::parse_list(s, "a positive whole number", |v| {
+    let sizes = crate::flags::parse_list(s, "a positive whole number", |v| {
         v.parse::<usize>().ok().filter(|&n| n > 0)
     })?;
     if sizes.len() < 2 {
@@ -136,7 +136,7 @@ fn plan_for(args: &BenchArgs, algo: Algo) -> anyhow::Result<Plan> {
     if env.env.is_none() && args.config.is_none() {
         env.env = Some(EnvName::CartPole);
     }
-    let source = super::train::config_source(&args.config, &env)?;
+    let source = crate::flags::config_source(&args.config, &env)?;
     Ok(Plan::resolve(
         &source,
         &Overrides {

@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use clap::Args;
 use ipd3qn::experiments::compare::{self, CompareRequest, parse_algos};
 
-use super::experiment::{ExperimentArgs, with_control};
+use crate::flags::ExperimentArgs;
+use crate::progress::with_control;
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {

@@ -9,7 +9,7 @@ use ipd3qn::experiments::generalize::{self, GeneralizeRequest, parse_style};
 use ipd3qn::experiments::shard::{RunList, Shard};
 use ipd3qn::planning::generator::ChartStyle;
 
-use super::experiment::with_control;
+use crate::progress::with_control;
 
 #[derive(Debug, Args)]
 pub struct GeneralizeArgs {
@@ -52,7 +52,7 @@ impl GeneralizeArgs {
     fn request(&self) -> GeneralizeRequest {
         GeneralizeRequest {
             model: self.model.clone(),
-            maps: split_list(&self.maps),
+            maps: crate::flags::split_list(&self.maps),
             pairs: self.pairs,
             random_maps: self.random_maps,
             random_size: self.random_size,
@@ -63,15 +63,6 @@ impl GeneralizeArgs {
             shard: self.shard,
         }
     }
-}
-
-/// A comma-separated list of paths (`--maps a.txt,dir`).
-pub fn split_list(list: &str) -> Vec<PathBuf> {
-    list.split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(PathBuf::from)
-        .collect()
 }
 
 pub fn run(args: GeneralizeArgs) -> anyhow::Result<ExitCode> {

@@ -8,6 +8,9 @@ use std::process::ExitCode;
 use clap::Args;
 use ipd3qn::experiments::shard::RunList;
 
+/// Runs a recorded command line (without the program name) over what its shards left.
+pub type Rerun = dyn Fn(&[String], &RunList, &std::path::Path) -> anyhow::Result<()>;
+
 #[derive(Debug, Args)]
 pub struct MergeArgs {
     /// The experiment's --out directory (every shard's).
@@ -17,7 +20,9 @@ pub struct MergeArgs {
     pub smooth: usize,
 }
 
-pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
+/// `rerun` runs a bench's recorded command line to its end (the dispatcher knows every
+/// command; merge knows none).
+pub fn run(args: MergeArgs, rerun: &Rerun) -> anyhow::Result<ExitCode> {
     let list = RunList::load(&args.dir)?;
     // A run directory whose plan is not the list's is an error (exit 2), before anything.
     let census = list.census(&args.dir)?;
@@ -41,7 +46,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
             print!("{}", comparison.to_markdown());
         }
         "reproduce" => {
-            let report = super::experiment::with_control(|ctl| ipd3qn::experiments::reproduce::finish(&args.dir, ctl))?;
+            let report = crate::progress::with_control(|ctl| ipd3qn::experiments::reproduce::finish(&args.dir, ctl))?;
             println!("{}", report.display());
         }
         "path-bench" => print!(
@@ -59,20 +64,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<ExitCode> {
             })?;
             std::env::set_current_dir(&command.cwd)
                 .map_err(|e| anyhow::anyhow!("{}: cannot enter the bench's directory: {e}", command.cwd.display()))?;
-            let argv = std::iter::once("ipd3qn".to_string()).chain(command.args.iter().cloned());
-            match <crate::args::Cli as clap::Parser>::try_parse_from(argv)?.command {
-                // On the trained models it finds on disk.
-                crate::args::Command::UsvBench(mut a) => {
-                    a.recorded_command = Some(command.args.clone());
-                    super::usv_bench::run(a)?;
-                }
-                crate::args::Command::Generalize(a) => super::generalize::merge(&a, &list, &root)?,
-                // The search is done: the final phase and TUNING.md.
-                crate::args::Command::Tune(a) => {
-                    super::tune::run(a)?;
-                }
-                _ => anyhow::bail!("{}: the recorded command is not {}", args.dir.display(), list.kind),
-            }
+            rerun(&command.args, &list, &root)?;
         }
         other => anyhow::bail!(
             "{}: a run list of `{other}`, which merge does not know\n  help: merge the --out of compare, sweep or reproduce",

@@ -10,8 +10,8 @@ use ipd3qn::experiments::compare::parse_algos;
 use ipd3qn::experiments::path_bench::{self, PathBenchRequest};
 use ipd3qn::experiments::shard::Shard;
 
-use super::experiment::with_control;
-use crate::args::{parse_connectivity, parse_encoding};
+use crate::flags::{parse_connectivity, parse_encoding};
+use crate::progress::with_control;
 
 #[derive(Debug, Args)]
 pub struct PathBenchArgs {
@@ -68,7 +68,7 @@ pub struct PathBenchArgs {
 impl PathBenchArgs {
     fn request(&self) -> anyhow::Result<PathBenchRequest> {
         Ok(PathBenchRequest {
-            maps: super::generalize::split_list(&self.maps),
+            maps: crate::flags::split_list(&self.maps),
             random_maps: self.random_maps,
             random_size: self.random_size,
             reef_fraction: self.reef_fraction,

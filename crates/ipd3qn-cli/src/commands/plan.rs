@@ -9,12 +9,13 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
 use ipd3qn::env::{Encoding, EnvConfig, EnvName};
+use ipd3qn::experiments::plan::{maze_for, write_path_outputs};
 use ipd3qn::nn;
 use ipd3qn::output::atomic_write;
-use ipd3qn::path_planning::{maze_for, render_text, write_path_outputs};
+use ipd3qn::planners::maze::render_text;
 use ipd3qn::train::Trainer;
 
-use crate::args::{ChartArgs, EnvArgs, parse_connectivity, parse_encoding};
+use crate::flags::{ChartArgs, EnvArgs, parse_connectivity, parse_encoding};
 
 /// Who plans the vessel's track (`--env usv`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -30,7 +31,7 @@ pub enum Planner {
 #[derive(Debug, Args)]
 pub struct PlanArgs {
     /// maze (the paper's grid) or usv (a vessel with Nomoto steering on the chart).
-    #[arg(long, default_value = "maze", value_parser = crate::args::parse_env_name)]
+    #[arg(long, default_value = "maze", value_parser = crate::flags::parse_env_name)]
     pub env: EnvName,
     /// With --env usv: learned (default), los or search.
     #[arg(long, value_enum, default_value = "learned")]
@@ -162,7 +163,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             let mut flags_only = env_args.clone();
             flags_only.encoding = args.encoding;
             flags_only.apply(&mut config);
-            super::warn_chart(&config);
+            crate::progress::warn_chart(&config);
             let env = maze_for(&config, &net, model)?;
             (
                 env,
@@ -180,7 +181,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         }
         None => {
             let source = match &args.config {
-                Some(_) => super::train::config_source(&args.config, &env_args)?,
+                Some(_) => crate::flags::config_source(&args.config, &env_args)?,
                 None => {
                     let (text, name) = default_config(EnvName::Maze);
                     ConfigSource {
@@ -195,7 +196,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             ipd3qn::output::write_plan(&args.out, &plan)?;
             ipd3qn::output::write_run(&args.out, &trainer)?;
             let agent = trainer.agent();
-            super::warn_chart(&plan.env);
+            crate::progress::warn_chart(&plan.env);
             let env = plan.env.make_maze()?;
             (
                 env,
@@ -300,7 +301,7 @@ fn check_model_env(trained: &EnvConfig, planning: &EnvConfig, model: &Path) -> a
 /// `plan --env usv`: train (or load) a model and roll out its greedy policy, or run a
 /// classical planner; write path.json and path.png/svg.
 fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
-    use ipd3qn::planning::{los, rollout};
+    use ipd3qn::planners::{los, rollout};
     let env_args = EnvArgs {
         env: Some(EnvName::Usv),
         chart: args.chart.clone(),
@@ -335,13 +336,13 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 name: format!("{} (the model's plan)", args.model.as_ref().expect("a model").display()),
             }
         }
-        _ => super::train::config_source(&args.config, &env_args)?,
+        _ => crate::flags::config_source(&args.config, &env_args)?,
     };
     let plan = training_plan(&args, &source, &env_args)?;
     if let (Some(trained), Some(model)) = (&model_plan, &args.model) {
         check_model_env(&trained.env, &plan.env, model)?;
     }
-    super::warn_chart(&plan.env);
+    crate::progress::warn_chart(&plan.env);
     let mut env = plan.env.make_usv()?;
     // The network, for the learned planner.
     let learned = match (args.planner, &args.model) {

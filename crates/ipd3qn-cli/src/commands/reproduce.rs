@@ -8,7 +8,7 @@ use clap::Args;
 use ipd3qn::experiments::reproduce::{self, ReproduceRequest};
 use ipd3qn::experiments::shard::Shard;
 
-use super::experiment::{default_jobs, with_control};
+use crate::progress::{default_jobs, with_control};
 
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {

@@ -10,7 +10,7 @@ use ipd3qn::env::{Cell, Connectivity, EnvConfig, EnvName, GridMap, parse_scenari
 use ipd3qn::planning::any_angle;
 use serde_json::json;
 
-use crate::args::{parse_cell, parse_connectivity};
+use crate::flags::{parse_cell, parse_connectivity};
 
 #[derive(Debug, Args)]
 pub struct ShortestPathArgs {
@@ -31,10 +31,10 @@ pub struct ShortestPathArgs {
     #[arg(long, value_parser = parse_cell)]
     pub goal: Option<[usize; 2]>,
     /// Start as LON,LAT on a georeferenced chart (one made by `ipd3qn chart`).
-    #[arg(long, value_parser = crate::args::parse_lonlat, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::flags::parse_lonlat, allow_hyphen_values = true)]
     pub start_lonlat: Option<[f64; 2]>,
     /// Goal as LON,LAT on a georeferenced chart.
-    #[arg(long, value_parser = crate::args::parse_lonlat, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::flags::parse_lonlat, allow_hyphen_values = true)]
     pub goal_lonlat: Option<[f64; 2]>,
     /// The exact Euclidean shortest path between the cells' centres among the blocked cells
     /// (a visibility graph over their corners and A*; cells that touch only diagonally are
@@ -106,7 +106,7 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
     config.goal = args.goal;
     config.start_lonlat = args.start_lonlat;
     config.goal_lonlat = args.goal_lonlat;
-    super::warn_chart(&config);
+    crate::progress::warn_chart(&config);
     let (map, start, goal) = config.load_map()?;
     map.check_free(start, "start")?;
     map.check_free(goal, "goal")?;

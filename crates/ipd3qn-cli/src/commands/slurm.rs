@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 use anyhow::{Context, bail};
-use clap::{Args, Parser};
+use clap::Args;
 use ipd3qn::output::atomic_write;
-
-use crate::args::{Cli, Command as Sub};
 
 #[derive(Debug, Args)]
 pub struct SlurmArgs {
@@ -81,38 +79,16 @@ fn sbatch_value(flag: &str, value: &str) -> anyhow::Result<String> {
     })
 }
 
-/// Whether the ipd3qn command `kind` has the flag `--long`.
-fn takes_flag(kind: &str, long: &str) -> bool {
-    use clap::CommandFactory;
-    Cli::command()
-        .find_subcommand(kind)
-        .is_some_and(|c| c.get_arguments().any(|a| a.get_long() == Some(long)))
+/// What slurm needs of the command line it shards (the dispatcher knows every command).
+pub struct Commands {
+    /// Whether the command `kind` has the flag `--long`.
+    pub takes_flag: fn(&str, &str) -> bool,
+    /// The `--out` of a command line.
+    pub out_of: fn(&[String]) -> anyhow::Result<PathBuf>,
 }
 
 fn has_flag(command: &[String], flag: &str) -> bool {
     command.iter().any(|a| a == flag || a.starts_with(&format!("{flag}=")))
-}
-
-/// The experiment's `--out`, from the parsed command.
-fn out_of(command: &[String]) -> anyhow::Result<PathBuf> {
-    let mut argv = vec!["ipd3qn".to_string()];
-    argv.extend(command.iter().cloned());
-    let cli = Cli::try_parse_from(&argv).map_err(|e| {
-        anyhow::anyhow!(
-            "the experiment command does not parse: {}\n  help: give an ipd3qn command after --, e.g. -- compare --env maze --seeds 30 --out DIR",
-            e.to_string().lines().next().unwrap_or_default()
-        )
-    })?;
-    Ok(match cli.command {
-        Sub::Compare(a) => a.common.out,
-        Sub::Sweep(a) => a.common.out,
-        Sub::Reproduce(a) => a.out,
-        Sub::PathBench(a) => a.out,
-        Sub::UsvBench(a) => a.out,
-        Sub::Generalize(a) => a.out,
-        Sub::Tune(a) => a.common.out,
-        _ => unreachable!("checked against SHARDABLE"),
-    })
 }
 
 struct Scripts {
@@ -120,7 +96,7 @@ struct Scripts {
     merge: String,
 }
 
-fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> anyhow::Result<Scripts> {
+fn scripts(args: &SlurmArgs, commands: &Commands, bin: &Path, cwd: &Path, out: &Path) -> anyhow::Result<Scripts> {
     let n = args.shards;
     let logs = out.join("slurm");
     let partition = args
@@ -162,7 +138,7 @@ fn scripts(args: &SlurmArgs, bin: &Path, cwd: &Path, out: &Path) -> anyhow::Resu
         .map(|w| quote(&w))
         .collect();
     // Only a command that has --jobs gets one (generalize has none).
-    if takes_flag(kind, "jobs") && !has_flag(&args.command, "--jobs") {
+    if (commands.takes_flag)(kind, "jobs") && !has_flag(&args.command, "--jobs") {
         words.push(format!("--jobs {}", args.cpus_per_task));
     }
     words.push(format!("--shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\""));
@@ -204,7 +180,7 @@ fn sbatch(args: &[String]) -> anyhow::Result<String> {
     Ok(id)
 }
 
-pub fn run(args: SlurmArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: SlurmArgs, commands: &Commands) -> anyhow::Result<ExitCode> {
     let kind = args.command[0].as_str();
     if !SHARDABLE.contains(&kind) {
         bail!(
@@ -215,12 +191,12 @@ pub fn run(args: SlurmArgs) -> anyhow::Result<ExitCode> {
     if has_flag(&args.command, "--shard") {
         bail!("the experiment command has --shard already\n  help: leave it out: each array task adds its own");
     }
-    let out = out_of(&args.command)?;
+    let out = (commands.out_of)(&args.command)?;
     let cwd = std::env::current_dir().context("the current directory")?;
     // The scripts run elsewhere and later: absolute paths, the same binary.
     let out = if out.is_absolute() { out } else { cwd.join(out) };
     let bin = std::env::current_exe().context("the path of this ipd3qn binary")?;
-    let s = scripts(&args, &bin, &cwd, &out)?;
+    let s = scripts(&args, commands, &bin, &cwd, &out)?;
     let dir = out.join("slurm");
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let (array, merge) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
@@ -276,6 +252,7 @@ mod tests {
         ]);
         let s = scripts(
             &args,
+            &TEST_COMMANDS,
             Path::new("/opt/ipd3qn"),
             Path::new("/home/me"),
             Path::new("/home/me/runs/x"),
@@ -314,11 +291,16 @@ mod tests {
             "--out",
             "o",
         ]);
-        let s = scripts(&args, Path::new("/b"), Path::new("/c"), Path::new("/c/o")).unwrap();
+        let s = scripts(
+            &args,
+            &TEST_COMMANDS,
+            Path::new("/b"),
+            Path::new("/c"),
+            Path::new("/c/o"),
+        )
+        .unwrap();
         assert!(!s.array.contains("--jobs"), "generalize has no --jobs: {}", s.array);
         assert!(s.merge.contains("#SBATCH --cpus-per-task=4\n"), "{}", s.merge);
-        assert!(super::takes_flag("compare", "jobs") && super::takes_flag("tune", "jobs"));
-        assert!(!super::takes_flag("generalize", "jobs"));
     }
 
     #[test]
@@ -345,17 +327,36 @@ mod tests {
             "--out",
             "o",
         ]);
-        assert!(scripts(&args, Path::new("/b"), Path::new("/c"), Path::new("/c/o")).is_err());
+        assert!(
+            scripts(
+                &args,
+                &TEST_COMMANDS,
+                Path::new("/b"),
+                Path::new("/c"),
+                Path::new("/c/o")
+            )
+            .is_err()
+        );
     }
+
+    /// The flags as the CLI would parse them after `ipd3qn slurm`.
+    #[derive(clap::Parser)]
+    struct Parsed {
+        #[command(flatten)]
+        args: SlurmArgs,
+    }
+
+    /// The commands these tests shard: compare and tune take --jobs, generalize does not.
+    const TEST_COMMANDS: Commands = Commands {
+        takes_flag: |kind, long| long == "jobs" && kind != "generalize",
+        out_of: |_| Ok(PathBuf::from("o")),
+    };
 
     impl SlurmArgs {
         fn try_parse_from_cli(argv: &[&str]) -> SlurmArgs {
-            let mut full = vec!["ipd3qn", "slurm"];
+            let mut full = vec!["slurm"];
             full.extend_from_slice(argv);
-            match Cli::try_parse_from(full).unwrap().command {
-                Sub::Slurm(a) => a,
-                _ => unreachable!(),
-            }
+            <Parsed as clap::Parser>::try_parse_from(full).unwrap().args
         }
     }
 }

@@ -7,7 +7,8 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::experiments::compare::{self, SweepRequest, parse_param};
 
-use super::experiment::{ExperimentArgs, with_control};
+use crate::flags::ExperimentArgs;
+use crate::progress::with_control;
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {

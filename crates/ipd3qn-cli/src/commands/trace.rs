@@ -11,7 +11,7 @@ use ipd3qn::config::{Overrides, Plan};
 use ipd3qn::env::{self, Env, EnvName, seeding::NumpyPcg64};
 use serde::Serialize;
 
-use crate::args::{EnvArgs, parse_list};
+use crate::flags::{EnvArgs, parse_list};
 
 #[derive(Debug, Args)]
 pub struct TraceArgs {
@@ -62,7 +62,7 @@ struct TraceLine<'a> {
 
 pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
     let mut config = if args.config.is_some() || !args.sets.is_empty() {
-        let source = super::train::config_source(&args.config, &args.env)?;
+        let source = crate::flags::config_source(&args.config, &args.env)?;
         let plan = Plan::resolve(
             &source,
             &Overrides {
@@ -78,7 +78,7 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
     if args.reset_low.is_some() || args.reset_high.is_some() {
         config.reset_bounds = Some(config.name.reset_bounds_with(args.reset_low, args.reset_high)?);
     }
-    super::warn_chart(&config);
+    crate::progress::warn_chart(&config);
     let mut env = env::make(&config)?;
     let actions =
         parse_list(&args.actions, "an action (a whole number)", |v| v.parse::<usize>().ok()).map_err(|e| {

@@ -7,15 +7,15 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use ipd3qn::agent::Algo;
-use ipd3qn::config::{ConfigSource, Overrides, Plan};
+use ipd3qn::config::{Overrides, Plan};
 use ipd3qn::output;
 use ipd3qn::run::{FAILURE_FILE, RunEnd, RunFiles, run_to_end};
 use ipd3qn::train::Trainer;
 
 use std::sync::atomic::Ordering;
 
-use super::experiment::STOP;
-use crate::args::EnvArgs;
+use crate::flags::EnvArgs;
+use crate::progress::STOP;
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
@@ -56,11 +56,6 @@ pub struct TrainArgs {
     pub resume: Option<PathBuf>,
 }
 
-/// The config text a command starts from: --config, or the embedded default of --env.
-pub fn config_source(config: &Option<PathBuf>, env: &EnvArgs) -> anyhow::Result<ConfigSource> {
-    Ok(ConfigSource::load(config.as_deref(), env.env)?)
-}
-
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let (mut trainer, out) = match &args.resume {
         Some(dir) => {
@@ -71,7 +66,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         }
         None => {
             let out = args.out.clone().expect("clap requires --out without --resume");
-            let source = config_source(&args.config, &args.env)?;
+            let source = crate::flags::config_source(&args.config, &args.env)?;
             let mut flags = args.env.overrides();
             if let Some(seed) = args.seed {
                 flags.push(("train.seed".into(), toml::Value::Integer(seed as i64)));
@@ -89,7 +84,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             )?;
             let run_name = plan.run_name();
             // Build the env (and check the chart) before anything is written.
-            super::warn_chart(&plan.env);
+            crate::progress::warn_chart(&plan.env);
             let trainer = Trainer::new(&plan, &run_name)?;
             output::write_plan(&out, &plan)?;
             (trainer, out)

@@ -9,7 +9,8 @@ use ipd3qn::experiments::compare::parse_algos;
 use ipd3qn::experiments::tune::{self, TuneRequest};
 use ipd3qn::tune::Objective;
 
-use super::experiment::{ExperimentArgs, with_control};
+use crate::flags::ExperimentArgs;
+use crate::progress::with_control;
 
 #[derive(Debug, Args)]
 pub struct TuneArgs {

@@ -11,8 +11,8 @@ use ipd3qn::env::EnvName;
 use ipd3qn::experiments::shard::Shard;
 use ipd3qn::experiments::usv_bench::{self, UsvBenchRequest, bench_plan};
 
-use super::experiment::with_control;
-use crate::args::{ChartArgs, EnvArgs};
+use crate::flags::{ChartArgs, EnvArgs};
+use crate::progress::with_control;
 
 #[derive(Debug, Args)]
 pub struct UsvBenchArgs {
@@ -73,7 +73,7 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         encoding: None,
         max_steps: None,
     };
-    let source = super::train::config_source(&args.config, &env_args)?;
+    let source = crate::flags::config_source(&args.config, &env_args)?;
     let mut flags = env_args.overrides();
     if let Some(e) = args.episodes {
         flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));

@@ -17,16 +17,15 @@ mod maze;
 mod mountain_car;
 pub mod render;
 pub mod seeding;
-mod shortest_path;
 mod spec;
 mod time_limit;
 pub mod usv;
 
 pub use crate::map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};
+pub use crate::planning::shortest_path::{ShortestPath, shortest_path};
 pub use cartpole::CartPole;
 pub use maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 pub use mountain_car::MountainCar;
-pub use shortest_path::{ShortestPath, shortest_path};
 pub use spec::{DEFAULT_MAP, EnvConfig, EnvName, list_keys, make};
 pub use time_limit::TimeLimit;
 

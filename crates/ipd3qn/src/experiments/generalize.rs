@@ -20,7 +20,7 @@ use crate::config::Plan;
 use crate::env::{Cell, EnvConfig, EnvName, GridMap, shortest_path};
 use crate::nn;
 use crate::output::atomic_write;
-use crate::path_planning::{EndReason, greedy_path};
+use crate::planners::maze::{EndReason, greedy_path};
 use crate::planning::generator::{ChartGenerator, ChartStyle};
 use serde::{Deserialize, Serialize};
 
@@ -135,7 +135,7 @@ pub fn generalize(args: &GeneralizeRequest, ctl: Control) -> Result<Option<Gener
             }
         } else {
             let diagonal = ((map.height().pow(2) + map.width().pow(2)) as f64).sqrt();
-            crate::planning::rollout::draw_pairs(&map, args.pairs, 0.25 * diagonal, args.pair_seed)
+            crate::planners::rollout::draw_pairs(&map, args.pairs, 0.25 * diagonal, args.pair_seed)
         };
         jobs.push(Job {
             group: name.clone(),

@@ -11,11 +11,13 @@ pub mod compare;
 pub mod control;
 pub mod generalize;
 pub mod path_bench;
+pub mod plan;
 pub mod reproduce;
 pub mod runs;
 pub mod shard;
 pub mod tune;
 pub mod usv_bench;
+pub mod verdict;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -436,17 +438,7 @@ pub struct Comparison {
     pub versus: Vec<Versus>,
 }
 
-/// The mean score across seeds, smoothed, at training episodes `x`, with a 95% band (empty
-/// when fewer than [`metrics::MIN_INTERVAL_N`] seeds make it).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Curve {
-    pub group: String,
-    pub label: String,
-    pub x: Vec<f64>,
-    pub mean: Vec<f64>,
-    pub low: Vec<f64>,
-    pub high: Vec<f64>,
-}
+pub use crate::report::figures::Curve;
 
 /// A complete run: its seed, summary, training scores and greedy evaluations
 /// `(episode, mean score)`.

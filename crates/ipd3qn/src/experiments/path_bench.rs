@@ -12,7 +12,7 @@ use crate::env::{Cell, Connectivity, EnvName, GridMap, shortest_path};
 use crate::error::{Context, Error, Result};
 use crate::nn;
 use crate::output::atomic_write;
-use crate::path_planning::greedy_path;
+use crate::planners::maze::greedy_path;
 use crate::run::{RunEnd, RunFiles, run_to_end};
 use crate::train::Trainer;
 use rand::{Rng, SeedableRng};
@@ -171,7 +171,7 @@ pub fn path_bench(args: &PathBenchRequest, ctl: Control) -> Result<Option<PathBe
         } else {
             let chart = GridMap::load(map)?;
             let diagonal = ((chart.height().pow(2) + chart.width().pow(2)) as f64).sqrt();
-            let drawn = crate::planning::rollout::draw_pairs(&chart, args.pairs, 0.25 * diagonal, args.pair_seed);
+            let drawn = crate::planners::rollout::draw_pairs(&chart, args.pairs, 0.25 * diagonal, args.pair_seed);
             if drawn.len() < args.pairs {
                 crate::bail!(
                     "{}: only {} start/goal pairs a quarter of the diagonal apart could be drawn, not {}\n  help: ask for fewer --pairs",

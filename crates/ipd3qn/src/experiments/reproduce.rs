@@ -10,9 +10,9 @@ use crate::agent::Algo;
 use crate::config::{ConfigSource, Overrides, default_config};
 use crate::env::EnvName;
 use crate::error::Context;
+use crate::experiments::verdict::{self, Judged, Verdict};
 use crate::metrics::MIN_INTERVAL_N;
 use crate::output::atomic_write;
-use crate::verdict::{self, Judged, Verdict};
 use serde::{Deserialize, Serialize};
 
 use super::compare::{PAPER_ORDER, compare_specs, sweep_specs};
@@ -267,8 +267,8 @@ fn path_figure(out: &Path) -> Result<()> {
     let (net, params, _) = crate::nn::load_safetensors(&bytes, &model)?;
     let plan_text = std::fs::read_to_string(run.join("plan.toml"))?;
     let plan: crate::config::Plan = toml::from_str(&plan_text)?;
-    let mut env = crate::path_planning::maze_for(&plan.env, &net, &model)?;
-    crate::path_planning::write_path_outputs(
+    let mut env = super::plan::maze_for(&plan.env, &net, &model)?;
+    super::plan::write_path_outputs(
         &out.join("maze-path"),
         &mut env,
         &net,
@@ -575,7 +575,7 @@ pub fn write_report(out: &Path) -> Result<()> {
         writeln!(r)?;
     }
     if let Ok(text) = std::fs::read_to_string(out.join("maze-path").join("path.json")) {
-        let p: crate::path_planning::PlannedPath = serde_json::from_str(&text)?;
+        let p: crate::planners::maze::PlannedPath = serde_json::from_str(&text)?;
         writeln!(
             r,
             "## USV path planning (the paper's Figure 1)\n\n![planned path](maze-path/path.png)\n"

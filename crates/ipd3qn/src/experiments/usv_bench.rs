@@ -18,8 +18,8 @@ use crate::env::{Cell, EnvName, TimeLimit};
 use crate::error::{Context, Error, Result};
 use crate::nn::{self, QNetwork};
 use crate::output::atomic_write;
-use crate::planning::los::LosGains;
-use crate::planning::rollout::{self, VesselPath};
+use crate::planners::los::LosGains;
+use crate::planners::rollout::{self, VesselPath};
 
 /// `usv-bench`: the planners on `pairs` test pairs of the chart of `base`.
 #[derive(Debug, Clone)]

@@ -3,11 +3,13 @@
 
 pub mod coast;
 pub mod georef;
+pub mod moves;
 pub mod route;
 
 use std::path::Path;
 
 pub use georef::GeoRef;
+pub use moves::Connectivity;
 
 use crate::error::{Error, ParseError, Result};
 

@@ -3,7 +3,7 @@
 
 use geojson::{Feature, FeatureCollection, Geometry, JsonObject, JsonValue};
 
-use crate::env::Cell;
+use crate::map::Cell;
 use crate::map::GeoRef;
 
 /// One line of the file: its positions (lon, lat) and properties.

@@ -14,7 +14,7 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use crate::env::{Cell, GridMap};
+use crate::map::{Cell, GridMap};
 
 /// A point in cell coordinates `(x, y)`.
 pub type Point = (f64, f64);
@@ -322,7 +322,8 @@ pub fn shortest_path(map: &GridMap, start: Cell, goal: Cell) -> Option<AnyAngleP
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{Connectivity, shortest_path as grid_path};
+    use crate::map::Connectivity;
+    use crate::planning::shortest_path::shortest_path as grid_path;
 
     #[test]
     fn a_clearance_path_keeps_off_the_reefs() {

@@ -6,7 +6,7 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use crate::env::{Cell, Connectivity, GridMap};
+use crate::map::{Cell, Connectivity, GridMap};
 
 /// Distances in cells, row-major; `f64::INFINITY` where the goal cannot be reached (and on
 /// blocked cells).
@@ -91,7 +91,7 @@ impl DistanceField {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::shortest_path;
+    use crate::planning::shortest_path::shortest_path;
 
     #[test]
     fn the_field_is_the_8_way_shortest_path_length_from_every_cell() {

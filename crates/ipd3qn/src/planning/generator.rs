@@ -317,7 +317,8 @@ fn reachable(map: &GridMap, from: Cell) -> Vec<Cell> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{Connectivity, shortest_path};
+    use crate::map::Connectivity;
+    use crate::planning::shortest_path::shortest_path;
     use rand::SeedableRng;
 
     fn generator(style: ChartStyle) -> ChartGenerator {

@@ -4,13 +4,11 @@
 //! - [`any_angle`]: the Euclidean shortest path among blocked cells (visibility graph + A*).
 //! - [`field`]: the free-water distance to a goal from every cell (octile Dijkstra).
 //! - [`generator`]: charts drawn at random (scattered reefs or islands), for training over many.
-//! - [`los`]: line-of-sight guidance along the any-angle path, the classical vessel planner.
-//! - [`rollout`]: a vessel's planned track (`path.json`), from any policy.
+//! - [`shortest_path`]: the grid's exact shortest path (BFS for 4-way moves, A* for 8-way).
 //!
-//! (The grid's BFS and 8-way A* live in `env::shortest_path`, beside the maze that uses them.)
+//! They read charts only ([`crate::map`]); the envs use them, never the other way round.
 
 pub mod any_angle;
 pub mod field;
 pub mod generator;
-pub mod los;
-pub mod rollout;
+pub mod shortest_path;

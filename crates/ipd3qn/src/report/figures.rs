@@ -6,7 +6,6 @@ use std::sync::Once;
 
 use crate::env::{Cell, GridMap};
 use crate::error::Context;
-use crate::experiments::Curve;
 use crate::output::atomic_write;
 use crate::{Error, Result};
 use plotters::coord::Shift;
@@ -67,6 +66,18 @@ fn render(
 
 fn err<E: std::fmt::Debug>(e: E) -> Error {
     Error::msg(format!("drawing failed: {e:?}"))
+}
+
+/// The mean score across seeds, smoothed, at training episodes `x`, with a 95% band (empty
+/// when fewer than [`crate::metrics::MIN_INTERVAL_N`] seeds make it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    pub group: String,
+    pub label: String,
+    pub x: Vec<f64>,
+    pub mean: Vec<f64>,
+    pub low: Vec<f64>,
+    pub high: Vec<f64>,
 }
 
 /// A learning-curve figure (the paper's Figures 2-4): one line per curve with its 95% band,
@@ -483,7 +494,7 @@ pub struct TrackFigure<'a> {
     pub map: &'a GridMap,
     pub cell_m: f64,
     pub goal_radius_m: f64,
-    pub path: &'a crate::planning::rollout::VesselPath,
+    pub path: &'a crate::planners::rollout::VesselPath,
     pub current: &'a crate::env::usv::current::CurrentField,
     /// The coastline, in the grid's metres, on a georeferenced chart ([`coast_of`]).
     pub coast: Option<&'a geo::MultiPolygon<f64>>,

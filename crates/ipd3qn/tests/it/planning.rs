@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use ipd3qn::env::{Connectivity, Encoding, GridMap, Maze, MazeRewards, TimeLimit};
-use ipd3qn::path_planning::{EndReason, greedy_path, render_text};
+use ipd3qn::planners::maze::{EndReason, greedy_path, render_text};
 
 fn maze(rows: &[&str]) -> TimeLimit<Maze> {
     let map = GridMap::from_rows(rows).unwrap();

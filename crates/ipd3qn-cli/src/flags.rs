@@ -1,59 +1,13 @@
-//! Flags shared by several commands.
+//! The flag groups and value parsers several commands share. No command is imported here:
+//! each command owns its own flags and takes these groups in.
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::Args;
+use ipd3qn::config::{ConfigSource, Overrides};
 use ipd3qn::env::{Connectivity, Encoding, EnvConfig, EnvName};
-
-#[derive(Debug, Parser)]
-#[command(
-    name = "ipd3qn",
-    version,
-    about = "Deep Q-learning path planning for unmanned surface vehicles (IPD3QN)"
-)]
-pub struct Cli {
-    #[command(subcommand)]
-    pub command: Command,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum Command {
-    /// Replay actions from a given state and print one JSON object per step.
-    Trace(crate::commands::trace::TraceArgs),
-    /// The exact shortest path on a chart (BFS for 4-way, A* for 8-way moves).
-    ShortestPath(crate::commands::shortest_path::ShortestPathArgs),
-    /// A georeferenced text chart from coastline polygons (GeoJSON land, lon/lat).
-    Chart(crate::commands::chart::ChartArgs),
-    /// Train one agent on one environment and write its results.
-    Train(crate::commands::train::TrainArgs),
-    /// Compare algorithms over many seeds: tables and learning curves.
-    Compare(crate::commands::compare::CompareArgs),
-    /// Sweep one parameter of one algorithm over many seeds.
-    Sweep(crate::commands::sweep::SweepArgs),
-    /// Every experiment of the paper, then REPORT.md.
-    Reproduce(crate::commands::reproduce::ReproduceArgs),
-    /// Redraw every table and figure of an output directory from its CSV files.
-    Plot(crate::commands::plot::PlotArgs),
-    /// Plan a USV's path on a chart and compare it with the shortest path.
-    Plan(crate::commands::plan::PlanArgs),
-    /// End-to-end training throughput on one thread, per preset.
-    Bench(crate::commands::bench::BenchArgs),
-    /// Path quality over charts, algorithms and seeds.
-    PathBench(crate::commands::path_bench::PathBenchArgs),
-    /// The vessel planners on held-out start/goal pairs: IPD3QN against LOS guidance (and
-    /// the 3-decision search).
-    UsvBench(crate::commands::usv_bench::UsvBenchArgs),
-    /// A trained maze model on charts it never saw (files and generated), against A*.
-    Generalize(crate::commands::generalize::GeneralizeArgs),
-    /// Equal-budget tuning: the same sampled points and seeds for every algorithm, the best
-    /// of each re-run on fresh seeds, and the paper's claims judged there.
-    Tune(crate::commands::tune::TuneArgs),
-    /// The tables, figures and REPORT.md of an experiment run in shards (--shard I/N).
-    Merge(crate::commands::merge::MergeArgs),
-    /// An experiment as a Slurm job array (a task per shard) and its merge: sbatch scripts,
-    /// optionally submitted.
-    Slurm(crate::commands::slurm::SlurmArgs),
-}
+use ipd3qn::experiments::compare::ExperimentRequest;
+use ipd3qn::experiments::shard::Shard;
 
 /// Which environment, and for the maze which chart.
 #[derive(Debug, Clone, Args)]
@@ -250,5 +204,81 @@ pub fn parse_list<T>(s: &str, what: &str, item: impl Fn(&str) -> Option<T>) -> R
     s.split(',')
         .enumerate()
         .map(|(i, v)| item(v.trim()).ok_or_else(|| format!("item {} ({:?}) is not {what}", i + 1, v.trim())))
+        .collect()
+}
+
+/// The flags compare and sweep share.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// A TOML config (see configs/); the embedded default of --env when absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Worker threads (default: all cores). The results do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Override a config key: --set agent.lr=0.005 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Episodes of the trailing mean that smooths the learning curves.
+    #[arg(long, default_value_t = 10)]
+    pub smooth: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Run only shard I of N: the runs whose index in the experiment's run order is I mod N,
+    /// into the same --out; no tables (`ipd3qn merge OUT` makes them once all shards are done).
+    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<Shard>())]
+    pub shard: Option<Shard>,
+}
+
+impl ExperimentArgs {
+    /// The config source and the overrides of these flags (no preset yet).
+    pub fn resolve(&self) -> anyhow::Result<(ConfigSource, Overrides)> {
+        let source = config_source(&self.config, &self.env)?;
+        let mut flags = self.env.overrides();
+        if let Some(e) = self.episodes {
+            flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
+        }
+        Ok((
+            source,
+            Overrides {
+                flags,
+                algo: None,
+                sets: self.sets.clone(),
+            },
+        ))
+    }
+
+    /// The library's request for these flags.
+    pub fn request(&self) -> anyhow::Result<ExperimentRequest> {
+        let (source, overrides) = self.resolve()?;
+        Ok(ExperimentRequest {
+            source,
+            overrides,
+            seeds: self.seeds,
+            out: self.out.clone(),
+            jobs: self.jobs.unwrap_or_else(crate::progress::default_jobs),
+            shard: self.shard,
+            smooth: self.smooth,
+        })
+    }
+}
+
+/// The config text a command starts from: --config, or the embedded default of --env.
+pub fn config_source(config: &Option<PathBuf>, env: &EnvArgs) -> anyhow::Result<ConfigSource> {
+    Ok(ConfigSource::load(config.as_deref(), env.env)?)
+}
+
+/// A comma-separated list of paths (`--maps a.txt,dir`).
+pub fn split_list(list: &str) -> Vec<PathBuf> {
+    list.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(PathBuf::from)
         .collect()
 }

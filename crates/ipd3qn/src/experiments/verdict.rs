@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::experiments::{Definition1, PairTest};
+use super::{Definition1, PairTest};
 use crate::metrics::MIN_INTERVAL_N;
 
 /// The significance level of every test behind a verdict.

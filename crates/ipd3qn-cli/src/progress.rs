@@ -1,86 +1,15 @@
-//! What the experiment commands share: their common flags, the progress bar, and the stop
-//! flag a Ctrl-C or SIGTERM sets (the library's cancel flag).
+//! What a running command shows and obeys: the progress bar, warnings once each, and the
+//! stop flag a Ctrl-C or SIGTERM sets (the library's cancel flag).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use std::path::PathBuf;
-
-use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use ipd3qn::config::{ConfigSource, Overrides};
-use ipd3qn::experiments::compare::ExperimentRequest;
 use ipd3qn::experiments::control::{Control, Progress};
-use ipd3qn::experiments::shard::Shard;
-
-/// The flags compare and sweep share.
-#[derive(Debug, Args)]
-pub struct ExperimentArgs {
-    #[command(flatten)]
-    pub env: crate::args::EnvArgs,
-    /// A TOML config (see configs/); the embedded default of --env when absent.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    #[arg(long, default_value_t = 10)]
-    pub seeds: u64,
-    /// Worker threads (default: all cores). The results do not depend on it.
-    #[arg(long)]
-    pub jobs: Option<usize>,
-    #[arg(long)]
-    pub episodes: Option<usize>,
-    /// Override a config key: --set agent.lr=0.005 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-    /// Episodes of the trailing mean that smooths the learning curves.
-    #[arg(long, default_value_t = 10)]
-    pub smooth: usize,
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Run only shard I of N: the runs whose index in the experiment's run order is I mod N,
-    /// into the same --out; no tables (`ipd3qn merge OUT` makes them once all shards are done).
-    #[arg(long, value_name = "I/N", value_parser = |s: &str| s.parse::<Shard>())]
-    pub shard: Option<Shard>,
-}
-
-impl ExperimentArgs {
-    /// The config source and the overrides of these flags (no preset yet).
-    pub fn resolve(&self) -> anyhow::Result<(ConfigSource, Overrides)> {
-        let source = super::train::config_source(&self.config, &self.env)?;
-        let mut flags = self.env.overrides();
-        if let Some(e) = self.episodes {
-            flags.push(("train.episodes".into(), toml::Value::Integer(e as i64)));
-        }
-        Ok((
-            source,
-            Overrides {
-                flags,
-                algo: None,
-                sets: self.sets.clone(),
-            },
-        ))
-    }
-
-    /// The library's request for these flags.
-    pub fn request(&self) -> anyhow::Result<ExperimentRequest> {
-        let (source, overrides) = self.resolve()?;
-        Ok(ExperimentRequest {
-            source,
-            overrides,
-            seeds: self.seeds,
-            out: self.out.clone(),
-            jobs: self.jobs(),
-            shard: self.shard,
-            smooth: self.smooth,
-        })
-    }
-
-    pub fn jobs(&self) -> usize {
-        self.jobs.unwrap_or_else(default_jobs)
-    }
-}
 
 /// Set by SIGINT or SIGTERM: runs stop at their next episode boundary.
 pub static STOP: AtomicBool = AtomicBool::new(false);
 
+/// Every core: the worker threads of an experiment without --jobs.
 pub fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
@@ -154,5 +83,13 @@ pub fn warn_once(text: &str) {
     if !shown.iter().any(|s| s == text) {
         eprintln!("warning: {text}");
         shown.push(text.to_string());
+    }
+}
+
+/// Prints each warning about a chart (text ignored after a Moving AI map or scenario list)
+/// once per process, however many runs read the chart.
+pub fn warn_chart(env: &ipd3qn::env::EnvConfig) {
+    for w in env.chart_warnings() {
+        warn_once(&w);
     }
 }

@@ -6,12 +6,12 @@ use serde::Serialize;
 
 use rand::{Rng, SeedableRng};
 
-use super::any_angle;
-use super::field::DistanceField;
 use super::los::{Los, LosGains};
 use crate::env::usv::{EndReason, Usv};
 use crate::env::{Cell, Env, GridMap, TimeLimit};
 use crate::nn::{self, QNetwork};
+use crate::planning::any_angle;
+use crate::planning::field::DistanceField;
 
 /// One decision's state.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -1,8 +1,7 @@
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, VecDeque};
 
-use super::maze::Connectivity;
-use crate::map::{Cell, GridMap};
+use crate::map::{Cell, Connectivity, GridMap};
 
 /// An optimal path: its cells from start to goal (both included) and its length (moves for
 /// 4-way; 1 straight and sqrt(2) diagonal for 8-way).

@@ -1,0 +1,14 @@
+//! The planners that steer an env from a start to a goal, and their tracks measured against
+//! the references of [`crate::planning`]:
+//!
+//! - [`maze`]: the greedy policy of a trained network on the grid, with loop detection,
+//!   against the exact shortest path (`path.json` of `plan --env maze`).
+//! - [`los`]: line-of-sight guidance along the any-angle path, the classical vessel planner.
+//! - [`rollout`]: a vessel's planned track (`path.json`) from any policy: learned, LOS or the
+//!   3-decision search.
+//!
+//! They drive envs ([`crate::env`]); the envs never call them.
+
+pub mod los;
+pub mod maze;
+pub mod rollout;
