@@ -508,10 +508,7 @@ impl<'a> Study<'a> {
                 Objective::Greedy => "window of evaluations",
             },
         )?;
-        writeln!(
-            md,
-            "## The space\n\n| key | distribution | applies to |\n|---|---|---|"
-        )?;
+        writeln!(md, "## The space\n\n| key | distribution | applies to |\n|---|---|---|")?;
         for (key, d) in &self.space.keys {
             let to: Vec<&str> = self
                 .algos

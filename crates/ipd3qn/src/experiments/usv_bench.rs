@@ -149,26 +149,7 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
     super::compare::warn_chart(&base.env, ctl);
     let probe = base.env.make_usv()?;
     let (map, params) = (probe.inner().map().clone(), probe.inner().params().clone());
-    let diagonal_cells = (map.height() as f64).hypot(map.width() as f64);
-    let test = rollout::draw_pairs(&map, args.pairs, 0.25 * diagonal_cells, args.pair_seed);
-    let validation: Vec<(Cell, Cell)> = rollout::draw_pairs(
-        &map,
-        4 * args.validation_pairs,
-        0.25 * diagonal_cells,
-        args.pair_seed + 1,
-    )
-    .into_iter()
-    .filter(|p| !test.contains(p))
-    .take(args.validation_pairs)
-    .collect();
-    if test.len() < args.pairs {
-        crate::bail!(
-            "{}: only {} start/goal pairs a quarter of the diagonal apart and connected were found of {}\n  help: give a chart with more connected free water",
-            map.source,
-            test.len(),
-            args.pairs
-        );
-    }
+    let (test, validation) = draw_pairs(args, &map)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
@@ -212,7 +193,75 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
         return Ok(None);
     }
     let started = std::time::Instant::now();
-    let models: Vec<(QNetwork, Vec<f32>, f64)> = if args.models.is_empty() {
+    let models = models(args, &probe, &pool, &train_spec, ctl)?;
+    let train_wall = started.elapsed().as_secs_f64();
+    // 2. Tune LOS on the validation pairs: success first, then the mean length ratio.
+    let los = tune_los(args, &probe, &validation, &pool);
+    // 3. Every planner on every test pair.
+    let rows = plan_test_pairs(args, &probe, &test, &models, los.gains, &pool)?;
+    write_failure_figures(args, &probe, &rows, &models, los.gains)?;
+    // 4. Tables.
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    for r in &rows {
+        csv.serialize(r)?;
+    }
+    atomic_write(&args.out.join("pairs.csv"), &csv.into_inner()?)?;
+    let setup = Setup {
+        map: &map,
+        params: &params,
+        test: test.len(),
+        validation: validation.len(),
+        models: &models,
+        train_wall,
+        threads: pool.current_num_threads(),
+        los,
+    };
+    let md = report(args, &setup, &rows);
+    atomic_write(&args.out.join("USV-BENCH.md"), md.as_bytes())?;
+    Ok(Some(UsvBenchResult { rows, markdown: md }))
+}
+
+/// A start/goal pair of cells.
+type Pair = (Cell, Cell);
+
+/// A trained network, its parameters, and its training's wall time (0 when loaded).
+type Model = (QNetwork, Vec<f32>, f64);
+
+/// The test pairs, and the validation pairs drawn apart from them.
+fn draw_pairs(args: &UsvBenchRequest, map: &crate::map::GridMap) -> Result<(Vec<Pair>, Vec<Pair>)> {
+    let diagonal_cells = (map.height() as f64).hypot(map.width() as f64);
+    let test = rollout::draw_pairs(map, args.pairs, 0.25 * diagonal_cells, args.pair_seed);
+    let validation: Vec<Pair> = rollout::draw_pairs(
+        map,
+        4 * args.validation_pairs,
+        0.25 * diagonal_cells,
+        args.pair_seed + 1,
+    )
+    .into_iter()
+    .filter(|p| !test.contains(p))
+    .take(args.validation_pairs)
+    .collect();
+    if test.len() < args.pairs {
+        crate::bail!(
+            "{}: only {} start/goal pairs a quarter of the diagonal apart and connected were found of {}\n  help: give a chart with more connected free water",
+            map.source,
+            test.len(),
+            args.pairs
+        );
+    }
+    Ok((test, validation))
+}
+
+/// One model per seed, trained (or found on disk), or the given models checked against the
+/// env's shape.
+fn models(
+    args: &UsvBenchRequest,
+    probe: &TimeLimit<Usv>,
+    pool: &rayon::ThreadPool,
+    train_spec: &(dyn Fn(u64) -> RunSpec + Sync),
+    ctl: Control,
+) -> Result<Vec<Model>> {
+    Ok(if args.models.is_empty() {
         let specs: Vec<RunSpec> = (0..args.seeds).map(train_spec).collect();
         super::check_existing_plans(&specs)?;
         pool.install(|| {
@@ -223,8 +272,8 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
         })?
     } else {
         let (dim, actions) = (
-            crate::env::Env::observation_dim(&probe),
-            crate::env::Env::num_actions(&probe),
+            crate::env::Env::observation_dim(probe),
+            crate::env::Env::num_actions(probe),
         );
         args.models
             .iter()
@@ -242,11 +291,25 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
                 Ok((net, params, 0.0))
             })
             .collect::<Result<Vec<_>>>()?
-    };
-    let train_wall = started.elapsed().as_secs_f64();
+    })
+}
 
-    // 2. Tune LOS on the validation pairs: success first, then the mean length ratio.
-    let defaults = LosGains::default_for(&params);
+/// LOS's gains tuned on the validation pairs, and how they did there.
+#[derive(Debug, Clone, Copy)]
+struct TunedLos {
+    gains: LosGains,
+    /// Validation pairs reached with them.
+    reached: usize,
+    mean_ratio: f64,
+    /// The size of the grid searched.
+    grid: usize,
+}
+
+/// The grid search over LOS's gains on the validation pairs: success first, then the mean
+/// length ratio.
+fn tune_los(args: &UsvBenchRequest, probe: &TimeLimit<Usv>, validation: &[Pair], pool: &rayon::ThreadPool) -> TunedLos {
+    let params = probe.inner().params();
+    let defaults = LosGains::default_for(params);
     let mut grid = Vec::new();
     for kp in [0.5, 1.0, 2.0, 4.0] {
         for kd_t in [0.0, 0.25, 0.5, 1.0] {
@@ -292,7 +355,23 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
         })
         .expect("a non-empty grid");
 
-    // 3. Every planner on every test pair.
+    TunedLos {
+        gains,
+        reached: best_ok,
+        mean_ratio: best_ratio,
+        grid: grid.len(),
+    }
+}
+
+/// Every planner (each model, LOS, the search) on every test pair, in the pair's own current.
+fn plan_test_pairs(
+    args: &UsvBenchRequest,
+    probe: &TimeLimit<Usv>,
+    test: &[Pair],
+    models: &[Model],
+    gains: LosGains,
+    pool: &rayon::ThreadPool,
+) -> Result<Vec<Row>> {
     let mut rows: Vec<Row> = pool
         .install(|| {
             test.par_iter()
@@ -322,14 +401,32 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
         .flatten()
         .collect();
     rows.sort_by(|a, b| (a.planner.as_str(), a.seed, a.pair).cmp(&(b.planner.as_str(), b.seed, b.pair)));
-    write_failure_figures(args, &probe, &rows, &models, gains)?;
+    Ok(rows)
+}
 
-    // 4. Tables.
-    let mut csv = csv::Writer::from_writer(Vec::new());
-    for r in &rows {
-        csv.serialize(r)?;
-    }
-    atomic_write(&args.out.join("pairs.csv"), &csv.into_inner()?)?;
+/// What USV-BENCH.md says of the bench besides its rows.
+struct Setup<'a> {
+    map: &'a crate::map::GridMap,
+    params: &'a crate::env::usv::UsvParams,
+    test: usize,
+    validation: usize,
+    models: &'a [Model],
+    train_wall: f64,
+    threads: usize,
+    los: TunedLos,
+}
+
+/// USV-BENCH.md's text.
+fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
+    let Setup {
+        map,
+        params,
+        models,
+        train_wall,
+        ..
+    } = *setup;
+    let base = &args.base;
+    let (gains, best_ok, best_ratio) = (setup.los.gains, setup.los.reached, setup.los.mean_ratio);
     let mut md = String::new();
     md.push_str(&format!(
         "# usv-bench: {} on {} ({}x{} cells of {} m)\n\n",
@@ -342,8 +439,8 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
     md.push_str(&format!("Command: `ipd3qn {}`\n\n", args.command.join(" ")));
     md.push_str(&format!(
         "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {:?}.\n\n",
-        test.len(),
-        validation.len(),
+        setup.test,
+        setup.validation,
         args.pair_seed,
         args.pair_seed + 1,
         params.vessel.k,
@@ -360,7 +457,7 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
             args.seeds,
             base.train.episodes,
             train_wall,
-            pool.current_num_threads(),
+            setup.threads,
             models.iter().map(|m| format!("{:.0} s", m.2)).collect::<Vec<_>>().join(", ")
         ));
     } else {
@@ -372,14 +469,14 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
     }
     md.push_str(&format!(
         "LOS gains tuned on the validation pairs (grid of {}: kp, kd, lookahead, clearance): kp {}, kd {:.1} s, lookahead {:.0} m, acceptance {:.0} m, clearance {:.0} m; {} of {} validation pairs reached, mean length ratio {:.3}.\n\n",
-        grid.len(),
+        setup.los.grid,
         gains.kp,
         gains.kd,
         gains.lookahead_m,
         gains.acceptance_m,
         gains.clearance_m,
         best_ok,
-        validation.len(),
+        setup.validation,
         best_ratio
     ));
     md.push_str("| planner | runs | reached the goal | success rate | mean length ratio | median length ratio | mean time (s) | ends |\n|---|---|---|---|---|---|---|---|\n");
@@ -417,8 +514,7 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
         ));
     }
     md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
-    atomic_write(&args.out.join("USV-BENCH.md"), md.as_bytes())?;
-    Ok(Some(UsvBenchResult { rows, markdown: md }))
+    md
 }
 
 /// Trains one seed through the one run loop (resuming a checkpoint, under the run
