@@ -141,6 +141,81 @@ pub struct PathBenchResult {
 /// Trains (or resumes) every run, each through the one run loop, and writes the tables;
 /// `None` for a shard.
 pub fn path_bench(args: &PathBenchRequest, ctl: Control) -> Result<Option<PathBenchResult>> {
+    let maps = charts(args)?;
+    let jobs_list = bench_runs(args, &maps, ctl)?;
+    let info = BenchInfo {
+        encoding: format!("{:?}", args.encoding.unwrap_or(crate::env::Encoding::Local)).to_lowercase(),
+        episodes: args.episodes,
+        seeds: args.seeds,
+        pairs: args.pairs,
+        pair_seed: args.pair_seed,
+    };
+    let specs: Vec<RunSpec> = jobs_list
+        .iter()
+        .map(|(map, pair, algo, seed, plan)| {
+            let run = run_name(map, pair, algo, *seed);
+            RunSpec {
+                group: run.rsplit_once('/').map_or(run.clone(), |(g, _)| g.to_string()),
+                seed: *seed,
+                plan: plan.clone(),
+                dir: args.out.join("runs").join(&run),
+            }
+        })
+        .collect();
+    let list = RunList::of("path-bench", &specs, &args.out).done_when(ROW_FILE);
+    // A run directory of another plan is not reused; then the list and the table's header.
+    crate::experiments::check_existing_plans(&specs)?;
+    list.save(&args.out)?;
+    atomic_write(&args.out.join("path_bench.json"), &serde_json::to_vec_pretty(&info)?)?;
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let mine: Vec<usize> = (0..jobs_list.len()).filter(|&i| shard.contains(i)).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()?;
+    let check_every = args.check_every.max(1);
+    pool.install(|| {
+        mine.par_iter()
+            .map(|&i| -> Result<()> {
+                let dir = &specs[i].dir;
+                if dir.join(ROW_FILE).is_file() {
+                    return Ok(());
+                }
+                let row = train_and_measure(&jobs_list[i], dir, check_every, ctl)?;
+                atomic_write(&dir.join(ROW_FILE), &serde_json::to_vec_pretty(&row)?)?;
+                Ok(())
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    if !shard.is_whole() {
+        ctl.progress.note(&format!(
+            "shard {shard}: {} of {} runs done in {}; when every shard is done: ipd3qn merge {}",
+            mine.len(),
+            specs.len(),
+            args.out.display(),
+            args.out.display()
+        ));
+        return Ok(None);
+    }
+    write_tables(&args.out, &list).map(Some)
+}
+
+/// One run of the bench: its chart, pair (none: the chart's own S and G), algorithm, seed
+/// and plan.
+type BenchRun = (PathBuf, Option<usize>, Algo, u64, Plan);
+
+/// The run's name, `<chart>/[pair-k/]<algo>/seed-s`, and its directory under `runs/`.
+fn run_name(map: &Path, pair: &Option<usize>, algo: &Algo, seed: u64) -> String {
+    let stem = map
+        .file_stem()
+        .map_or("map".into(), |s| s.to_string_lossy().into_owned());
+    match pair {
+        Some(k) => format!("{stem}/pair-{k}/{algo}/seed-{seed}"),
+        None => format!("{stem}/{algo}/seed-{seed}"),
+    }
+}
+
+/// The chart files, and the random charts written into `OUT/maps/`.
+fn charts(args: &PathBenchRequest) -> Result<Vec<PathBuf>> {
     let mut maps = chart_files(&args.maps)?;
     if args.random_maps > 0 {
         let dir = args.out.join("maps");
@@ -157,6 +232,11 @@ pub fn path_bench(args: &PathBenchRequest, ctl: Control) -> Result<Option<PathBe
     if maps.is_empty() {
         crate::bail!("no charts: give --maps FILES_OR_DIRS or --random-maps N");
     }
+    Ok(maps)
+}
+
+/// Every chart x pair x algorithm x seed, each with its plan (checked: the chart builds).
+fn bench_runs(args: &PathBenchRequest, maps: &[PathBuf], ctl: Control) -> Result<Vec<BenchRun>> {
     let algos = args.algos.clone();
     let (text, name) = default_config(EnvName::Maze);
     let source = ConfigSource {
@@ -164,7 +244,7 @@ pub fn path_bench(args: &PathBenchRequest, ctl: Control) -> Result<Option<PathBe
         name: name.into(),
     };
     let mut jobs_list = Vec::new();
-    for map in &maps {
+    for map in maps {
         // The chart's own S and G, or the drawn pairs.
         let pairs: Vec<Option<(usize, Cell, Cell)>> = if args.pairs == 0 {
             vec![None]
@@ -241,125 +321,71 @@ pub fn path_bench(args: &PathBenchRequest, ctl: Control) -> Result<Option<PathBe
             }
         }
     }
-    let info = BenchInfo {
-        encoding: format!("{:?}", args.encoding.unwrap_or(crate::env::Encoding::Local)).to_lowercase(),
-        episodes: args.episodes,
-        seeds: args.seeds,
-        pairs: args.pairs,
-        pair_seed: args.pair_seed,
+    Ok(jobs_list)
+}
+
+/// Trains one run through the one run loop, probing its greedy path every `check_every`
+/// episodes for the first optimal one, and measures its final greedy path.
+fn train_and_measure(job: &BenchRun, dir: &Path, check_every: usize, ctl: Control) -> Result<RunRow> {
+    let (map, pair, algo, seed, plan) = job;
+    crate::output::write_plan(dir, plan)?;
+    let stem = map
+        .file_stem()
+        .map_or("map".into(), |s| s.to_string_lossy().into_owned());
+    let run = run_name(map, pair, algo, *seed);
+    let mut trainer = Trainer::new(plan, run.clone())?;
+    let mut probe = plan.env.make_maze()?;
+    let cell = |c: (usize, usize)| format!("{} {}", c.0, c.1);
+    let (start, goal) = (cell(probe.inner().start()), cell(probe.inner().goal()));
+    let mut first_optimal = None;
+    let mut ws = trainer.agent().network().workspace(1);
+    let files = RunFiles {
+        dir: Some(dir),
+        results: false,
+        checkpoint_every: None,
     };
-    let run_name = |map: &Path, pair: &Option<usize>, algo: &crate::agent::Algo, seed: u64| {
-        let stem = map
-            .file_stem()
-            .map_or("map".into(), |s| s.to_string_lossy().into_owned());
-        match pair {
-            Some(k) => format!("{stem}/pair-{k}/{algo}/seed-{seed}"),
-            None => format!("{stem}/{algo}/seed-{seed}"),
-        }
-    };
-    let specs: Vec<RunSpec> = jobs_list
-        .iter()
-        .map(|(map, pair, algo, seed, plan)| {
-            let run = run_name(map, pair, algo, *seed);
-            RunSpec {
-                group: run.rsplit_once('/').map_or(run.clone(), |(g, _)| g.to_string()),
-                seed: *seed,
-                plan: plan.clone(),
-                dir: args.out.join("runs").join(&run),
+    // The greedy path every `check_every` episodes, until the first optimal one.
+    let mut probe_every = |t: &Trainer, record: &crate::train::EpisodeRecord| {
+        let e = record.episode;
+        if first_optimal.is_none() && e.is_multiple_of(check_every) {
+            let agent = t.agent();
+            let (net, params) = (agent.network(), agent.online_params());
+            let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+            if p.optimality == 1.0 {
+                first_optimal = Some(e);
             }
-        })
-        .collect();
-    let list = RunList::of("path-bench", &specs, &args.out).done_when(ROW_FILE);
-    // A run directory of another plan is not reused; then the list and the table's header.
-    crate::experiments::check_existing_plans(&specs)?;
-    list.save(&args.out)?;
-    atomic_write(&args.out.join("path_bench.json"), &serde_json::to_vec_pretty(&info)?)?;
-    let shard = args.shard.unwrap_or(Shard::WHOLE);
-    let mine: Vec<usize> = (0..jobs_list.len()).filter(|&i| shard.contains(i)).collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()?;
-    let check_every = args.check_every.max(1);
-    pool.install(|| {
-        mine.par_iter()
-            .map(|&i| -> Result<()> {
-                let (map, pair, algo, seed, plan) = &jobs_list[i];
-                let dir = &specs[i].dir;
-                if dir.join(ROW_FILE).is_file() {
-                    return Ok(());
-                }
-                crate::output::write_plan(dir, plan)?;
-                let stem = map
-                    .file_stem()
-                    .map_or("map".into(), |s| s.to_string_lossy().into_owned());
-                let run = run_name(map, pair, algo, *seed);
-                let mut trainer = Trainer::new(plan, run.clone())?;
-                let mut probe = plan.env.make_maze()?;
-                let cell = |c: (usize, usize)| format!("{} {}", c.0, c.1);
-                let (start, goal) = (cell(probe.inner().start()), cell(probe.inner().goal()));
-                let mut first_optimal = None;
-                let mut ws = trainer.agent().network().workspace(1);
-                let files = RunFiles {
-                    dir: Some(dir),
-                    results: false,
-                    checkpoint_every: None,
-                };
-                // The greedy path every `check_every` episodes, until the first optimal one.
-                let mut probe_every = |t: &Trainer, record: &crate::train::EpisodeRecord| {
-                    let e = record.episode;
-                    if first_optimal.is_none() && e.is_multiple_of(check_every) {
-                        let agent = t.agent();
-                        let (net, params) = (agent.network(), agent.online_params());
-                        let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
-                        if p.optimality == 1.0 {
-                            first_optimal = Some(e);
-                        }
-                    }
-                    Ok(())
-                };
-                match run_to_end(&mut trainer, files, &mut || ctl.cancelled(), &mut probe_every)? {
-                    RunEnd::Finished(_) => {}
-                    RunEnd::Stopped => return Err(Error::Interrupted),
-                    RunEnd::Diverged(e) => return Err(e),
-                }
-                let agent = trainer.agent();
-                let (net, params) = (agent.network(), agent.online_params());
-                let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
-                let row = RunRow {
-                    map: stem,
-                    pair: *pair,
-                    start,
-                    goal,
-                    algo: algo.to_string(),
-                    seed: *seed,
-                    reached_goal: p.reached_goal,
-                    optimal: p.optimality == 1.0,
-                    optimality: p.optimality,
-                    length: p.length,
-                    shortest_length: p.shortest_length,
-                    first_optimal_episode: first_optimal,
-                    end_reason: format!("{:?}", p.end_reason).to_lowercase(),
-                };
-                eprintln!(
-                    "{run}: reached {} optimality {:.3} first optimal {:?}",
-                    row.reached_goal, row.optimality, row.first_optimal_episode
-                );
-                atomic_write(&dir.join(ROW_FILE), &serde_json::to_vec_pretty(&row)?)?;
-                Ok(())
-            })
-            .collect::<Result<Vec<_>>>()
-    })?;
-    if !shard.is_whole() {
-        ctl.progress.note(&format!(
-            "shard {shard}: {} of {} runs done in {}; when every shard is done: ipd3qn merge {}",
-            mine.len(),
-            specs.len(),
-            args.out.display(),
-            args.out.display()
-        ));
-        return Ok(None);
+        }
+        Ok(())
+    };
+    match run_to_end(&mut trainer, files, &mut || ctl.cancelled(), &mut probe_every)? {
+        RunEnd::Finished(_) => {}
+        RunEnd::Stopped => return Err(Error::Interrupted),
+        RunEnd::Diverged(e) => return Err(e),
     }
-    write_tables(&args.out, &list).map(Some)
+    let agent = trainer.agent();
+    let (net, params) = (agent.network(), agent.online_params());
+    let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+    let row = RunRow {
+        map: stem,
+        pair: *pair,
+        start,
+        goal,
+        algo: algo.to_string(),
+        seed: *seed,
+        reached_goal: p.reached_goal,
+        optimal: p.optimality == 1.0,
+        optimality: p.optimality,
+        length: p.length,
+        shortest_length: p.shortest_length,
+        first_optimal_episode: first_optimal,
+        end_reason: format!("{:?}", p.end_reason).to_lowercase(),
+    };
+    ctl.progress.line(&format!(
+        "{run}: reached {} optimality {:.3} first optimal {:?}",
+        row.reached_goal, row.optimality, row.first_optimal_episode
+    ));
+    atomic_write(&dir.join(ROW_FILE), &serde_json::to_vec_pretty(&row)?)?;
+    Ok(row)
 }
 
 /// `path_bench_runs.csv`, `path_bench.csv` and `path_bench.md` from every run's `row.json`
