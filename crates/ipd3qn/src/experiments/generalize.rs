@@ -99,6 +99,59 @@ pub struct GeneralizeResult {
 /// Plans every pair with the model's greedy policy and writes `generalize_pairs.csv` and
 /// `GENERALIZE.md`; `None` for a shard (its rows go to `shards/`).
 pub fn generalize(args: &GeneralizeRequest, ctl: Control) -> Result<Option<GeneralizeResult>> {
+    let (net, params, plan) = load_model(args)?;
+    let jobs = charts(args)?;
+    // The model's maze, with the first chart; each pair then swaps its chart in.
+    let mut config = EnvConfig::maze_as_trained(&plan.env);
+    config.max_steps = plan.env.max_steps;
+    {
+        let (job, (start, goal)) = (&jobs[0], jobs[0].pairs[0]);
+        let env = maze_on(&config, &job.map, start, goal)?;
+        let dim = crate::env::Env::observation_dim(&env);
+        if dim != net.spec().input {
+            crate::bail!(
+                "{}: the model takes {} inputs but its plan's encoding gives {dim} on {}\n  help: the chart-size-free encodings are patch, local and coords",
+                args.model.display(),
+                net.spec().input,
+                job.name
+            );
+        }
+    }
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let (rows, index) = plan_pairs(&jobs, &config, (&net, &params), shard)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    if !shard.is_whole() {
+        // One "run" a shard: merge waits for all N of them.
+        let specs: Vec<RunSpec> = (0..shard.count)
+            .map(|i| RunSpec {
+                group: "shards".into(),
+                seed: i as u64,
+                plan: plan.clone(),
+                dir: args.out.join("shards").join(format!("{i}-of-{}", shard.count)),
+            })
+            .collect();
+        RunList::of("generalize", &specs, &args.out)
+            .done_when(ROWS_FILE)
+            .with_command(Invocation::current())
+            .save(&args.out)?;
+        let dir = &specs[shard.index].dir;
+        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        crate::output::write_plan(dir, &plan)?;
+        atomic_write(&dir.join(ROWS_FILE), &serde_json::to_vec(&rows)?)?;
+        ctl.progress.note(&format!(
+            "shard {shard}: {} of {index} pairs planned in {}; when every shard is done: ipd3qn merge {}",
+            rows.len(),
+            args.out.display(),
+            args.out.display()
+        ));
+        return Ok(None);
+    }
+    let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
+    write_outputs(args, &plan, rows).map(Some)
+}
+
+/// The maze model and its training plan, refused if it is not a maze model.
+fn load_model(args: &GeneralizeRequest) -> Result<(crate::nn::QNetwork, Vec<f32>, Plan)> {
     let bytes =
         std::fs::read(&args.model).with_context(|| format!("{}: cannot read the model", args.model.display()))?;
     let (net, params, meta) = nn::load_safetensors(&bytes, &args.model)?;
@@ -122,6 +175,11 @@ pub fn generalize(args: &GeneralizeRequest, ctl: Control) -> Result<Option<Gener
             plan.env.name
         );
     }
+    Ok((net, params, plan))
+}
+
+/// The chart files with their pairs, then the generated charts with theirs.
+fn charts(args: &GeneralizeRequest) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     for path in super::path_bench::chart_files(&args.maps)? {
         let map = GridMap::load(&path)?;
@@ -173,36 +231,30 @@ pub fn generalize(args: &GeneralizeRequest, ctl: Control) -> Result<Option<Gener
     if jobs.is_empty() {
         crate::bail!("no charts: give --maps FILES_OR_DIRS or --random-maps N");
     }
-    // The model's maze, with the first chart; each pair then swaps its chart in.
-    let mut config = EnvConfig::maze_as_trained(&plan.env);
-    config.max_steps = plan.env.max_steps;
+    Ok(jobs)
+}
+
+/// The greedy path and A* on each pair of this shard, numbered over all charts in order;
+/// and how many pairs there are in all.
+fn plan_pairs(
+    jobs: &[Job],
+    config: &EnvConfig,
+    (net, params): (&crate::nn::QNetwork, &[f32]),
+    shard: Shard,
+) -> Result<(Vec<(usize, Row)>, usize)> {
     let mut ws = net.workspace(1);
-    {
-        let (job, (start, goal)) = (&jobs[0], jobs[0].pairs[0]);
-        let env = maze_on(&config, &job.map, start, goal)?;
-        let dim = crate::env::Env::observation_dim(&env);
-        if dim != net.spec().input {
-            crate::bail!(
-                "{}: the model takes {} inputs but its plan's encoding gives {dim} on {}\n  help: the chart-size-free encodings are patch, local and coords",
-                args.model.display(),
-                net.spec().input,
-                job.name
-            );
-        }
-    }
-    let shard = args.shard.unwrap_or(Shard::WHOLE);
     let mut rows = Vec::new();
     let mut index = 0;
-    for job in &jobs {
+    for job in jobs {
         for (k, &(start, goal)) in job.pairs.iter().enumerate() {
             let mine = shard.contains(index);
             index += 1;
             if !mine {
                 continue;
             }
-            let mut env = maze_on(&config, &job.map, start, goal)?;
+            let mut env = maze_on(config, &job.map, start, goal)?;
             let t = Instant::now();
-            let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.forward(&params, obs, 1, &mut ws)));
+            let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
             let total = t.elapsed().as_secs_f64();
             // A* alone, timed over enough repeats to rise above the clock's resolution.
             let reps = 20;
@@ -230,35 +282,7 @@ pub fn generalize(args: &GeneralizeRequest, ctl: Control) -> Result<Option<Gener
             ));
         }
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
-    if !shard.is_whole() {
-        // One "run" a shard: merge waits for all N of them.
-        let specs: Vec<RunSpec> = (0..shard.count)
-            .map(|i| RunSpec {
-                group: "shards".into(),
-                seed: i as u64,
-                plan: plan.clone(),
-                dir: args.out.join("shards").join(format!("{i}-of-{}", shard.count)),
-            })
-            .collect();
-        RunList::of("generalize", &specs, &args.out)
-            .done_when(ROWS_FILE)
-            .with_command(Invocation::current())
-            .save(&args.out)?;
-        let dir = &specs[shard.index].dir;
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-        crate::output::write_plan(dir, &plan)?;
-        atomic_write(&dir.join(ROWS_FILE), &serde_json::to_vec(&rows)?)?;
-        ctl.progress.note(&format!(
-            "shard {shard}: {} of {index} pairs planned in {}; when every shard is done: ipd3qn merge {}",
-            rows.len(),
-            args.out.display(),
-            args.out.display()
-        ));
-        return Ok(None);
-    }
-    let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
-    write_outputs(args, &plan, rows).map(Some)
+    Ok((rows, index))
 }
 
 fn write_outputs(args: &GeneralizeRequest, plan: &Plan, rows: Vec<Row>) -> Result<GeneralizeResult> {

@@ -426,11 +426,64 @@ pub fn write_report(out: &Path) -> Result<()> {
     let info: Option<ReproduceInfo> = std::fs::read_to_string(out.join("reproduce.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
-    let names = ["DQN", "D3QN", "PD2QN", "PDQN", "PD3QN"];
-    let groups = ["dqn", "d3qn", "pd2qn", "pdqn", "pd3qn"];
     let mut judgements = Vec::new();
     let mut body = String::new();
-    let r = &mut body;
+    claims_sections(out, &mut body, &mut judgements)?;
+    sensitivity_section(out, &mut body)?;
+    clip_section(out, &mut body)?;
+    path_section(out, &mut body)?;
+    let mut r = String::new();
+    writeln!(r, "# IPD3QN reproduction report\n")?;
+    let seeds = info.as_ref().map(|i| i.seeds);
+    if let Some(i) = &info {
+        writeln!(
+            r,
+            "Made by `{}`: {} seeds per algorithm and per swept value, {} worker threads{}.\n",
+            i.command,
+            i.seeds,
+            i.jobs,
+            i.wall_seconds
+                .map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
+        )?;
+    }
+    writeln!(r, "## Verdicts\n")?;
+    writeln!(
+        r,
+        "Each claim of the paper is set beside what we measured, twice: *as the paper measures* (Definition 1 on the training episodes, whose scores include each algorithm's exploration: the baselines' epsilon stays at 0.1 while IPD3QN's dynamic epsilon falls to about 0) and on the *greedy policy* (Definition 1 on greedy evaluations on a separate env instance, with the same M and a window spanning about N episodes). A claim gets one of five verdicts:\n"
+    )?;
+    for v in Verdict::ALL {
+        writeln!(r, "- *{v}*: {}.", v.definition())?;
+    }
+    writeln!(
+        r,
+        "\nTests: Mann-Whitney U on the convergence episodes (a run that never converges counts as E + 1), and a bootstrap 95% interval of the percentage by which IPD3QN's stability std is lower. A stability claim is testable only when both groups have at least {MIN_INTERVAL_N} converged runs: the std is taken over converged runs only, so the converged counts are printed beside every stability figure (a group that converges less often keeps only its luckier runs). No interval is computed over fewer than {MIN_INTERVAL_N} values. `--quick` (3 seeds) cannot test stability claims at all: every one of them is untestable there.\n"
+    )?;
+    if let Some(n) = seeds
+        && (n as usize) < MIN_INTERVAL_N
+    {
+        writeln!(
+            r,
+            "**This report has {n} seeds per group: it cannot test any stability claim, and its speed verdicts rest on {n} runs a group.**\n"
+        )?;
+    }
+    verdict_summary(&mut r, &judgements)?;
+    r.push_str(&body);
+    if let Some(dir) = info.as_ref().and_then(|i| i.tuned.as_ref()) {
+        tuned_section(&mut r, dir)?;
+    }
+    atomic_write(&out.join("REPORT.md"), r.as_bytes())?;
+    Ok(())
+}
+
+/// The baselines of the paper's claims, in its order, with their labels.
+const BASELINES: ([&str; 5], [&str; 5]) = (
+    ["DQN", "D3QN", "PD2QN", "PDQN", "PD3QN"],
+    ["dqn", "d3qn", "pd2qn", "pdqn", "pd3qn"],
+);
+
+/// Per env, the paper's claims of IPD3QN against each baseline, judged.
+fn claims_sections(out: &Path, r: &mut String, judgements: &mut Vec<Judgement>) -> Result<()> {
+    let (names, groups) = BASELINES;
     for (env, claimed) in CLAIMS {
         let Some(c) = load(out, env) else { continue };
         writeln!(
@@ -493,6 +546,11 @@ pub fn write_report(out: &Path) -> Result<()> {
         }
         writeln!(r)?;
     }
+    Ok(())
+}
+
+/// The sensitivity sweeps (the paper's Figure 3), each qualitative claim judged.
+fn sensitivity_section(out: &Path, r: &mut String) -> Result<()> {
     writeln!(r, "## Hyperparameter sensitivity of IPD3QN (the paper's Figure 3)\n")?;
     writeln!(
         r,
@@ -538,6 +596,11 @@ pub fn write_report(out: &Path) -> Result<()> {
             writeln!(r)?;
         }
     }
+    Ok(())
+}
+
+/// Eq. 11's unclipped priority against the tutorial's clip at 1.
+fn clip_section(out: &Path, r: &mut String) -> Result<()> {
     if let Some(c) = load(out, CLIP_DIR) {
         writeln!(r, "## The paper's Eq. 11 against the tutorial's clip at 1 (maze)\n")?;
         writeln!(
@@ -574,6 +637,11 @@ pub fn write_report(out: &Path) -> Result<()> {
         }
         writeln!(r)?;
     }
+    Ok(())
+}
+
+/// The greedy path on the default chart (the paper's Figure 1).
+fn path_section(out: &Path, r: &mut String) -> Result<()> {
     if let Ok(text) = std::fs::read_to_string(out.join("maze-path").join("path.json")) {
         let p: crate::planners::maze::PlannedPath = serde_json::from_str(&text)?;
         writeln!(
@@ -596,46 +664,6 @@ pub fn write_report(out: &Path) -> Result<()> {
         )?;
     }
 
-    let mut r = String::new();
-    writeln!(r, "# IPD3QN reproduction report\n")?;
-    let seeds = info.as_ref().map(|i| i.seeds);
-    if let Some(i) = &info {
-        writeln!(
-            r,
-            "Made by `{}`: {} seeds per algorithm and per swept value, {} worker threads{}.\n",
-            i.command,
-            i.seeds,
-            i.jobs,
-            i.wall_seconds
-                .map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
-        )?;
-    }
-    writeln!(r, "## Verdicts\n")?;
-    writeln!(
-        r,
-        "Each claim of the paper is set beside what we measured, twice: *as the paper measures* (Definition 1 on the training episodes, whose scores include each algorithm's exploration: the baselines' epsilon stays at 0.1 while IPD3QN's dynamic epsilon falls to about 0) and on the *greedy policy* (Definition 1 on greedy evaluations on a separate env instance, with the same M and a window spanning about N episodes). A claim gets one of five verdicts:\n"
-    )?;
-    for v in Verdict::ALL {
-        writeln!(r, "- *{v}*: {}.", v.definition())?;
-    }
-    writeln!(
-        r,
-        "\nTests: Mann-Whitney U on the convergence episodes (a run that never converges counts as E + 1), and a bootstrap 95% interval of the percentage by which IPD3QN's stability std is lower. A stability claim is testable only when both groups have at least {MIN_INTERVAL_N} converged runs: the std is taken over converged runs only, so the converged counts are printed beside every stability figure (a group that converges less often keeps only its luckier runs). No interval is computed over fewer than {MIN_INTERVAL_N} values. `--quick` (3 seeds) cannot test stability claims at all: every one of them is untestable there.\n"
-    )?;
-    if let Some(n) = seeds
-        && (n as usize) < MIN_INTERVAL_N
-    {
-        writeln!(
-            r,
-            "**This report has {n} seeds per group: it cannot test any stability claim, and its speed verdicts rest on {n} runs a group.**\n"
-        )?;
-    }
-    verdict_summary(&mut r, &judgements)?;
-    r.push_str(&body);
-    if let Some(dir) = info.as_ref().and_then(|i| i.tuned.as_ref()) {
-        tuned_section(&mut r, dir)?;
-    }
-    atomic_write(&out.join("REPORT.md"), r.as_bytes())?;
     Ok(())
 }
 
