@@ -1,19 +1,19 @@
 //! `ipd3qn plan`: plan a USV's path on a chart with a trained (or freshly trained) network,
 //! and measure it against the true shortest path (the paper's Figure 1).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
+use crate::progress::with_control;
 use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
-use ipd3qn::env::{Encoding, EnvConfig, EnvName};
-use ipd3qn::experiments::plan::{maze_for, write_path_outputs};
-use ipd3qn::nn;
-use ipd3qn::output::atomic_write;
+use ipd3qn::env::{Encoding, EnvName};
+use ipd3qn::experiments::plan::{
+    MazeNetwork, MazePlanRequest, VesselPlanRequest, VesselPlanner, check_model_env, maze_env_of_model, model_source,
+    plan_maze, plan_vessel,
+};
 use ipd3qn::planners::maze::render_text;
-use ipd3qn::train::Trainer;
 
 use crate::flags::{ChartArgs, EnvArgs, parse_connectivity, parse_encoding};
 
@@ -124,11 +124,7 @@ impl PlanArgs {
 
 impl Planner {
     fn as_str(self) -> &'static str {
-        match self {
-            Planner::Learned => "learned",
-            Planner::Los => "los",
-            Planner::Search => "search",
-        }
+        VesselPlanner::from(self).as_str()
     }
 }
 
@@ -151,33 +147,18 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         encoding: Some(args.encoding.unwrap_or(Encoding::Local)),
         max_steps: None,
     };
-    let (mut env, net, params, what) = match &args.model {
+    let network = match &args.model {
         Some(model) => {
-            let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
-            let (net, params, meta) = nn::load_safetensors(&bytes, model)?;
             // The model's own encoding, moves, patch and guidance unless the flags say otherwise.
-            let mut config = match meta.get("plan").and_then(|t| toml::from_str::<Plan>(t).ok()) {
-                Some(plan) => EnvConfig::maze_as_trained(&plan.env),
-                None => EnvConfig::new(EnvName::Maze),
-            };
+            let mut config = maze_env_of_model(model)?;
             let mut flags_only = env_args.clone();
             flags_only.encoding = args.encoding;
             flags_only.apply(&mut config);
             crate::progress::warn_chart(&config);
-            let env = maze_for(&config, &net, model)?;
-            (
-                env,
-                net,
-                params,
-                format!(
-                    "{} (model {})",
-                    config
-                        .map
-                        .as_ref()
-                        .map_or("default 8x8 chart".into(), |m| m.display().to_string()),
-                    model.display()
-                ),
-            )
+            MazeNetwork::Model {
+                path: model.clone(),
+                env: Box::new(config),
+            }
         }
         None => {
             let source = match &args.config {
@@ -191,32 +172,15 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 }
             };
             let plan = training_plan(&args, &source, &env_args)?;
-            let mut trainer = Trainer::new(&plan, format!("plan/{}/seed-{}", args.algo(), args.seed))?;
-            trainer.run(&mut |_| {})?;
-            ipd3qn::output::write_plan(&args.out, &plan)?;
-            ipd3qn::output::write_run(&args.out, &trainer)?;
-            let agent = trainer.agent();
             crate::progress::warn_chart(&plan.env);
-            let env = plan.env.make_maze()?;
-            (
-                env,
-                agent.network().clone(),
-                agent.online_params().to_vec(),
-                format!(
-                    "{} after {} episodes ({:?} encoding, seed {})",
-                    args.algo().label(),
-                    args.episodes(),
-                    plan.env.encoding,
-                    args.seed
-                ),
-            )
+            MazeNetwork::Train(Box::new(plan))
         }
     };
-    let (algorithm, seed) = match &args.model {
-        Some(m) => (format!("model {}", m.display()), None),
-        None => (args.algo().label().to_string(), Some(args.seed)),
+    let req = MazePlanRequest {
+        network,
+        out: args.out.clone(),
     };
-    let planned = write_path_outputs(&args.out, &mut env, &net, &params, &what, &algorithm, seed)?;
+    let (planned, env) = with_control(|ctl| plan_maze(&req, ctl))?;
     print!("{}", render_text(env.inner(), &planned.cells));
     println!(
         "reached_goal {}, length {}, shortest {}, optimality {:.3}, end {:?} -> {}",
@@ -252,56 +216,9 @@ fn training_plan(args: &PlanArgs, source: &ConfigSource, env_args: &EnvArgs) -> 
     )?)
 }
 
-/// The vessel keys that decide what a network sees and what its actions do: a model planning
-/// in an env that differs in any of them is refused, naming them.
-const MODEL_ENV_KEYS: [&str; 6] = [
-    "cell_m",
-    "vessel",
-    "rudder_commands_deg",
-    "decision_s",
-    "sensors",
-    "guidance",
-];
-
-fn check_model_env(trained: &EnvConfig, planning: &EnvConfig, model: &Path) -> anyhow::Result<()> {
-    let table = |c: &EnvConfig| {
-        let mut c = c.clone();
-        c.fill_usv_defaults();
-        // A range in cells is a range in metres on this chart.
-        let cell_m = c.cell_m.expect("filled");
-        if let Some(sensors) = &mut c.sensors
-            && let Some(cells) = sensors.range_cells.take()
-        {
-            sensors.range_m = Some(cells * cell_m);
-        }
-        match toml::Value::try_from(&c) {
-            Ok(toml::Value::Table(t)) => t,
-            _ => toml::Table::new(),
-        }
-    };
-    let (a, b) = (table(trained), table(planning));
-    let differ: Vec<String> = MODEL_ENV_KEYS
-        .iter()
-        .filter(|k| a.get(**k) != b.get(**k))
-        .map(|k| {
-            let show = |t: &toml::Table| t.get(*k).map_or("absent".into(), |v| v.to_string());
-            format!("env.{k} (model {}, here {})", show(&a), show(&b))
-        })
-        .collect();
-    if !differ.is_empty() {
-        anyhow::bail!(
-            "{}: the model was trained with another vessel env: {}\n  help: drop the --config or --set that changes them (the model's own plan gives the env), or train a model for this env",
-            model.display(),
-            differ.join("; ")
-        );
-    }
-    Ok(())
-}
-
 /// `plan --env usv`: train (or load) a model and roll out its greedy policy, or run a
 /// classical planner; write path.json and path.png/svg.
 fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
-    use ipd3qn::planners::{los, rollout};
     let env_args = EnvArgs {
         env: Some(EnvName::Usv),
         chart: args.chart.clone(),
@@ -316,25 +233,13 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
     }
     // A model's own plan: the env it was trained in, by default the env it plans in.
     let model_plan = match (args.planner, &args.model) {
-        (Planner::Learned, Some(model)) => {
-            let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
-            let (_, _, meta) = nn::load_safetensors(&bytes, model)?;
-            meta.get("plan").and_then(|t| toml::from_str::<Plan>(t).ok())
-        }
+        (Planner::Learned, Some(model)) => ipd3qn::experiments::plan::model_plan(model)?,
         _ => None,
     };
     let source = match (&args.config, &model_plan) {
         (None, Some(trained)) => {
-            let mut trained = trained.clone();
             let chart_given = args.chart.map.is_some() || args.chart.scen.is_some();
-            if chart_given {
-                // The chart to plan on replaces the charts it was trained on.
-                trained.env.chart_generator = None;
-            }
-            ConfigSource {
-                text: trained.to_toml(),
-                name: format!("{} (the model's plan)", args.model.as_ref().expect("a model").display()),
-            }
+            model_source(trained, args.model.as_ref().expect("a model"), chart_given)
         }
         _ => crate::flags::config_source(&args.config, &env_args)?,
     };
@@ -343,128 +248,14 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
         check_model_env(&trained.env, &plan.env, model)?;
     }
     crate::progress::warn_chart(&plan.env);
-    let mut env = plan.env.make_usv()?;
-    // The network, for the learned planner.
-    let learned = match (args.planner, &args.model) {
-        (Planner::Learned, Some(model)) => {
-            let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
-            let (net, params, _) = nn::load_safetensors(&bytes, model)?;
-            let spec = net.spec();
-            let (dim, actions) = (
-                ipd3qn::env::Env::observation_dim(&env),
-                ipd3qn::env::Env::num_actions(&env),
-            );
-            if spec.input != dim || spec.outputs != actions {
-                anyhow::bail!(
-                    "{}: the model takes {} inputs and gives {} actions, but this vessel env needs {dim} and {actions}\n  help: plan with the config the model was trained with (its beams, guidance and rudder commands)",
-                    model.display(),
-                    spec.input,
-                    spec.outputs
-                );
-            }
-            Some((net, params, format!("model {}", model.display())))
-        }
-        (Planner::Learned, None) => {
-            let mut trainer = Trainer::new(&plan, format!("plan/usv/{}/seed-{}", args.algo(), args.seed))?;
-            trainer.run(&mut |_| {})?;
-            ipd3qn::output::write_plan(&args.out, &plan)?;
-            ipd3qn::output::write_run(&args.out, &trainer)?;
-            let agent = trainer.agent();
-            Some((
-                agent.network().clone(),
-                agent.online_params().to_vec(),
-                format!(
-                    "{} after {} episodes, seed {}",
-                    args.algo().label(),
-                    args.episodes(),
-                    args.seed
-                ),
-            ))
-        }
-        _ => None,
+    let req = VesselPlanRequest {
+        plan,
+        planner: args.planner.into(),
+        model: args.model.clone(),
+        seed: args.seed,
+        out: args.out.clone(),
     };
-    // The episode to plan: the chart's start and goal, or (random starts) the first draw of
-    // the planning seed.
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(args.seed);
-    let _ = ipd3qn::env::Env::reset(&mut env, &mut rng);
-    let (path, what) = match (args.planner, learned) {
-        (Planner::Learned, Some((net, params, what))) => (rollout::plan_learned(&mut env, &net, &params), what),
-        (Planner::Los, _) => {
-            let gains = los::LosGains::default_for(env.inner().params());
-            let p = rollout::plan_los(&mut env, gains).ok_or_else(|| {
-                anyhow::anyhow!("no free-water path from the start to the goal\n  help: move the start or goal")
-            })?;
-            (
-                p,
-                format!(
-                    "LOS guidance (kp {}, kd {} s, lookahead {} m, acceptance {} m, clearance {} m)",
-                    gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m, gains.clearance_m
-                ),
-            )
-        }
-        (Planner::Search, _) => (
-            rollout::plan_search(&mut env, 3),
-            "search over 3 decisions of rudder commands".to_string(),
-        ),
-        (Planner::Learned, None) => unreachable!("a learned planner has a network"),
-    };
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
-    atomic_write(&args.out.join("path.json"), &serde_json::to_vec_pretty(&path)?)?;
-    let verdict = match path.length_ratio {
-        Some(r) => format!(
-            "reached the goal: {:.0} m in {:.0} s, shortest {:.0} m, length ratio {r:.3}",
-            path.length_m, path.time_s, path.shortest_length_m
-        ),
-        None => format!(
-            "goal not reached ({}); shortest {:.0} m",
-            path.end_reason, path.shortest_length_m
-        ),
-    };
-    let u = env.inner();
-    if let Some(georef) = &u.map().georef {
-        use ipd3qn::map::route::{RouteLine, routes_geojson};
-        let algorithm = match (args.planner, &args.model) {
-            (Planner::Learned, Some(m)) => format!("model {}", m.display()),
-            (Planner::Learned, None) => args.algo().label().to_string(),
-            (Planner::Los, _) => "LOS guidance".into(),
-            (Planner::Search, _) => "search over 3 decisions".into(),
-        };
-        let route = RouteLine::through_ned(georef, path.trajectory.iter().map(|p| [p.north, p.east]))
-            .with("role", "route")
-            .with("env", "usv")
-            .with("algorithm", algorithm)
-            .with("seed", args.seed)
-            .with("reached_goal", path.reached_goal)
-            .with("end_reason", path.end_reason.clone())
-            .with("length_m", path.length_m)
-            .with("time_s", path.time_s)
-            .with("shortest_length_m", path.shortest_length_m)
-            .with("length_ratio", path.length_ratio)
-            .with("optimality", path.length_ratio.map(|r| 1.0 / r));
-        let shortest = RouteLine::through_ned(georef, path.shortest_path_m.iter().copied())
-            .with("role", "shortest path")
-            .with(
-                "method",
-                "exact any-angle shortest path among the land cells (visibility graph, A*)",
-            )
-            .with("length_m", path.shortest_length_m);
-        atomic_write(
-            &args.out.join("path.geojson"),
-            routes_geojson(&[route, shortest]).as_bytes(),
-        )?;
-    }
-    let coast = ipd3qn::report::figures::coast_of(u.map());
-    ipd3qn::report::figures::TrackFigure {
-        title: format!("{what}\n{verdict}"),
-        map: u.map(),
-        cell_m: u.params().cell_m,
-        goal_radius_m: u.params().goal_radius_m,
-        path: &path,
-        current: u.current_field(),
-        coast: coast.as_ref(),
-    }
-    .write(&args.out.join("path"))?;
+    let path = with_control(|ctl| plan_vessel(&req, ctl))?;
     println!(
         "reached_goal {}, length {:.1} m, shortest {:.1} m, length_ratio {}, end {} -> {}",
         path.reached_goal,
@@ -475,4 +266,14 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
         args.out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+impl From<Planner> for VesselPlanner {
+    fn from(p: Planner) -> Self {
+        match p {
+            Planner::Learned => VesselPlanner::Learned,
+            Planner::Los => VesselPlanner::Los,
+            Planner::Search => VesselPlanner::Search,
+        }
+    }
 }

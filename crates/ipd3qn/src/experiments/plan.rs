@@ -1,14 +1,120 @@
-//! What `plan` writes for a maze: the greedy path of a trained network as `path.json`,
-//! `path.png`, `path.svg` (and `path.geojson` on a georeferenced chart).
+//! `plan`: one path on one chart, measured against the shortest path (the paper's Figure 1),
+//! written as `path.json`, `path.png`, `path.svg` (and `path.geojson` on a georeferenced
+//! chart). The maze plans with a trained network's greedy policy; the vessel with a trained
+//! network, LOS guidance or the 3-decision search.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use crate::env::{EnvConfig, Maze, TimeLimit};
-use crate::error::{Context, Result};
+use super::control::Control;
+use crate::config::{ConfigSource, Plan};
+use crate::env::usv::Usv;
+use crate::env::{Env, EnvConfig, EnvName, Maze, TimeLimit};
+use crate::error::{Context, Error, Result};
 use crate::nn::{self, QNetwork};
 use crate::output::atomic_write;
+use crate::planners::los;
 use crate::planners::maze::{PlannedPath, greedy_path};
+use crate::planners::rollout::{self, VesselPath};
 use crate::report::figures::PathFigure;
+use crate::run::{RunEnd, RunFiles, run_to_end};
+use crate::train::Trainer;
+
+/// Where the maze's network comes from.
+#[derive(Debug, Clone)]
+pub enum MazeNetwork {
+    /// A trained model, planning in `env` (its own env, see [`maze_env_of_model`], with any
+    /// flags applied).
+    Model { path: PathBuf, env: Box<EnvConfig> },
+    /// Trained first on this plan, its run written into the output directory.
+    Train(Box<Plan>),
+}
+
+/// `plan --env maze`.
+#[derive(Debug, Clone)]
+pub struct MazePlanRequest {
+    pub network: MazeNetwork,
+    pub out: PathBuf,
+}
+
+/// Plans the maze's path and writes it; returns it with the env it was planned in (for a
+/// text rendering).
+pub fn plan_maze(req: &MazePlanRequest, ctl: Control) -> Result<(PlannedPath, TimeLimit<Maze>)> {
+    let (mut env, net, params, what, algorithm, seed) = match &req.network {
+        MazeNetwork::Model { path, env } => {
+            let (net, params, _) = load(path)?;
+            let maze = maze_for(env, &net, path)?;
+            let chart = env
+                .map
+                .as_ref()
+                .map_or("default 8x8 chart".into(), |m| m.display().to_string());
+            let what = format!("{chart} (model {})", path.display());
+            (maze, net, params, what, format!("model {}", path.display()), None)
+        }
+        MazeNetwork::Train(plan) => {
+            let label = plan.algo.map_or("custom", |a| a.label());
+            let run = format!(
+                "plan/{}/seed-{}",
+                plan.algo.map_or("custom".into(), |a| a.to_string()),
+                plan.train.seed
+            );
+            let (net, params) = train(plan, run, &req.out, ctl)?;
+            let what = format!(
+                "{label} after {} episodes ({:?} encoding, seed {})",
+                plan.train.episodes, plan.env.encoding, plan.train.seed
+            );
+            (
+                plan.env.make_maze()?,
+                net,
+                params,
+                what,
+                label.to_string(),
+                Some(plan.train.seed),
+            )
+        }
+    };
+    let planned = write_path_outputs(&req.out, &mut env, &net, &params, &what, &algorithm, seed)?;
+    Ok((planned, env))
+}
+
+/// The env a maze model was trained in (its encoding, moves, patch and guidance), or the
+/// default maze for a model without a plan.
+pub fn maze_env_of_model(model: &Path) -> Result<EnvConfig> {
+    Ok(match model_plan(model)? {
+        Some(plan) => EnvConfig::maze_as_trained(&plan.env),
+        None => EnvConfig::new(EnvName::Maze),
+    })
+}
+
+/// A model file's network and parameters.
+fn load(model: &Path) -> Result<(QNetwork, Vec<f32>, std::collections::HashMap<String, String>)> {
+    let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
+    let (net, params, meta) = nn::load_safetensors(&bytes, model)?;
+    Ok((net, params, meta.into_iter().collect()))
+}
+
+/// The training plan a model carries in its metadata, if it parses.
+pub fn model_plan(model: &Path) -> Result<Option<Plan>> {
+    let (_, _, meta) = load(model)?;
+    Ok(meta.get("plan").and_then(|t| toml::from_str::<Plan>(t).ok()))
+}
+
+/// Trains `plan` through the one run loop into `out` and returns its network.
+fn train(plan: &Plan, run: String, out: &Path, ctl: Control) -> Result<(QNetwork, Vec<f32>)> {
+    let mut trainer = Trainer::new(plan, run)?;
+    crate::output::write_plan(out, plan)?;
+    let files = RunFiles {
+        dir: Some(out),
+        results: true,
+        checkpoint_every: None,
+    };
+    match run_to_end(&mut trainer, files, &mut || ctl.cancelled(), &mut |_, _| Ok(()))? {
+        RunEnd::Finished(_) => {}
+        RunEnd::Stopped => return Err(Error::Interrupted),
+        RunEnd::Diverged(e) => return Err(e),
+    }
+    let agent = trainer.agent();
+    Ok((agent.network().clone(), agent.online_params().to_vec()))
+}
 
 /// Writes `path.json`, `path.png` and `path.svg` for a greedy rollout of `net` on `env`.
 pub fn write_path_outputs(
@@ -89,4 +195,219 @@ pub fn maze_for(env: &EnvConfig, net: &QNetwork, model: &Path) -> Result<TimeLim
         );
     }
     Ok(maze)
+}
+
+/// Who plans the vessel's track.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VesselPlanner {
+    /// A trained Q-network's greedy policy.
+    Learned,
+    /// Line-of-sight guidance along the any-angle shortest path, PD heading control.
+    Los,
+    /// Exhaustive search over 3 decisions of rudder commands, at every decision.
+    Search,
+}
+
+impl VesselPlanner {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            VesselPlanner::Learned => "learned",
+            VesselPlanner::Los => "los",
+            VesselPlanner::Search => "search",
+        }
+    }
+}
+
+/// `plan --env usv`.
+#[derive(Debug, Clone)]
+pub struct VesselPlanRequest {
+    /// The env to plan in; for the learned planner without `model`, the training plan.
+    pub plan: Plan,
+    pub planner: VesselPlanner,
+    /// The learned planner's trained model (checked with [`check_model_env`] by the caller
+    /// that resolved `plan` from it); none trains `plan` first.
+    pub model: Option<PathBuf>,
+    /// The planning episode's seed: the first draw of random starts, the route's label.
+    pub seed: u64,
+    pub out: PathBuf,
+}
+
+/// The vessel keys that decide what a network sees and what its actions do: a model planning
+/// in an env that differs in any of them is refused, naming them.
+const MODEL_ENV_KEYS: [&str; 6] = [
+    "cell_m",
+    "vessel",
+    "rudder_commands_deg",
+    "decision_s",
+    "sensors",
+    "guidance",
+];
+
+/// The config a vessel model plans with by default: its own plan, the chart it was trained
+/// on replaced by the one given (`chart_given`).
+pub fn model_source(trained: &Plan, model: &Path, chart_given: bool) -> ConfigSource {
+    let mut trained = trained.clone();
+    if chart_given {
+        trained.env.chart_generator = None;
+    }
+    ConfigSource {
+        text: trained.to_toml(),
+        name: format!("{} (the model's plan)", model.display()),
+    }
+}
+
+/// Refuses a planning env that differs from the model's in what its network sees or does.
+pub fn check_model_env(trained: &EnvConfig, planning: &EnvConfig, model: &Path) -> Result<()> {
+    let table = |c: &EnvConfig| {
+        let mut c = c.clone();
+        c.fill_usv_defaults();
+        // A range in cells is a range in metres on this chart.
+        let cell_m = c.cell_m.expect("filled");
+        if let Some(sensors) = &mut c.sensors
+            && let Some(cells) = sensors.range_cells.take()
+        {
+            sensors.range_m = Some(cells * cell_m);
+        }
+        match toml::Value::try_from(&c) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => toml::Table::new(),
+        }
+    };
+    let (a, b) = (table(trained), table(planning));
+    let differ: Vec<String> = MODEL_ENV_KEYS
+        .iter()
+        .filter(|k| a.get(**k) != b.get(**k))
+        .map(|k| {
+            let show = |t: &toml::Table| t.get(*k).map_or("absent".into(), |v| v.to_string());
+            format!("env.{k} (model {}, here {})", show(&a), show(&b))
+        })
+        .collect();
+    if !differ.is_empty() {
+        crate::bail!(
+            "{}: the model was trained with another vessel env: {}\n  help: drop the --config or --set that changes them (the model's own plan gives the env), or train a model for this env",
+            model.display(),
+            differ.join("; ")
+        );
+    }
+    Ok(())
+}
+
+/// Plans the vessel's track and writes it.
+pub fn plan_vessel(req: &VesselPlanRequest, ctl: Control) -> Result<VesselPath> {
+    let plan = &req.plan;
+    let mut env = plan.env.make_usv()?;
+    let learned = match (req.planner, &req.model) {
+        (VesselPlanner::Learned, Some(model)) => {
+            let (net, params, _) = load(model)?;
+            check_shape(&net, &env, model)?;
+            Some((net, params, format!("model {}", model.display())))
+        }
+        (VesselPlanner::Learned, None) => {
+            let algo = plan.algo.map_or("custom".into(), |a| a.to_string());
+            let run = format!("plan/usv/{algo}/seed-{}", plan.train.seed);
+            let (net, params) = train(plan, run, &req.out, ctl)?;
+            let label = plan.algo.map_or("custom", |a| a.label());
+            let what = format!("{label} after {} episodes, seed {}", plan.train.episodes, req.seed);
+            Some((net, params, what))
+        }
+        _ => None,
+    };
+    // The episode to plan: the chart's start and goal, or (random starts) the first draw of
+    // the planning seed.
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(req.seed);
+    let _ = Env::reset(&mut env, &mut rng);
+    let (path, what) = match (req.planner, learned) {
+        (VesselPlanner::Learned, Some((net, params, what))) => (rollout::plan_learned(&mut env, &net, &params), what),
+        (VesselPlanner::Los, _) => {
+            let gains = los::LosGains::default_for(env.inner().params());
+            let p = rollout::plan_los(&mut env, gains).ok_or_else(|| {
+                crate::error_msg!("no free-water path from the start to the goal\n  help: move the start or goal")
+            })?;
+            let what = format!(
+                "LOS guidance (kp {}, kd {} s, lookahead {} m, acceptance {} m, clearance {} m)",
+                gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m, gains.clearance_m
+            );
+            (p, what)
+        }
+        (VesselPlanner::Search, _) => (
+            rollout::plan_search(&mut env, 3),
+            "search over 3 decisions of rudder commands".to_string(),
+        ),
+        (VesselPlanner::Learned, None) => unreachable!("a learned planner has a network"),
+    };
+    write_track(req, &env, &path, &what)?;
+    Ok(path)
+}
+
+/// The model's inputs and actions against the env's.
+fn check_shape(net: &QNetwork, env: &TimeLimit<Usv>, model: &Path) -> Result<()> {
+    let spec = net.spec();
+    let (dim, actions) = (env.observation_dim(), env.num_actions());
+    if spec.input != dim || spec.outputs != actions {
+        crate::bail!(
+            "{}: the model takes {} inputs and gives {} actions, but this vessel env needs {dim} and {actions}\n  help: plan with the config the model was trained with (its beams, guidance and rudder commands)",
+            model.display(),
+            spec.input,
+            spec.outputs
+        );
+    }
+    Ok(())
+}
+
+/// `path.json`, `path.geojson` (on a georeferenced chart), `path.png` and `path.svg`.
+fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath, what: &str) -> Result<()> {
+    let out = &req.out;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
+    atomic_write(&out.join("path.json"), &serde_json::to_vec_pretty(path)?)?;
+    let verdict = match path.length_ratio {
+        Some(r) => format!(
+            "reached the goal: {:.0} m in {:.0} s, shortest {:.0} m, length ratio {r:.3}",
+            path.length_m, path.time_s, path.shortest_length_m
+        ),
+        None => format!(
+            "goal not reached ({}); shortest {:.0} m",
+            path.end_reason, path.shortest_length_m
+        ),
+    };
+    let u = env.inner();
+    if let Some(georef) = &u.map().georef {
+        use crate::map::route::{RouteLine, routes_geojson};
+        let algorithm = match (req.planner, &req.model) {
+            (VesselPlanner::Learned, Some(m)) => format!("model {}", m.display()),
+            (VesselPlanner::Learned, None) => req.plan.algo.map_or("custom", |a| a.label()).to_string(),
+            (VesselPlanner::Los, _) => "LOS guidance".into(),
+            (VesselPlanner::Search, _) => "search over 3 decisions".into(),
+        };
+        let route = RouteLine::through_ned(georef, path.trajectory.iter().map(|p| [p.north, p.east]))
+            .with("role", "route")
+            .with("env", "usv")
+            .with("algorithm", algorithm)
+            .with("seed", req.seed)
+            .with("reached_goal", path.reached_goal)
+            .with("end_reason", path.end_reason.clone())
+            .with("length_m", path.length_m)
+            .with("time_s", path.time_s)
+            .with("shortest_length_m", path.shortest_length_m)
+            .with("length_ratio", path.length_ratio)
+            .with("optimality", path.length_ratio.map(|r| 1.0 / r));
+        let shortest = RouteLine::through_ned(georef, path.shortest_path_m.iter().copied())
+            .with("role", "shortest path")
+            .with(
+                "method",
+                "exact any-angle shortest path among the land cells (visibility graph, A*)",
+            )
+            .with("length_m", path.shortest_length_m);
+        atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
+    }
+    let coast = crate::report::figures::coast_of(u.map());
+    crate::report::figures::TrackFigure {
+        title: format!("{what}\n{verdict}"),
+        map: u.map(),
+        cell_m: u.params().cell_m,
+        goal_radius_m: u.params().goal_radius_m,
+        path,
+        current: u.current_field(),
+        coast: coast.as_ref(),
+    }
+    .write(&out.join("path"))
 }
