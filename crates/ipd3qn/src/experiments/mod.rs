@@ -7,6 +7,7 @@
 //! skips every complete or failed run, so an interrupted experiment resumes where it stopped.
 //! [`shard`] splits the run list across machines and lets `merge` check it.
 
+pub mod bench;
 pub mod compare;
 pub mod control;
 pub mod generalize;
