@@ -422,17 +422,29 @@ impl Plan {
     }
 
     fn validate(&self, source: &ConfigSource, sets: &[(String, String, toml::Value)]) -> Result<()> {
-        // Where a value came from: the last --set of the key, else its line in the file.
-        let place = |key: &str| -> String {
-            if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == key) {
-                return format!("--set {raw}");
-            }
-            match locate(&source.text, key) {
+        // Each part checks itself; the first failure is placed: the last --set of its key,
+        // else its line in the file.
+        let checked = self
+            .check_agent_values()
+            .and_then(|()| self.check_sampling())
+            .and_then(|()| self.check_schedules())
+            .and_then(|()| self.check_budget());
+        let Err(Failure { key, what, help }) = checked else {
+            return Ok(());
+        };
+        let place = if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| *k == key) {
+            format!("--set {raw}")
+        } else {
+            match locate(&source.text, &key) {
                 Some((line, column)) => format!("{}:{line}:{column}: {key}", source.name),
                 None => format!("{key} (from {})", source.name),
             }
         };
-        let fail = |key: &str, what: String, help: &str| Err(Error::invalid(format!("{}: {what}", place(key)), help));
+        Err(Error::invalid(format!("{place}: {what}"), help))
+    }
+
+    /// The agent's numbers: learning rate, discount, layers, batch, buffer, clip.
+    fn check_agent_values(&self) -> Checked {
         let a = &self.agent;
         if !(a.lr > 0.0 && a.lr.is_finite()) {
             return fail(
@@ -508,6 +520,12 @@ impl Plan {
                 "give e.g. grad_clip = 10, or remove it",
             );
         }
+        Ok(())
+    }
+
+    /// Prioritized replay's alpha, beta and eps, in the agent and in [presets].
+    fn check_sampling(&self) -> Checked {
+        let a = &self.agent;
         for (prefix, sampling) in [
             ("agent.sampling", a.sampling),
             ("presets.prioritized", self.presets.prioritized),
@@ -522,28 +540,28 @@ impl Plan {
             {
                 if !(0.0..=1.0).contains(&alpha) {
                     return fail(
-                        &format!("{prefix}.alpha"),
+                        format!("{prefix}.alpha"),
                         format!("alpha is {alpha}, it must be in [0, 1]"),
                         "give e.g. alpha = 0.6",
                     );
                 }
                 if !(0.0..=1.0).contains(&beta) {
                     return fail(
-                        &format!("{prefix}.beta"),
+                        format!("{prefix}.beta"),
                         format!("beta is {beta}, it must be in [0, 1]"),
                         "give e.g. beta = 0.4",
                     );
                 }
                 if !(positive(beta_increment) || beta_increment == 0.0) {
                     return fail(
-                        &format!("{prefix}.beta_increment"),
+                        format!("{prefix}.beta_increment"),
                         format!("beta_increment is {beta_increment}"),
                         "give a value >= 0",
                     );
                 }
                 if !positive(eps) {
                     return fail(
-                        &format!("{prefix}.eps"),
+                        format!("{prefix}.eps"),
                         format!("eps is {eps}, it must be positive"),
                         "give e.g. eps = 0.01",
                     );
@@ -552,7 +570,7 @@ impl Plan {
                     && !positive(c)
                 {
                     return fail(
-                        &format!("{prefix}.clip"),
+                        format!("{prefix}.clip"),
                         format!("clip is {c}, it must be positive"),
                         "give e.g. clip = 1.0",
                     );
@@ -566,6 +584,12 @@ impl Plan {
                 "give kind = \"prioritized\"",
             );
         }
+        Ok(())
+    }
+
+    /// The target update and the exploration schedule, in the agent and in [presets].
+    fn check_schedules(&self) -> Checked {
+        let a = &self.agent;
         for (key, update) in [
             ("agent.target_update", a.target_update),
             ("presets.hard", self.presets.hard),
@@ -574,14 +598,14 @@ impl Plan {
             match update {
                 TargetUpdate::Soft { tau } if !(tau > 0.0 && tau <= 1.0) => {
                     return fail(
-                        &format!("{key}.tau"),
+                        format!("{key}.tau"),
                         format!("tau is {tau}, it must be in (0, 1]"),
                         "give e.g. tau = 0.01",
                     );
                 }
                 TargetUpdate::Hard { period: 0 } => {
                     return fail(
-                        &format!("{key}.period"),
+                        format!("{key}.period"),
                         "the hard update period is 0".into(),
                         "give e.g. period = 100",
                     );
@@ -618,6 +642,12 @@ impl Plan {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// The episode budget, the evaluations and Definition 1's criterion against the env's
+    /// score range.
+    fn check_budget(&self) -> Checked {
         let t = &self.train;
         if t.episodes == 0 {
             return fail(
@@ -862,6 +892,24 @@ mod algo_or_custom {
 }
 
 /// True for a positive number; false for zero, negatives and NaN.
+/// A value out of range: its dotted key, what is wrong, how to fix it. `Plan::validate`
+/// places it (file:line:column or the `--set`).
+struct Failure {
+    key: String,
+    what: String,
+    help: String,
+}
+
+type Checked = std::result::Result<(), Failure>;
+
+fn fail(key: impl AsRef<str>, what: String, help: impl AsRef<str>) -> Checked {
+    Err(Failure {
+        key: key.as_ref().to_string(),
+        what,
+        help: help.as_ref().to_string(),
+    })
+}
+
 fn positive(x: f64) -> bool {
     x > 0.0
 }
