@@ -5,7 +5,7 @@ use std::path::Path;
 use crate::common::*;
 
 #[test]
-fn chart_reproduces_a_shipped_coast_chart_and_refuses_bad_input_writing_nothing() {
+fn chart_reproduces_a_shipped_coast_chart_and_its_routes_are_in_lonlat() {
     let dir = temp_dir("chart");
     let out = dir.join("z.txt").display().to_string();
     let o = ipd3qn(&[
@@ -80,7 +80,12 @@ fn chart_reproduces_a_shipped_coast_chart_and_refuses_bad_input_writing_nothing(
     let georef = ipd3qn::env::GridMap::load(Path::new(&out)).unwrap().georef.unwrap();
     assert_eq!(georef.cell_of(first[0], first[1]), georef.cell_of(121.86, 30.24));
     assert!(any["length"].as_f64().unwrap() <= grid["length"].as_f64().unwrap());
+}
 
+#[test]
+fn chart_refuses_bad_input_writing_nothing_and_warns_of_open_water() {
+    let dir = temp_dir("chart-bad");
+    let out = dir.join("z.txt").display().to_string();
     let bad = dir.join("bad.txt");
     let bad_s = bad.display().to_string();
     let not_json = write_map(&dir, "not.geojson", "{\"type\": \"FeatureCollection\",\n  oops}");

@@ -1,5 +1,7 @@
 //! `ipd3qn trace`: replays against Gymnasium references, initial states, bad input.
 
+use std::path::Path;
+
 use crate::common::*;
 
 #[test]
@@ -292,10 +294,7 @@ fn trace_of_the_vessel_follows_nomoto_and_the_current() {
     // toward east and the rudder amidships: after k decisions of decision_s seconds the
     // vessel is 7.7175 t north and 0.5 t east of its start.
     let dir = temp_dir("usv-trace");
-    let mut rows = vec![".".repeat(40); 40];
-    rows[39].replace_range(0..1, "S");
-    rows[0].replace_range(39..40, "G");
-    let map = write_map(&dir, "open.txt", &(rows.join("\n") + "\n"));
+    let map = open_chart(&dir);
     let out = ipd3qn(&[
         "trace",
         "--env",
@@ -351,6 +350,20 @@ fn trace_of_the_vessel_follows_nomoto_and_the_current() {
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let psi = line["state"][2].as_f64().unwrap().to_degrees();
     assert!((psi - 73.03).abs() < 0.005, "{psi}");
+}
+
+/// An open 40x40 chart, S bottom-left, G top-right.
+fn open_chart(dir: &Path) -> String {
+    let mut rows = vec![".".repeat(40); 40];
+    rows[39].replace_range(0..1, "S");
+    rows[0].replace_range(39..40, "G");
+    write_map(dir, "open.txt", &(rows.join("\n") + "\n"))
+}
+
+#[test]
+fn a_vessel_trace_resumes_from_its_printed_state_and_refuses_bad_input() {
+    let dir = temp_dir("usv-trace-init");
+    let map = open_chart(&dir);
     // --init takes the units the output prints (radians): a printed state, turning, fed back
     // goes on exactly as the trace it came from.
     let turning = |init_flag: &str, init: &str, actions: &str| -> Vec<Vec<f64>> {
