@@ -196,6 +196,7 @@ pub fn usv_bench<'py>(
         jobs,
         out,
         shard: None,
+        invocation: None,
         command,
     };
     let result = run_detached(py, |ctl| lib::usv_bench::usv_bench(&req, ctl))?.expect("no shard, so tables");
@@ -229,6 +230,7 @@ pub fn generalize<'py>(
         pair_seed,
         out,
         shard: None,
+        invocation: None,
     };
     let result = run_detached(py, |ctl| lib::generalize::generalize(&req, ctl))?.expect("no shard, so tables");
     row_columns(py, &result.rows)

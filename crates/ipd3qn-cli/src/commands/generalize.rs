@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 use ipd3qn::experiments::generalize::{self, GeneralizeRequest, parse_style};
-use ipd3qn::experiments::shard::{RunList, Shard};
+use ipd3qn::experiments::shard::{Invocation, RunList, Shard};
 use ipd3qn::planning::generator::ChartStyle;
 
 use crate::progress::with_control;
@@ -61,6 +61,7 @@ impl GeneralizeArgs {
             pair_seed: self.pair_seed,
             out: self.out.clone(),
             shard: self.shard,
+            invocation: Some(Invocation::current()),
         }
     }
 }

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 use ipd3qn::experiments::compare::parse_algos;
+use ipd3qn::experiments::shard::Invocation;
 use ipd3qn::experiments::tune::{self, TuneRequest};
 use ipd3qn::tune::Objective;
 
@@ -47,6 +48,7 @@ pub fn run(args: TuneArgs) -> anyhow::Result<ExitCode> {
         space: args.space,
         space_seed: args.space_seed,
         objective: args.objective,
+        invocation: Some(Invocation::current()),
     };
     if let Some(report) = with_control(|ctl| tune::tune(&req, ctl))? {
         print!("{}", std::fs::read_to_string(report)?);

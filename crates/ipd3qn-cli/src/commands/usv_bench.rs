@@ -8,7 +8,7 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::Overrides;
 use ipd3qn::env::EnvName;
-use ipd3qn::experiments::shard::Shard;
+use ipd3qn::experiments::shard::{Invocation, Shard};
 use ipd3qn::experiments::usv_bench::{self, UsvBenchRequest, bench_plan};
 
 use crate::flags::{ChartArgs, EnvArgs};
@@ -94,6 +94,7 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         jobs: args.jobs,
         out: args.out,
         shard: args.shard,
+        invocation: Some(Invocation::current()),
         command: args
             .recorded_command
             .unwrap_or_else(|| std::env::args().skip(1).collect()),

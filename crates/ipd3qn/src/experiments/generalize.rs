@@ -50,6 +50,9 @@ pub struct GeneralizeRequest {
     /// Plan only shard I of N of the pairs (those whose index, over all charts in order, is
     /// I mod N), into `shards/`; `ipd3qn merge OUT` then writes the tables.
     pub shard: Option<Shard>,
+    /// The command line a shard records for `merge` to finish the run with (the CLI's own,
+    /// without `--shard`); used only with `shard`.
+    pub invocation: Option<Invocation>,
 }
 
 /// A shard's rows, `shards/I-of-N/rows.json`, each with its index in the whole bench.
@@ -132,7 +135,7 @@ pub fn generalize(args: &GeneralizeRequest, ctl: Control) -> Result<Option<Gener
             .collect();
         RunList::of("generalize", &specs, &args.out)
             .done_when(ROWS_FILE)
-            .with_command(Invocation::current())
+            .with_command(args.invocation.clone().unwrap_or_else(Invocation::current))
             .save(&args.out)?;
         let dir = &specs[shard.index].dir;
         std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;

@@ -44,6 +44,9 @@ pub struct TuneRequest {
     pub space_seed: u64,
     /// What the best point is chosen by.
     pub objective: Objective,
+    /// The command line a shard records for `merge` to finish the run with (the CLI's own,
+    /// without `--shard`); used only with `shard`.
+    pub invocation: Option<Invocation>,
 }
 
 /// `DIR/tune.json`: what the study is.
@@ -189,7 +192,7 @@ pub fn tune(args: &TuneRequest, ctl: Control) -> Result<Option<PathBuf>> {
     // final phase (the best points on the fresh seeds, F runs an algorithm) and the report.
     if let Some(shard) = c.shard {
         RunList::of("tune", &search, out)
-            .with_command(Invocation::current())
+            .with_command(args.invocation.clone().unwrap_or_else(Invocation::current))
             .save(out)?;
         let mine = shard.select(&search);
         run_specs(&format!("tune search shard {shard}"), &mine, c.jobs, ctl)?;

@@ -43,6 +43,9 @@ pub struct UsvBenchRequest {
     pub out: PathBuf,
     /// Train only this shard of the seeds, then stop (`merge` finishes the bench).
     pub shard: Option<Shard>,
+    /// The command line a shard records for `merge` to finish the run with (the CLI's own,
+    /// without `--shard`); used only with `shard`.
+    pub invocation: Option<Invocation>,
     /// The command line USV-BENCH.md names (without the program's name).
     pub command: Vec<String>,
 }
@@ -175,7 +178,7 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
         let specs: Vec<RunSpec> = (0..args.seeds).map(train_spec).collect();
         super::check_existing_plans(&specs)?;
         RunList::of("usv-bench", &specs, &args.out)
-            .with_command(Invocation::current())
+            .with_command(args.invocation.clone().unwrap_or_else(Invocation::current))
             .save(&args.out)?;
         let mine = shard.select(&(0..args.seeds).collect::<Vec<_>>());
         pool.install(|| {
