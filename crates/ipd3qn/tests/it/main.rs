@@ -1,6 +1,7 @@
 //! The library's integration tests, as one binary.
 
 mod charts;
+mod experiments;
 mod learning;
 mod maze;
 mod parity;
