@@ -139,3 +139,59 @@ def test_experiments_refuse_bad_input_with_the_clis_message(tmp_path):
     with pytest.raises(ValueError, match="unknown style"):
         ipd3qn.generalize(model=REPO / "models/maze-patch-8-16-ipd3qn.safetensors", out=tmp_path / "c", style="x")
     assert not (tmp_path / "a").exists()
+
+
+@pytest.mark.parametrize("launcher", ["sigint-default", "sigint-ignored"])
+def test_ctrl_c_stops_an_experiment_keeping_its_runs_and_the_rerun_finishes_it(cli, tmp_path, launcher):
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    out, theirs = tmp_path / "python", tmp_path / "cli"
+    # About 3 s a run here: long enough that the signal finds runs in progress.
+    args = dict(env="maze", algos="dqn,ipd3qn", seeds=2, episodes=30000, jobs=2)
+    # The child sets the SIGINT disposition it is tested with itself (see test_train.py).
+    script = textwrap.dedent(
+        f"""
+        import signal
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        import sys, time, ipd3qn
+        print("running", flush=True)
+        try:
+            ipd3qn.compare(out={str(out)!r}, **{args!r})
+        except KeyboardInterrupt:
+            print(f"interrupted {{time.perf_counter():.6f}}", flush=True)
+            sys.exit(3)
+        """
+    )
+    preexec = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if launcher == "sigint-ignored" else None
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=REPO, preexec_fn=preexec
+    )
+    assert proc.stdout.readline().strip() == "running"
+    deadline = time.monotonic() + 60
+    while not list(out.rglob("plan.toml")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    try:
+        stdout, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 3, stdout
+    caught = float(stdout.split("interrupted ")[1])
+    assert caught - sent < 2.0, f"KeyboardInterrupt {caught - sent:.3f} s after SIGINT"
+    assert not (out / "comparison.csv").exists(), "interrupted: no tables"
+    stopped = list(out.rglob("checkpoint.json"))
+    assert stopped, "the runs in progress keep their progress"
+    # The same call finishes the experiment, equal to one never interrupted.
+    ipd3qn.compare(out=out, **args)
+    run_cli(
+        cli, "compare", "--env", "maze", "--algos", "dqn,ipd3qn", "--seeds", "2", "--episodes", "30000",
+        "--jobs", "2", "--out", str(theirs),
+    )
+    assert (out / "comparison.csv").read_bytes() == (theirs / "comparison.csv").read_bytes()
+    assert not list(out.rglob("checkpoint.json"))
