@@ -408,9 +408,11 @@ impl Plan {
     /// `--config plan.toml` passes the check that refuses keys an env would ignore.
     pub fn to_toml(&self) -> String {
         let mut value = to_value(self);
+        // The env's own struct: exactly the keys it reads.
+        if let Some(env) = value.get_mut("env") {
+            *env = toml::Value::try_from(crate::env::EnvSpec::from(&self.env)).expect("an env serializes");
+        }
         if let Some(toml::Value::Table(env)) = value.get_mut("env") {
-            let read = self.env.name.keys();
-            env.retain(|k, _| read.contains(&k));
             // Beside a generator these are not read either (`EnvConfig::ignored_beside`); a
             // model's plan from before that check has them, and must plan again.
             if self.env.chart_generator.is_some() {

@@ -19,6 +19,7 @@ pub mod render;
 pub mod seeding;
 mod spec;
 mod time_limit;
+pub mod typed;
 pub mod usv;
 
 pub use crate::map::{Cell, GridMap, Scenario, parse_scenarios, parse_scenarios_with_warnings};
@@ -28,6 +29,7 @@ pub use maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 pub use mountain_car::MountainCar;
 pub use spec::{DEFAULT_MAP, EnvConfig, EnvName, list_keys, make};
 pub use time_limit::TimeLimit;
+pub use typed::EnvSpec;
 
 use rand::RngCore;
 

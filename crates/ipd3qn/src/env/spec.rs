@@ -103,53 +103,12 @@ pub fn list_keys(name: EnvName) -> String {
     keys.join(", ")
 }
 
-/// The `[env]` keys a chart env (the maze and the vessel) reads.
-const CHART_KEYS: [&str; 10] = [
-    "map",
-    "scen",
-    "scen_index",
-    "start",
-    "goal",
-    "start_lonlat",
-    "goal_lonlat",
-    "chart_generator",
-    "guidance",
-    "max_steps",
-];
-
 impl EnvName {
-    /// The `[env]` keys this env reads. A config that writes any other is refused rather
-    /// than run with that key ignored (`Plan::resolve`, [`EnvConfig::check_keys`]).
+    /// The `[env]` keys this env reads: the fields of its struct in [`super::typed`]. A
+    /// config that writes any other is refused rather than run with that key ignored
+    /// (`Plan::resolve`, [`EnvConfig::check_keys`]).
     pub fn keys(self) -> Vec<&'static str> {
-        let mut keys = vec!["name"];
-        match self {
-            EnvName::CartPoleV0
-            | EnvName::CartPoleV1
-            | EnvName::CartPole
-            | EnvName::MountainCarV0
-            | EnvName::MountainCar => keys.extend(["max_steps", "reset_bounds"]),
-            EnvName::Maze => {
-                keys.extend(CHART_KEYS);
-                keys.extend(["encoding", "connectivity", "rewards", "patch_size", "patch_memory"]);
-            }
-            EnvName::Usv => {
-                keys.extend(CHART_KEYS);
-                keys.extend([
-                    "cell_m",
-                    "vessel",
-                    "rudder_commands_deg",
-                    "decision_s",
-                    "current",
-                    "sensors",
-                    "goal_radius_m",
-                    "goal_radius_cells",
-                    "random_start_goal",
-                    "min_distance_m",
-                    "usv_rewards",
-                ]);
-            }
-        }
-        keys
+        super::typed::keys_of(self).iter().map(String::as_str).collect()
     }
 }
 
