@@ -430,11 +430,14 @@ impl Plan {
             .check_agent_values()
             .and_then(|()| self.check_sampling())
             .and_then(|()| self.check_schedules())
-            .and_then(|()| self.check_budget());
+            .and_then(|()| self.check_budget())
+            .and_then(|()| self.check_env());
         let Err(Failure { key, what, help }) = checked else {
             return Ok(());
         };
-        let place = if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| *k == key) {
+        // A --set of the key or of one inside it (`env.sensors.sector_deg` for `env.sensors`).
+        let inside = format!("{key}.");
+        let place = if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| *k == key || k.starts_with(&inside)) {
             format!("--set {raw}")
         } else {
             match locate(&source.text, &key) {
@@ -643,6 +646,32 @@ impl Plan {
                     "epsilons in [0, 1], decrement >= 0; dynamic: a, b, x > 0, delta >= 0",
                 );
             }
+        }
+        Ok(())
+    }
+
+    /// The env's own values that need no chart: the vessel's (see
+    /// [`EnvConfig::check_vessel`]) and the chart generator's.
+    fn check_env(&self) -> Checked {
+        if let Some(g) = &self.env.chart_generator
+            && let Err(e) = g.validate("env.chart_generator")
+        {
+            let (what, help) = match e {
+                Error::Invalid { what, help } => (what, help),
+                other => (other.to_string(), String::new()),
+            };
+            return Err(Failure {
+                key: "env.chart_generator".into(),
+                what,
+                help,
+            });
+        }
+        if self.env.name == EnvName::Usv {
+            self.env.check_vessel().map_err(|f| Failure {
+                key: f.key,
+                what: f.what,
+                help: f.help,
+            })?;
         }
         Ok(())
     }

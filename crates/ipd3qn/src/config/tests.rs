@@ -402,11 +402,50 @@ fn a_length_set_in_metres_replaces_the_files_length_in_cells() {
         "goal_radius_cells = 1.0",
         "goal_radius_cells = 1.0\ngoal_radius_m = 300.0",
     );
-    let plan = Plan::resolve(&source(&both), &with(None, &[])).unwrap();
-    let map = crate::map::GridMap::parse(crate::env::DEFAULT_MAP, "default").unwrap();
-    let e = plan.env.usv_params(&map).unwrap_err().to_string();
+    // Refused when the plan is made, at the key's line, not only when the env is built.
+    let e = resolve_err(&both, &[], &[]);
+    let line = both.lines().position(|l| l.starts_with("goal_radius_cells")).unwrap() + 1;
+    assert!(e.contains(&format!("test.toml:{line}:")), "{e}");
     assert!(
         e.contains("env.goal_radius_m and env.goal_radius_cells are both given"),
+        "{e}"
+    );
+    // And when the env is built from a config made another way.
+    let mut config = Plan::resolve(&source(&usv), &with(None, &[])).unwrap().env;
+    config.goal_radius_m = Some(300.0);
+    let map = crate::map::GridMap::parse(crate::env::DEFAULT_MAP, "default").unwrap();
+    let e = config.usv_params(&map).unwrap_err().to_string();
+    assert!(
+        e.contains("env.goal_radius_m and env.goal_radius_cells are both given"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_vessels_values_are_checked_when_the_plan_is_made_at_their_line() {
+    let usv = embedded(EnvName::Usv);
+    for (key, bad, needle) in [
+        ("decision_s", "-4.0", "env.decision_s = -4 is not a positive number"),
+        ("rudder_commands_deg", "[-90.0, 0.0, 90.0]", "beyond the rudder limit"),
+    ] {
+        let text: String = usv
+            .lines()
+            .map(|l| {
+                if l.starts_with(key) {
+                    format!("{key} = {bad}\n")
+                } else {
+                    format!("{l}\n")
+                }
+            })
+            .collect();
+        let e = resolve_err(&text, &[], &[]);
+        let line = text.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+        assert!(e.contains(&format!("test.toml:{line}:")), "{key}: {e}");
+        assert!(e.contains(needle), "{key}: {e}");
+    }
+    let e = resolve_err(&usv, &[], &["env.sensors.sector_deg=400"]);
+    assert!(
+        e.contains("--set env.sensors.sector_deg=400") && e.contains("sector at most 360"),
         "{e}"
     );
 }

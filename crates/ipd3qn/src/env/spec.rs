@@ -228,6 +228,23 @@ pub struct EnvConfig {
     pub usv_rewards: Option<UsvRewards>,
 }
 
+/// A value out of range: its dotted key (`env.decision_s`), what is wrong, how to fix it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyFailure {
+    pub key: String,
+    pub what: String,
+    pub help: String,
+}
+
+/// The vessel's values [`EnvConfig::check_vessel`] found good, in the units the env uses.
+#[derive(Debug, Clone)]
+pub struct VesselChecked {
+    pub vessel: Vessel,
+    pub decision_s: f64,
+    pub sensors: SensorConfig,
+    pub goal_radius_m: f64,
+}
+
 impl EnvConfig {
     pub fn new(name: EnvName) -> Self {
         EnvConfig {
@@ -410,83 +427,7 @@ impl EnvConfig {
                 "remove env.cell_m (a georeferenced chart's cell size is its own), or remake the chart with `ipd3qn chart --cell-m`",
             );
         }
-        if !(cell_m.is_finite() && cell_m > 0.0) {
-            return bad(
-                format!("env.cell_m = {cell_m} is not a positive number"),
-                "give metres per cell, e.g. 250",
-            );
-        }
-        let vessel = Vessel::from_config(filled.vessel.as_ref().expect("filled"))
-            .map_err(|e| Error::invalid(e, "see the [env.vessel] keys in the README"))?;
-        let commands = filled.rudder_commands_deg.clone().expect("filled");
-        if commands.is_empty() {
-            return bad(
-                "env.rudder_commands_deg is empty".into(),
-                "give at least one rudder command, e.g. [-20, -10, 0, 10, 20]",
-            );
-        }
-        if let Some(c) = commands
-            .iter()
-            .find(|c| !c.is_finite() || c.abs() > vessel.rudder_max.to_degrees() + 1e-9)
-        {
-            return bad(
-                format!(
-                    "env.rudder_commands_deg has {c}, beyond the rudder limit of {:.1} deg",
-                    vessel.rudder_max.to_degrees()
-                ),
-                "give commands within the limit, or raise env.vessel.rudder_max_deg",
-            );
-        }
-        let decision_s = filled.decision_s.unwrap_or(cell_m / vessel.speed);
-        if !(decision_s.is_finite() && decision_s > 0.0) {
-            return bad(
-                format!("env.decision_s = {decision_s} is not a positive number"),
-                "give seconds per decision",
-            );
-        }
-        let current = filled.current.clone().expect("filled");
-        current
-            .validate()
-            .map_err(|e| Error::invalid(e, "see the [env.current] keys in the README"))?;
-        let mut sensors = filled.sensors.clone().expect("filled");
-        let in_cells = |m: Option<f64>, cells: Option<f64>, key: &str, cells_key: &str| match (m, cells) {
-            (Some(_), Some(_)) => Err(Error::invalid(
-                format!("env.{key} and env.{cells_key} are both given"),
-                format!("give the length once: {key} in metres, or {cells_key} in cells"),
-            )),
-            (Some(m), None) => Ok(m),
-            (None, Some(c)) => Ok(c * cell_m),
-            (None, None) => unreachable!("filled"),
-        };
-        let range = in_cells(
-            sensors.range_m,
-            sensors.range_cells,
-            "sensors.range_m",
-            "sensors.range_cells",
-        )?;
-        sensors.range_m = Some(range);
-        sensors.range_cells = None;
-        if !(range.is_finite() && range > 0.0 && sensors.sector_deg > 0.0 && sensors.sector_deg <= 360.0) {
-            return bad(
-                format!(
-                    "env.sensors: range_m {range} and sector_deg {} must be positive (sector at most 360)",
-                    sensors.sector_deg
-                ),
-                "e.g. range_m = 1000, sector_deg = 360",
-            );
-        }
-        let goal_radius_m = in_cells(
-            filled.goal_radius_m,
-            filled.goal_radius_cells,
-            "goal_radius_m",
-            "goal_radius_cells",
-        )?;
-        if !(goal_radius_m.is_finite() && goal_radius_m > 0.0) {
-            return bad(
-                format!("env.goal_radius_m = {goal_radius_m} is not a positive number"),
-                "e.g. one cell, 250",
-            );
-        }
+        let checked = filled.check_vessel().map_err(|f| Error::invalid(f.what, f.help))?;
         let diagonal = (map.height() as f64).hypot(map.width() as f64) * cell_m;
         let min_distance_m = self.min_distance_m.unwrap_or(0.25 * diagonal);
         if !(min_distance_m.is_finite() && min_distance_m >= 0.0 && min_distance_m < diagonal) {
@@ -497,6 +438,14 @@ impl EnvConfig {
                 "lower it",
             );
         }
+        let VesselChecked {
+            vessel,
+            decision_s,
+            sensors,
+            goal_radius_m,
+        } = checked;
+        let current = filled.current.clone().expect("filled");
+        let commands = filled.rudder_commands_deg.clone().expect("filled");
         let substeps = UsvParams::substeps_for(&vessel, &current, cell_m, decision_s);
         Ok(UsvParams {
             vessel,
@@ -512,6 +461,112 @@ impl EnvConfig {
             min_distance_m,
             generator: filled.chart_generator.clone(),
             rewards: filled.usv_rewards.expect("filled"),
+        })
+    }
+
+    /// The vessel's keys checked on their own, without the chart (cell size, vessel, rudder
+    /// commands, decision time, current, sensors, goal radius), on a filled config: run when
+    /// the plan is made, so that a bad value is placed at its line, and again when the env is
+    /// built. A failure names the key it is about.
+    pub fn check_vessel(&self) -> std::result::Result<VesselChecked, KeyFailure> {
+        let bad = |key: &str, what: String, how: &str| {
+            Err(KeyFailure {
+                key: format!("env.{key}"),
+                what,
+                help: how.to_string(),
+            })
+        };
+        let cell_m = self.cell_m.expect("filled");
+        if !(cell_m.is_finite() && cell_m > 0.0) {
+            return bad(
+                "cell_m",
+                format!("env.cell_m = {cell_m} is not a positive number"),
+                "give metres per cell, e.g. 250",
+            );
+        }
+        let vessel = match Vessel::from_config(self.vessel.as_ref().expect("filled")) {
+            Ok(v) => v,
+            Err(e) => return bad("vessel", e, "see the [env.vessel] keys in the README"),
+        };
+        let commands = self.rudder_commands_deg.clone().expect("filled");
+        if commands.is_empty() {
+            return bad(
+                "rudder_commands_deg",
+                "env.rudder_commands_deg is empty".into(),
+                "give at least one rudder command, e.g. [-20, -10, 0, 10, 20]",
+            );
+        }
+        if let Some(c) = commands
+            .iter()
+            .find(|c| !c.is_finite() || c.abs() > vessel.rudder_max.to_degrees() + 1e-9)
+        {
+            return bad(
+                "rudder_commands_deg",
+                format!(
+                    "env.rudder_commands_deg has {c}, beyond the rudder limit of {:.1} deg",
+                    vessel.rudder_max.to_degrees()
+                ),
+                "give commands within the limit, or raise env.vessel.rudder_max_deg",
+            );
+        }
+        let decision_s = self.decision_s.unwrap_or(cell_m / vessel.speed);
+        if !(decision_s.is_finite() && decision_s > 0.0) {
+            return bad(
+                "decision_s",
+                format!("env.decision_s = {decision_s} is not a positive number"),
+                "give seconds per decision",
+            );
+        }
+        if let Err(e) = self.current.as_ref().expect("filled").validate() {
+            return bad("current", e, "see the [env.current] keys in the README");
+        }
+        let mut sensors = self.sensors.clone().expect("filled");
+        let in_cells = |m: Option<f64>, cells: Option<f64>, key: &str, cells_key: &str| match (m, cells) {
+            (Some(_), Some(_)) => Err(KeyFailure {
+                key: format!("env.{cells_key}"),
+                what: format!("env.{key} and env.{cells_key} are both given"),
+                help: format!("give the length once: {key} in metres, or {cells_key} in cells"),
+            }),
+            (Some(m), None) => Ok(m),
+            (None, Some(c)) => Ok(c * cell_m),
+            (None, None) => unreachable!("filled"),
+        };
+        let range = in_cells(
+            sensors.range_m,
+            sensors.range_cells,
+            "sensors.range_m",
+            "sensors.range_cells",
+        )?;
+        sensors.range_m = Some(range);
+        sensors.range_cells = None;
+        if !(range.is_finite() && range > 0.0 && sensors.sector_deg > 0.0 && sensors.sector_deg <= 360.0) {
+            return bad(
+                "sensors",
+                format!(
+                    "env.sensors: range_m {range} and sector_deg {} must be positive (sector at most 360)",
+                    sensors.sector_deg
+                ),
+                "e.g. range_m = 1000, sector_deg = 360",
+            );
+        }
+        let goal_radius_m = in_cells(
+            self.goal_radius_m,
+            self.goal_radius_cells,
+            "goal_radius_m",
+            "goal_radius_cells",
+        )?;
+        if !(goal_radius_m.is_finite() && goal_radius_m > 0.0) {
+            return bad(
+                "goal_radius_m",
+                format!("env.goal_radius_m = {goal_radius_m} is not a positive number"),
+                "e.g. one cell, 250",
+            );
+        }
+        Ok(VesselChecked {
+            vessel,
+            decision_s,
+            sensors,
+            goal_radius_m,
         })
     }
 
