@@ -428,9 +428,11 @@ impl Plan {
         // else its line in the file.
         let checked = self
             .check_agent_values()
+            .and_then(|()| self.check_learning())
             .and_then(|()| self.check_sampling())
             .and_then(|()| self.check_schedules())
             .and_then(|()| self.check_budget())
+            .and_then(|()| self.check_criterion())
             .and_then(|()| self.check_env());
         let Err(Failure { key, what, help }) = checked else {
             return Ok(());
@@ -448,7 +450,7 @@ impl Plan {
         Err(Error::invalid(format!("{place}: {what}"), help))
     }
 
-    /// The agent's numbers: learning rate, discount, layers, batch, buffer, clip.
+    /// The agent's numbers: learning rate, discount, layers, buffer and batch.
     fn check_agent_values(&self) -> Checked {
         let a = &self.agent;
         if !(a.lr > 0.0 && a.lr.is_finite()) {
@@ -489,6 +491,12 @@ impl Plan {
                 "lower agent.batch_size or raise agent.buffer_capacity",
             );
         }
+        Ok(())
+    }
+
+    /// When learning starts and how often, the optimizer's epsilon and the gradient clip.
+    fn check_learning(&self) -> Checked {
+        let a = &self.agent;
         if a.learning_starts > a.buffer_capacity as u64 {
             return fail(
                 "agent.learning_starts",
@@ -676,8 +684,7 @@ impl Plan {
         Ok(())
     }
 
-    /// The episode budget, the evaluations and Definition 1's criterion against the env's
-    /// score range.
+    /// The episode budget and the evaluations.
     fn check_budget(&self) -> Checked {
         let t = &self.train;
         if t.episodes == 0 {
@@ -694,6 +701,13 @@ impl Plan {
                 "give eval_episodes >= 1, or eval_every = 0",
             );
         }
+        Ok(())
+    }
+
+    /// Definition 1's window and threshold against the budget and the env's score range: a
+    /// criterion that cannot fail or cannot be met is an error.
+    fn check_criterion(&self) -> Checked {
+        let t = &self.train;
         let c = self.convergence();
         if c.window == 0 || c.window > t.episodes {
             return fail(
@@ -798,6 +812,16 @@ fn check_env_keys(
             ));
         }
     }
+    check_pairs(source, overrides, sets, env)
+}
+
+/// A start or goal flag beside random pairs, and pairs of keys of which the env reads one.
+fn check_pairs(
+    source: &ConfigSource,
+    overrides: &Overrides,
+    sets: &[(String, String, toml::Value)],
+    env: &mut EnvConfig,
+) -> Result<()> {
     let pair_flags: Vec<&str> = overrides
         .flags
         .iter()

@@ -469,6 +469,18 @@ impl EnvConfig {
     /// the plan is made, so that a bad value is placed at its line, and again when the env is
     /// built. A failure names the key it is about.
     pub fn check_vessel(&self) -> std::result::Result<VesselChecked, KeyFailure> {
+        let (vessel, decision_s) = self.check_steering()?;
+        let (sensors, goal_radius_m) = self.check_sensing()?;
+        Ok(VesselChecked {
+            vessel,
+            decision_s,
+            sensors,
+            goal_radius_m,
+        })
+    }
+
+    /// The cell size, the vessel, its rudder commands and the decision time.
+    fn check_steering(&self) -> std::result::Result<(Vessel, f64), KeyFailure> {
         let bad = |key: &str, what: String, how: &str| {
             Err(KeyFailure {
                 key: format!("env.{key}"),
@@ -517,6 +529,19 @@ impl EnvConfig {
                 "give seconds per decision",
             );
         }
+        Ok((vessel, decision_s))
+    }
+
+    /// The current, the sensors and the goal radius (lengths in cells made metres).
+    fn check_sensing(&self) -> std::result::Result<(SensorConfig, f64), KeyFailure> {
+        let bad = |key: &str, what: String, how: &str| {
+            Err(KeyFailure {
+                key: format!("env.{key}"),
+                what,
+                help: how.to_string(),
+            })
+        };
+        let cell_m = self.cell_m.expect("filled");
         if let Err(e) = self.current.as_ref().expect("filled").validate() {
             return bad("current", e, "see the [env.current] keys in the README");
         }
@@ -562,12 +587,7 @@ impl EnvConfig {
                 "e.g. one cell, 250",
             );
         }
-        Ok(VesselChecked {
-            vessel,
-            decision_s,
-            sensors,
-            goal_radius_m,
-        })
+        Ok((sensors, goal_radius_m))
     }
 
     /// The vessel env this config describes, inside its time limit.
