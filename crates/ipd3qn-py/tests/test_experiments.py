@@ -92,9 +92,11 @@ def test_compare_writes_the_clis_experiment_and_returns_its_table(cli, tmp_path)
 
 def test_usv_bench_with_a_model_writes_the_clis_tables(cli, tmp_path):
     ours, theirs = tmp_path / "python", tmp_path / "cli"
-    model = "models/usv-general-ipd3qn.safetensors"
-    chart = "maps/coast/stockholm-1000m.txt"
-    table = ipd3qn.usv_bench(out=ours, map=chart, models=[model], pairs=5, jobs=2)
+    # Absolute paths: the test may run from any directory.
+    model = str(REPO / "models/usv-general-ipd3qn.safetensors")
+    chart = str(REPO / "maps/coast/stockholm-1000m.txt")
+    # --model as the CLI spells it, one path.
+    table = ipd3qn.usv_bench(out=ours, map=chart, model=model, pairs=5, jobs=2)
     run_cli(cli, "usv-bench", "--map", chart, "--model", model, "--pairs", "5", "--jobs", "2", "--out", str(theirs))
     # USV-BENCH.md names the command: ours gives the CLI command it is, without --jobs.
     md = lambda d: normalised(d / "USV-BENCH.md", d).replace(b" --jobs 2", b"")  # noqa: E731
@@ -136,6 +138,9 @@ def test_experiments_refuse_bad_input_with_the_clis_message(tmp_path):
         ipd3qn.compare(out=tmp_path / "a", env="maze", algos="dqn,nope")
     with pytest.raises(ValueError, match="no charts"):
         ipd3qn.path_bench(out=tmp_path / "b")
+    # --maps as the CLI takes it: a comma-separated list, each checked.
+    with pytest.raises(ValueError, match="no-such.txt: no such file"):
+        ipd3qn.path_bench(out=tmp_path / "b", maps=f"{REPO / 'maps/default-8x8.txt'},no-such.txt")
     with pytest.raises(ValueError, match="unknown style"):
         ipd3qn.generalize(model=REPO / "models/maze-patch-8-16-ipd3qn.safetensors", out=tmp_path / "c", style="x")
     assert not (tmp_path / "a").exists()

@@ -39,6 +39,17 @@ def _algos(algos: str | list[str]) -> str:
     return algos if isinstance(algos, str) else ",".join(algos)
 
 
+def _paths(paths: PathLike | list[PathLike] | None) -> list[str]:
+    """One path, a comma-separated list of them (the CLI's `--maps a.txt,dir`), or a list."""
+    if paths is None:
+        return []
+    if isinstance(paths, str):
+        return [p.strip() for p in paths.split(",") if p.strip()]
+    if isinstance(paths, os.PathLike):
+        return [os.fspath(paths)]
+    return [os.fspath(p) for p in paths]
+
+
 def train(
     env: str | None = None,
     algo: str | None = None,
@@ -133,10 +144,12 @@ def usv_bench(
     no_search: bool = False,
     models: list[PathLike] | None = None,
     jobs: int | None = None,
+    model: PathLike | list[PathLike] | None = None,
 ) -> dict[str, list[Any]]:
     """The vessel planners (learned, LOS with tuned gains, 3-decision search) on held-out
-    pairs, as ``ipd3qn usv-bench`` runs them; ``models`` plans with trained models instead
-    of training. Writes ``pairs.csv``, ``USV-BENCH.md`` and ``failures/`` in ``out``;
+    pairs, as ``ipd3qn usv-bench`` runs them; ``models`` (or ``model``, the CLI's
+    ``--model``: one path or a comma-separated list) plans with trained models instead of
+    training. Writes ``pairs.csv``, ``USV-BENCH.md`` and ``failures/`` in ``out``;
     returns ``pairs.csv`` as a dict of columns."""
     return _usv_bench(
         out=os.fspath(out),
@@ -150,7 +163,7 @@ def usv_bench(
         validation_pairs=validation_pairs,
         pair_seed=pair_seed,
         no_search=no_search,
-        models=[os.fspath(m) for m in models or []],
+        models=_paths(models) + _paths(model),
         jobs=jobs,
     )
 
@@ -158,7 +171,7 @@ def usv_bench(
 def generalize(
     model: PathLike,
     out: PathLike,
-    maps: list[PathLike] | None = None,
+    maps: PathLike | list[PathLike] | None = None,
     pairs: int = 20,
     random_maps: int = 0,
     random_size: int = 16,
@@ -172,7 +185,7 @@ def generalize(
     return _generalize(
         model=os.fspath(model),
         out=os.fspath(out),
-        maps=[os.fspath(m) for m in maps or []],
+        maps=_paths(maps),
         pairs=pairs,
         random_maps=random_maps,
         random_size=random_size,
@@ -184,7 +197,7 @@ def generalize(
 
 def path_bench(
     out: PathLike,
-    maps: list[PathLike] | None = None,
+    maps: PathLike | list[PathLike] | None = None,
     random_maps: int = 0,
     random_size: int = 8,
     reef_fraction: float = 0.28,
@@ -206,7 +219,7 @@ def path_bench(
     the runs' rows as a dict of columns."""
     return _path_bench(
         out=os.fspath(out),
-        maps=[os.fspath(m) for m in maps or []],
+        maps=_paths(maps),
         random_maps=random_maps,
         random_size=random_size,
         reef_fraction=reef_fraction,
