@@ -48,8 +48,8 @@ fn run_detached<T: Send>(py: Python<'_>, f: impl FnOnce(Control) -> ipd3qn::Resu
     }
 }
 
-/// A table of rows (anything serde serializes to objects) as a dict of columns, in `names`'
-/// order.
+/// A table of rows (anything serde serializes to objects) as a dict of columns, in the order
+/// of the first row's fields.
 fn row_columns<'py, T: serde::Serialize>(py: Python<'py>, rows: &[T]) -> PyResult<Bound<'py, PyDict>> {
     let rows = serde_json::to_value(rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let rows = rows.as_array().map(Vec::as_slice).unwrap_or_default();

@@ -118,7 +118,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             Ok(())
         },
     )
-    .with_context(|| format!("writing the results of {run_name}"))?;
+    .with_context(|| format!("training {run_name} into {}", out.display()))?;
     bar.finish_and_clear();
     let summary = match end {
         RunEnd::Finished(summary) => *summary,

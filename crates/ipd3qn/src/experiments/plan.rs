@@ -88,8 +88,7 @@ pub fn maze_env_of_model(model: &Path) -> Result<EnvConfig> {
 /// A model file's network and parameters.
 fn load(model: &Path) -> Result<(QNetwork, Vec<f32>, std::collections::HashMap<String, String>)> {
     let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read the model", model.display()))?;
-    let (net, params, meta) = nn::load_safetensors(&bytes, model)?;
-    Ok((net, params, meta.into_iter().collect()))
+    nn::load_safetensors(&bytes, model)
 }
 
 /// The training plan a model carries in its metadata, if it parses.
