@@ -181,13 +181,13 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         out: args.out.clone(),
     };
     let (planned, env) = with_control(|ctl| plan_maze(&req, ctl))?;
-    print!("{}", render_text(env.inner(), &planned.cells));
+    print!("{}", render_text(env.inner(), &planned.track.cells));
     println!(
         "reached_goal {}, length {}, shortest {}, optimality {:.3}, end {:?} -> {}",
         planned.reached_goal,
-        planned.length,
-        planned.shortest_length,
-        planned.optimality,
+        planned.track.length,
+        planned.track.shortest_length,
+        planned.track.optimality,
         planned.end_reason,
         args.out.display()
     );
@@ -259,9 +259,9 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
     println!(
         "reached_goal {}, length {:.1} m, shortest {:.1} m, length_ratio {}, end {} -> {}",
         path.reached_goal,
-        path.length_m,
-        path.shortest_length_m,
-        path.length_ratio.map_or("n/a".into(), |r| format!("{r:.3}")),
+        path.track.length_m,
+        path.track.shortest_length_m,
+        path.track.length_ratio.map_or("n/a".into(), |r| format!("{r:.3}")),
         path.end_reason,
         args.out.display()
     );

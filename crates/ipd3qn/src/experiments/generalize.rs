@@ -20,7 +20,8 @@ use crate::config::Plan;
 use crate::env::{Cell, EnvConfig, EnvName, GridMap, shortest_path};
 use crate::nn;
 use crate::output::atomic_write;
-use crate::planners::maze::{EndReason, greedy_path};
+use crate::planners::maze::greedy_path;
+use crate::planners::path::EndReason;
 use crate::planning::generator::{ChartGenerator, ChartStyle};
 use serde::{Deserialize, Serialize};
 
@@ -275,10 +276,10 @@ fn plan_pairs(
                     start: format!("{} {}", start.0, start.1),
                     goal: format!("{} {}", goal.0, goal.1),
                     reached_goal: p.reached_goal,
-                    end_reason: format!("{:?}", p.end_reason).to_lowercase(),
-                    length: p.length,
-                    shortest_length: p.shortest_length,
-                    optimality: p.optimality,
+                    end_reason: p.end_reason.name().to_string(),
+                    length: p.track.length,
+                    shortest_length: p.track.shortest_length,
+                    optimality: p.track.optimality,
                     policy_us: 1e6 * (total - astar).max(0.0),
                     astar_us: 1e6 * astar,
                 },
@@ -361,11 +362,7 @@ fn table(args: &GeneralizeRequest, plan: &Plan, rows: &[Row]) -> String {
         let rs: Vec<&Row> = rows.iter().filter(|r| r.group == g).collect();
         let n = rs.len();
         let reached: Vec<&&Row> = rs.iter().filter(|r| r.reached_goal).collect();
-        let count = |e: EndReason| {
-            rs.iter()
-                .filter(|r| r.end_reason == format!("{e:?}").to_lowercase())
-                .count()
-        };
+        let count = |e: EndReason| rs.iter().filter(|r| r.end_reason == e.name()).count();
         let mean_opt = if reached.is_empty() {
             "-".to_string()
         } else {

@@ -351,7 +351,7 @@ fn train_and_measure(job: &BenchRun, dir: &Path, check_every: usize, ctl: Contro
             let agent = t.agent();
             let (net, params) = (agent.network(), agent.online_params());
             let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
-            if p.optimality == 1.0 {
+            if p.track.optimality == 1.0 {
                 first_optimal = Some(e);
             }
         }
@@ -373,12 +373,12 @@ fn train_and_measure(job: &BenchRun, dir: &Path, check_every: usize, ctl: Contro
         algo: algo.to_string(),
         seed: *seed,
         reached_goal: p.reached_goal,
-        optimal: p.optimality == 1.0,
-        optimality: p.optimality,
-        length: p.length,
-        shortest_length: p.shortest_length,
+        optimal: p.track.optimality == 1.0,
+        optimality: p.track.optimality,
+        length: p.track.length,
+        shortest_length: p.track.shortest_length,
         first_optimal_episode: first_optimal,
-        end_reason: format!("{:?}", p.end_reason).to_lowercase(),
+        end_reason: p.end_reason.name().to_string(),
     };
     ctl.progress.line(&format!(
         "{run}: reached {} optimality {:.3} first optimal {:?}",

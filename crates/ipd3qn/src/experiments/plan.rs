@@ -13,8 +13,9 @@ use crate::error::{Context, Error, Result};
 use crate::nn::{self, QNetwork};
 use crate::output::atomic_write;
 use crate::planners::los;
-use crate::planners::maze::{PlannedPath, greedy_path};
-use crate::planners::rollout::{self, VesselPath};
+use crate::planners::maze::greedy_path;
+use crate::planners::path::{MazePath, VesselPath};
+use crate::planners::rollout;
 use crate::report::figures::PathFigure;
 use crate::run::{RunEnd, RunFiles, run_to_end};
 use crate::train::Trainer;
@@ -38,7 +39,7 @@ pub struct MazePlanRequest {
 
 /// Plans the maze's path and writes it; returns it with the env it was planned in (for a
 /// text rendering).
-pub fn plan_maze(req: &MazePlanRequest, ctl: Control) -> Result<(PlannedPath, TimeLimit<Maze>)> {
+pub fn plan_maze(req: &MazePlanRequest, ctl: Control) -> Result<(MazePath, TimeLimit<Maze>)> {
     let (mut env, net, params, what, algorithm, seed) = match &req.network {
         MazeNetwork::Model { path, env } => {
             let (net, params, _) = load(path)?;
@@ -124,7 +125,7 @@ pub fn write_path_outputs(
     what: &str,
     algorithm: &str,
     seed: Option<u64>,
-) -> Result<PlannedPath> {
+) -> Result<MazePath> {
     let mut ws = net.workspace(1);
     let planned = greedy_path(env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
@@ -133,32 +134,32 @@ pub fn write_path_outputs(
     let verdict = if planned.reached_goal {
         format!(
             "length {} (shortest {}), optimality {:.3}",
-            planned.length, planned.shortest_length, planned.optimality
+            planned.track.length, planned.track.shortest_length, planned.track.optimality
         )
     } else {
         format!(
             "goal not reached ({:?}); shortest {}",
-            planned.end_reason, planned.shortest_length
+            planned.end_reason, planned.track.shortest_length
         )
     };
     if let Some(georef) = &maze.map().georef {
         use crate::map::route::{RouteLine, routes_geojson};
         let cell_m = georef.cell_m;
-        let route = RouteLine::through_cells(georef, &planned.cells)
+        let route = RouteLine::through_cells(georef, &planned.track.cells)
             .with("role", "route")
             .with("env", "maze")
             .with("algorithm", algorithm)
             .with("seed", seed)
             .with("reached_goal", planned.reached_goal)
-            .with("end_reason", format!("{:?}", planned.end_reason))
-            .with("length_m", planned.length * cell_m)
-            .with("shortest_length_m", planned.shortest_length * cell_m)
-            .with("optimality", planned.optimality);
+            .with("end_reason", planned.end_reason.name())
+            .with("length_m", planned.track.length * cell_m)
+            .with("shortest_length_m", planned.track.shortest_length * cell_m)
+            .with("optimality", planned.track.optimality);
         let moves = format!("{}-way grid moves", u8::from(maze.connectivity()));
-        let shortest = RouteLine::through_cells(georef, &planned.shortest_path)
+        let shortest = RouteLine::through_cells(georef, &planned.track.shortest_path)
             .with("role", "shortest path")
             .with("method", format!("exact shortest path, {moves}"))
-            .with("length_m", planned.shortest_length * cell_m);
+            .with("length_m", planned.track.shortest_length * cell_m);
         atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
     }
     let coast = crate::report::figures::coast_of(maze.map());
@@ -168,8 +169,8 @@ pub fn write_path_outputs(
         coast: coast.as_ref(),
         start: maze.start(),
         goal: maze.goal(),
-        path: &planned.cells,
-        shortest: &planned.shortest_path,
+        path: &planned.track.cells,
+        shortest: &planned.track.shortest_path,
     }
     .write(&out.join("path"))?;
     Ok(planned)
@@ -358,14 +359,14 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
     let out = &req.out;
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     atomic_write(&out.join("path.json"), &serde_json::to_vec_pretty(path)?)?;
-    let verdict = match path.length_ratio {
+    let verdict = match path.track.length_ratio {
         Some(r) => format!(
             "reached the goal: {:.0} m in {:.0} s, shortest {:.0} m, length ratio {r:.3}",
-            path.length_m, path.time_s, path.shortest_length_m
+            path.track.length_m, path.track.time_s, path.track.shortest_length_m
         ),
         None => format!(
             "goal not reached ({}); shortest {:.0} m",
-            path.end_reason, path.shortest_length_m
+            path.end_reason, path.track.shortest_length_m
         ),
     };
     let u = env.inner();
@@ -377,25 +378,25 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
             (VesselPlanner::Los, _) => "LOS guidance".into(),
             (VesselPlanner::Search, _) => "search over 3 decisions".into(),
         };
-        let route = RouteLine::through_ned(georef, path.trajectory.iter().map(|p| [p.north, p.east]))
+        let route = RouteLine::through_ned(georef, path.track.trajectory.iter().map(|p| [p.north, p.east]))
             .with("role", "route")
             .with("env", "usv")
             .with("algorithm", algorithm)
             .with("seed", req.seed)
             .with("reached_goal", path.reached_goal)
-            .with("end_reason", path.end_reason.clone())
-            .with("length_m", path.length_m)
-            .with("time_s", path.time_s)
-            .with("shortest_length_m", path.shortest_length_m)
-            .with("length_ratio", path.length_ratio)
-            .with("optimality", path.length_ratio.map(|r| 1.0 / r));
-        let shortest = RouteLine::through_ned(georef, path.shortest_path_m.iter().copied())
+            .with("end_reason", path.end_reason.name())
+            .with("length_m", path.track.length_m)
+            .with("time_s", path.track.time_s)
+            .with("shortest_length_m", path.track.shortest_length_m)
+            .with("length_ratio", path.track.length_ratio)
+            .with("optimality", path.track.length_ratio.map(|r| 1.0 / r));
+        let shortest = RouteLine::through_ned(georef, path.track.shortest_path_m.iter().copied())
             .with("role", "shortest path")
             .with(
                 "method",
                 "exact any-angle shortest path among the land cells (visibility graph, A*)",
             )
-            .with("length_m", path.shortest_length_m);
+            .with("length_m", path.track.shortest_length_m);
         atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
     }
     let coast = crate::report::figures::coast_of(u.map());

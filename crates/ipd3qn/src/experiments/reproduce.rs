@@ -643,7 +643,7 @@ fn clip_section(out: &Path, r: &mut String) -> Result<()> {
 /// The greedy path on the default chart (the paper's Figure 1).
 fn path_section(out: &Path, r: &mut String) -> Result<()> {
     if let Ok(text) = std::fs::read_to_string(out.join("maze-path").join("path.json")) {
-        let p: crate::planners::maze::PlannedPath = serde_json::from_str(&text)?;
+        let p: crate::planners::path::MazePath = serde_json::from_str(&text)?;
         writeln!(
             r,
             "## USV path planning (the paper's Figure 1)\n\n![planned path](maze-path/path.png)\n"
@@ -652,11 +652,11 @@ fn path_section(out: &Path, r: &mut String) -> Result<()> {
             r,
             "IPD3QN's greedy path on the default chart (seed 0): reached the goal: {}; length {} against the shortest {}; optimality {:.3}; end: {:?}. The paper claims the USV plans the optimal path: {}.\n",
             p.reached_goal,
-            p.length,
-            p.shortest_length,
-            p.optimality,
+            p.track.length,
+            p.track.shortest_length,
+            p.track.optimality,
             p.end_reason,
-            if p.optimality == 1.0 {
+            if p.track.optimality == 1.0 {
                 "confirmed for this seed"
             } else {
                 "not confirmed for this seed"

@@ -19,7 +19,8 @@ use crate::error::{Context, Error, Result};
 use crate::nn::{self, QNetwork};
 use crate::output::atomic_write;
 use crate::planners::los::LosGains;
-use crate::planners::rollout::{self, VesselPath};
+use crate::planners::path::VesselPath;
+use crate::planners::rollout;
 
 /// `usv-bench`: the planners on `pairs` test pairs of the chart of `base`.
 #[derive(Debug, Clone)]
@@ -115,11 +116,11 @@ fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &
         goal_row: g.0,
         goal_col: g.1,
         reached_goal: p.reached_goal,
-        end_reason: p.end_reason.clone(),
-        length_m: p.length_m,
-        shortest_length_m: p.shortest_length_m,
-        length_ratio: p.length_ratio,
-        time_s: p.time_s,
+        end_reason: p.end_reason.name().to_string(),
+        length_m: p.track.length_m,
+        shortest_length_m: p.track.shortest_length_m,
+        length_ratio: p.track.length_ratio,
+        time_s: p.track.time_s,
     }
 }
 
@@ -339,7 +340,7 @@ fn tune_los(args: &UsvBenchRequest, probe: &TimeLimit<Usv>, validation: &[Pair],
                         continue;
                     }
                     if let Some(p) = rollout::plan_los(&mut env, gains)
-                        && let Some(r) = p.length_ratio
+                        && let Some(r) = p.track.length_ratio
                     {
                         ok += 1;
                         ratios += r;
@@ -578,7 +579,7 @@ fn write_failure_figures(
         crate::report::figures::TrackFigure {
             title: format!(
                 "{key}: test pair {} {:?} -> {:?}\n{} after {:.0} m",
-                r.pair, pair.0, pair.1, path.end_reason, path.length_m
+                r.pair, pair.0, pair.1, path.end_reason, path.track.length_m
             ),
             map: u.map(),
             cell_m: u.params().cell_m,

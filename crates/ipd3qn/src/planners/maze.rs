@@ -1,39 +1,11 @@
 //! Planning a USV's path with a trained Q-network: roll out the greedy policy on the chart and
 //! measure the path against the true shortest path.
 
-use serde::{Deserialize, Serialize};
-
-use crate::env::{Cell, Env, Maze, TimeLimit, shortest_path};
-
-/// Why a planned path ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EndReason {
-    Goal,
-    Obstacle,
-    StepLimit,
-    /// A cell was visited twice: under a deterministic policy on a deterministic chart the
-    /// vessel would go round forever.
-    Loop,
-}
-
-/// `path.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlannedPath {
-    /// From the start, including it.
-    pub cells: Vec<Cell>,
-    pub reached_goal: bool,
-    /// Moves (1 straight, sqrt(2) diagonal).
-    pub length: f64,
-    pub shortest_length: f64,
-    pub shortest_path: Vec<Cell>,
-    /// `shortest_length / length`: 1 is optimal; 0 when the goal was not reached.
-    pub optimality: f64,
-    pub end_reason: EndReason,
-}
+use super::path::{CellTrack, EndReason, MazePath};
+use crate::env::{Cell, Env, EnvName, Maze, TimeLimit, shortest_path};
 
 /// Rolls out `policy` (an observation to an action) from the maze's start.
-pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> usize) -> PlannedPath {
+pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> usize) -> MazePath {
     // The maze resets to its start; the generator is not read.
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
     let mut observation = env.reset(&mut rng).to_vec();
@@ -83,14 +55,18 @@ pub fn greedy_path(env: &mut TimeLimit<Maze>, policy: &mut dyn FnMut(&[f32]) -> 
     let shortest =
         shortest_path(maze.map(), maze.start(), maze.goal(), maze.connectivity()).expect("mazes are checked reachable");
     let reached_goal = end_reason == EndReason::Goal;
-    PlannedPath {
-        cells,
+    MazePath {
+        planner: "learned".into(),
+        env: EnvName::Maze,
         reached_goal,
-        length,
-        optimality: if reached_goal { shortest.length / length } else { 0.0 },
-        shortest_length: shortest.length,
-        shortest_path: shortest.cells,
         end_reason,
+        track: CellTrack {
+            cells,
+            length,
+            optimality: if reached_goal { shortest.length / length } else { 0.0 },
+            shortest_length: shortest.length,
+            shortest_path: shortest.cells,
+        },
     }
 }
 

@@ -4,6 +4,7 @@
 //! - [`maze`]: the greedy policy of a trained network on the grid, with loop detection,
 //!   against the exact shortest path (`path.json` of `plan --env maze`).
 //! - [`los`]: line-of-sight guidance along the any-angle path, the classical vessel planner.
+//! - [`path`]: `path.json`, one type for both envs.
 //! - [`rollout`]: a vessel's planned track (`path.json`) from any policy: learned, LOS or the
 //!   3-decision search.
 //!
@@ -11,4 +12,5 @@
 
 pub mod los;
 pub mod maze;
+pub mod path;
 pub mod rollout;

@@ -2,47 +2,15 @@
 //! against the any-angle shortest path. The learned planner and the LOS planner both write
 //! this `path.json`, so they compare in one table.
 
-use serde::Serialize;
-
 use rand::{Rng, SeedableRng};
 
 use super::los::{Los, LosGains};
-use crate::env::usv::{EndReason, Usv};
-use crate::env::{Cell, Env, GridMap, TimeLimit};
+use super::path::{EndReason, TrackPoint, VesselPath, VesselTrack};
+use crate::env::usv::{Status, Usv};
+use crate::env::{Cell, Env, EnvName, GridMap, TimeLimit};
 use crate::nn::{self, QNetwork};
 use crate::planning::any_angle;
 use crate::planning::field::DistanceField;
-
-/// One decision's state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct TrackPoint {
-    pub north: f64,
-    pub east: f64,
-    pub psi: f64,
-    pub delta: f64,
-}
-
-/// `path.json` for the vessel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct VesselPath {
-    pub planner: String,
-    /// From the start, one point per decision (and the last where the episode ended).
-    pub trajectory: Vec<TrackPoint>,
-    pub reached_goal: bool,
-    /// `goal`, `collision`, `left_chart` or `step_limit`.
-    pub end_reason: String,
-    /// Sailed over ground, m (the sum of the chords between decisions' positions).
-    pub length_m: f64,
-    pub time_s: f64,
-    /// The any-angle shortest path from the start to the goal's centre, m.
-    pub shortest_length_m: f64,
-    pub shortest_path_m: Vec<[f64; 2]>,
-    /// `length_m / shortest_length_m` when the goal was reached (1 is the shortest possible;
-    /// the goal circle lets it dip just below 1); `None` otherwise.
-    pub length_ratio: Option<f64>,
-    pub start_m: [f64; 2],
-    pub goal_m: [f64; 2],
-}
 
 /// Rolls `policy` out from the env's state after a reset (the caller resets and may place
 /// the vessel), until the episode ends.
@@ -68,10 +36,10 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
         observation.copy_from_slice(step.observation);
         trajectory.push(point(env.inner()));
         if terminated {
-            break env.inner().end_reason();
+            break env.inner().status();
         }
         if truncated {
-            break EndReason::Running;
+            break Status::Running;
         }
     };
     let u = env.inner();
@@ -92,25 +60,27 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
         ),
         None => (f64::NAN, Vec::new()),
     };
-    let reached_goal = end == EndReason::Goal;
+    let reached_goal = end == Status::Goal;
     VesselPath {
         planner: planner.to_string(),
-        trajectory,
+        env: EnvName::Usv,
         reached_goal,
         end_reason: match end {
-            EndReason::Goal => "goal",
-            EndReason::Collision => "collision",
-            EndReason::LeftChart => "left_chart",
-            EndReason::Running => "step_limit",
-        }
-        .to_string(),
-        length_m,
-        time_s: u.time_s(),
-        shortest_length_m,
-        shortest_path_m,
-        length_ratio: (reached_goal && shortest_length_m > 0.0).then(|| length_m / shortest_length_m),
-        start_m: [start.0, start.1],
-        goal_m: [goal.0, goal.1],
+            Status::Goal => EndReason::Goal,
+            Status::Collision => EndReason::Collision,
+            Status::LeftChart => EndReason::LeftChart,
+            Status::Running => EndReason::StepLimit,
+        },
+        track: VesselTrack {
+            trajectory,
+            length_m,
+            time_s: u.time_s(),
+            shortest_length_m,
+            shortest_path_m,
+            length_ratio: (reached_goal && shortest_length_m > 0.0).then(|| length_m / shortest_length_m),
+            start_m: [start.0, start.1],
+            goal_m: [goal.0, goal.1],
+        },
     }
 }
 
@@ -132,11 +102,11 @@ fn best_sequence(env: &TimeLimit<Usv>, depth: usize) -> (f64, usize) {
         let mut e = env.clone();
         let step = e.step(a);
         let over = step.terminated || step.truncated;
-        let s = match e.inner().end_reason() {
-            EndReason::Goal => 1e6 + depth as f64,
-            EndReason::Collision | EndReason::LeftChart => -1e6,
-            EndReason::Running if depth == 1 || over => -e.inner().distance_to_goal_cells(),
-            EndReason::Running => best_sequence(&e, depth - 1).0,
+        let s = match e.inner().status() {
+            Status::Goal => 1e6 + depth as f64,
+            Status::Collision | Status::LeftChart => -1e6,
+            Status::Running if depth == 1 || over => -e.inner().distance_to_goal_cells(),
+            Status::Running => best_sequence(&e, depth - 1).0,
         };
         if s > best.0 {
             best = (s, a);

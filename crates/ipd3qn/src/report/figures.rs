@@ -494,7 +494,7 @@ pub struct TrackFigure<'a> {
     pub map: &'a GridMap,
     pub cell_m: f64,
     pub goal_radius_m: f64,
-    pub path: &'a crate::planners::rollout::VesselPath,
+    pub path: &'a crate::planners::path::VesselPath,
     pub current: &'a crate::env::usv::current::CurrentField,
     /// The coastline, in the grid's metres, on a georeferenced chart ([`coast_of`]).
     pub coast: Option<&'a geo::MultiPolygon<f64>>,
@@ -560,7 +560,7 @@ impl TrackFigure<'_> {
             .map_err(err)?;
         }
         // The any-angle shortest path, dashed.
-        let shortest: Vec<(i32, i32)> = self.path.shortest_path_m.iter().map(|p| at(p[0], p[1])).collect();
+        let shortest: Vec<(i32, i32)> = self.path.track.shortest_path_m.iter().map(|p| at(p[0], p[1])).collect();
         for pair in shortest.windows(2) {
             let (a, b) = (pair[0], pair[1]);
             let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
@@ -575,14 +575,14 @@ impl TrackFigure<'_> {
             }
         }
         // The goal circle and the start.
-        let g = self.path.goal_m;
+        let g = self.path.track.goal_m;
         root.draw(&Circle::new(
             at(g[0], g[1]),
             (self.goal_radius_m * px).round().max(3.0) as i32,
             RGBColor(230, 159, 0).filled(),
         ))
         .map_err(err)?;
-        let s = self.path.start_m;
+        let s = self.path.track.start_m;
         root.draw(&Circle::new(
             at(s[0], s[1]),
             (cell / 3).max(3),
@@ -590,11 +590,11 @@ impl TrackFigure<'_> {
         ))
         .map_err(err)?;
         // The track, with a heading tick at every decision.
-        let track: Vec<(i32, i32)> = self.path.trajectory.iter().map(|p| at(p.north, p.east)).collect();
+        let track: Vec<(i32, i32)> = self.path.track.trajectory.iter().map(|p| at(p.north, p.east)).collect();
         root.draw(&PathElement::new(track, RGBColor(213, 94, 0).stroke_width(2)))
             .map_err(err)?;
         let tick = 0.35 * self.cell_m;
-        for p in &self.path.trajectory {
+        for p in &self.path.track.trajectory {
             let (a, b) = (
                 at(p.north, p.east),
                 at(p.north + tick * p.psi.cos(), p.east + tick * p.psi.sin()),

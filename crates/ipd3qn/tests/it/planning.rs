@@ -3,7 +3,8 @@
 use std::sync::Arc;
 
 use ipd3qn::env::{Connectivity, Encoding, GridMap, Maze, MazeRewards, TimeLimit};
-use ipd3qn::planners::maze::{EndReason, greedy_path, render_text};
+use ipd3qn::planners::maze::{greedy_path, render_text};
+use ipd3qn::planners::path::EndReason;
 
 fn maze(rows: &[&str]) -> TimeLimit<Maze> {
     let map = GridMap::from_rows(rows).unwrap();
@@ -35,11 +36,11 @@ fn a_policy_that_cycles_is_reported_as_a_loop() {
     let p = greedy_path(&mut env, &mut policy);
     assert_eq!(p.end_reason, EndReason::Loop);
     assert!(!p.reached_goal);
-    assert_eq!(p.optimality, 0.0);
-    assert_eq!(p.cells, vec![(0, 0), (0, 1), (0, 0)]);
+    assert_eq!(p.track.optimality, 0.0);
+    assert_eq!(p.track.cells, vec![(0, 0), (0, 1), (0, 0)]);
     // Pushing against the chart's edge leaves the vessel in place: a loop too, at once.
     let p = greedy_path(&mut env, &mut |_| UP);
-    assert_eq!((p.end_reason, p.cells.len()), (EndReason::Loop, 1));
+    assert_eq!((p.end_reason, p.track.cells.len()), (EndReason::Loop, 1));
 }
 
 #[test]
@@ -48,12 +49,15 @@ fn goal_and_obstacle_endings_and_optimality() {
     let mut down_then_right = |obs: &[f32]| if obs[0] < 1.0 { DOWN } else { RIGHT };
     let p = greedy_path(&mut env, &mut down_then_right);
     assert_eq!(p.end_reason, EndReason::Goal);
-    assert_eq!((p.length, p.shortest_length, p.optimality), (4.0, 4.0, 1.0));
-    assert_eq!(p.shortest_path.len(), 5);
-    assert_eq!(render_text(env.inner(), &p.cells), "S..\n*#.\n**G\n");
+    assert_eq!(
+        (p.track.length, p.track.shortest_length, p.track.optimality),
+        (4.0, 4.0, 1.0)
+    );
+    assert_eq!(p.track.shortest_path.len(), 5);
+    assert_eq!(render_text(env.inner(), &p.track.cells), "S..\n*#.\n**G\n");
     let p = greedy_path(&mut env, &mut |obs: &[f32]| if obs[1] == 0.0 { RIGHT } else { DOWN });
     assert_eq!(p.end_reason, EndReason::Obstacle);
-    assert_eq!(p.cells.last(), Some(&(1, 1)));
+    assert_eq!(p.track.cells.last(), Some(&(1, 1)));
     // A detour: reached but not optimal.
     let mut env = maze(&["S...", "....", "...G"]);
     let mut detour = |obs: &[f32]| match ((obs[0] * 2.0).round() as u8, (obs[1] * 3.0).round() as u8) {
@@ -65,6 +69,6 @@ fn goal_and_obstacle_endings_and_optimality() {
     };
     let p = greedy_path(&mut env, &mut detour);
     assert!(p.reached_goal);
-    assert_eq!((p.length, p.shortest_length), (7.0, 5.0));
-    assert!((p.optimality - 5.0 / 7.0).abs() < 1e-12);
+    assert_eq!((p.track.length, p.track.shortest_length), (7.0, 5.0));
+    assert!((p.track.optimality - 5.0 / 7.0).abs() < 1e-12);
 }

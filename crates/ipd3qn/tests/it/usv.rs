@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use ipd3qn::env::usv::current::{CurrentConfig, Vortex};
 use ipd3qn::env::usv::vessel::Vessel;
-use ipd3qn::env::usv::{EndReason, Usv};
+use ipd3qn::env::usv::{Status, Usv};
 use ipd3qn::env::{Env, EnvConfig, EnvName, GridMap};
 use rand::SeedableRng;
 
@@ -198,7 +198,7 @@ fn cutting_the_corner_between_two_diagonal_reefs_is_a_collision() {
     let step = env.step(ZERO);
     assert!(step.terminated);
     assert_eq!(step.reward, -100.0 - 0.1);
-    assert_eq!(env.end_reason(), EndReason::Collision);
+    assert_eq!(env.status(), Status::Collision);
     // Stopped at the corner (200 m north, 200 m east), not beyond.
     let s = env.state();
     assert!((s[0] - 200.0).abs() < 1e-6 && (s[1] - 200.0).abs() < 1e-6, "{s:?}");
@@ -210,7 +210,7 @@ fn leaving_the_chart_ends_the_episode() {
     env.set_state(&[100.0, 1000.0, 180.0 * DEG, 0.0, 0.0]).unwrap();
     let step = env.step(ZERO);
     assert!(step.terminated);
-    assert_eq!(env.end_reason(), EndReason::LeftChart);
+    assert_eq!(env.status(), Status::LeftChart);
     assert!(env.state()[0].abs() < 1e-9);
 }
 
@@ -233,7 +233,7 @@ fn reaching_the_goal_pays_and_ends() {
         }
     }
     assert!(ended);
-    assert_eq!(env.end_reason(), EndReason::Goal);
+    assert_eq!(env.status(), Status::Goal);
     // +100, the progress of the two cells to the goal's centre, and the time penalties.
     assert!(total > 100.0 + 1.0 && total < 100.0 + 2.0 + 1e-9, "{total}");
 }
@@ -518,15 +518,16 @@ fn the_track_length_follows_the_arcs_of_the_turns() {
     let _ = env.reset(&mut rng);
     env.inner_mut().set_state(&[15000.0, 15000.0, 0.0, 0.0, 0.0]).unwrap();
     let path = ipd3qn::planners::rollout::rollout(&mut env, "hard turn", &mut |_, _| TWENTY);
-    assert_eq!(path.end_reason, "step_limit");
+    assert_eq!(path.end_reason.name(), "step_limit");
     let u = env.inner().params().vessel.speed;
-    let expected = u * path.time_s;
+    let expected = u * path.track.time_s;
     assert!(
-        (path.length_m - expected).abs() < 1e-6 * expected,
+        (path.track.length_m - expected).abs() < 1e-6 * expected,
         "length {} m, U t = {expected} m",
-        path.length_m
+        path.track.length_m
     );
     let chords: f64 = path
+        .track
         .trajectory
         .windows(2)
         .map(|w| (w[1].north - w[0].north).hypot(w[1].east - w[0].east))

@@ -165,10 +165,11 @@ impl UsvParams {
     }
 }
 
-/// Why an episode ended.
+/// Where an episode stands: running, or why it ended (a planner's path names its end with
+/// [`crate::planners::path::EndReason`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum EndReason {
+pub enum Status {
     Running,
     Goal,
     Collision,
@@ -197,7 +198,7 @@ pub struct Usv {
     sailed_m: f64,
     distance_cells: f64,
     episode_return: f64,
-    end: EndReason,
+    end: Status,
     observation: Vec<f32>,
     /// Beam directions relative to the heading, rad.
     beam_angles: Vec<f64>,
@@ -262,7 +263,7 @@ impl Usv {
             sailed_m: 0.0,
             distance_cells: 0.0,
             episode_return: 0.0,
-            end: EndReason::Running,
+            end: Status::Running,
             observation: vec![0.0; dim],
             beam_angles,
             p,
@@ -330,7 +331,7 @@ impl Usv {
     pub fn sailed_m(&self) -> f64 {
         self.sailed_m
     }
-    pub fn end_reason(&self) -> EndReason {
+    pub fn status(&self) -> Status {
         self.end
     }
     /// The free-water distance to the goal from the vessel, in cells (what the progress
@@ -422,7 +423,7 @@ impl Usv {
         self.time_s = 0.0;
         self.sailed_m = 0.0;
         self.episode_return = 0.0;
-        self.end = EndReason::Running;
+        self.end = Status::Running;
         let (x, y) = self.to_cells(n, e);
         self.distance_cells = self.geodesic_distance(x, y);
         self.encode();
@@ -534,7 +535,7 @@ impl Usv {
 
     /// One substep of `h` seconds under `command`: the new yaw and position, and what the
     /// chord between the old and new positions met.
-    fn substep(&mut self, command: f64, h: f64) -> EndReason {
+    fn substep(&mut self, command: f64, h: f64) -> Status {
         let v = self.p.vessel;
         let start = self.yaw;
         let end_yaw = vessel::advance(&v, start, command, h);
@@ -580,7 +581,7 @@ impl Usv {
     /// Moves along the chord to `(n1, e1)` and checks it; on an event the vessel stops where
     /// it happened (the yaw advanced to that fraction of the substep). Returns the end and the
     /// fraction of the substep sailed.
-    fn yaw_and_move(&mut self, command: f64, h: f64, end_yaw: Yaw, n1: f64, e1: f64) -> (EndReason, f64) {
+    fn yaw_and_move(&mut self, command: f64, h: f64, end_yaw: Yaw, n1: f64, e1: f64) -> (Status, f64) {
         let v = self.p.vessel;
         let (x0, y0) = self.to_cells(self.north, self.east);
         let (x1, y1) = self.to_cells(n1, e1);
@@ -613,25 +614,18 @@ impl Usv {
             None
         };
         let (t_stop, end) = match (t_goal, t_hit) {
-            (Some(g), Some(c)) if g <= c => (g, EndReason::Goal),
-            (Some(g), None) => (g, EndReason::Goal),
+            (Some(g), Some(c)) if g <= c => (g, Status::Goal),
+            (Some(g), None) => (g, Status::Goal),
             (_, Some(c)) => {
                 // Off the chart, or into a reef?
                 let (xe, ye) = (x0 + dx / len * (c + 1e-9), y0 + dy / len * (c + 1e-9));
                 let outside = !self.map.in_bounds(ye.floor() as isize, xe.floor() as isize);
-                (
-                    c,
-                    if outside {
-                        EndReason::LeftChart
-                    } else {
-                        EndReason::Collision
-                    },
-                )
+                (c, if outside { Status::LeftChart } else { Status::Collision })
             }
-            (None, None) => (len, EndReason::Running),
+            (None, None) => (len, Status::Running),
         };
         let frac = if len > 0.0 { t_stop / len } else { 1.0 };
-        if end == EndReason::Running {
+        if end == Status::Running {
             self.yaw = end_yaw;
             self.north = n1;
             self.east = e1;
@@ -736,10 +730,10 @@ impl Env for Usv {
         );
         let command = self.p.rudder_commands[action];
         let h = self.p.decision_s / self.p.substeps as f64;
-        let mut end = EndReason::Running;
+        let mut end = Status::Running;
         for _ in 0..self.p.substeps {
             end = self.substep(command, h);
-            if end != EndReason::Running {
+            if end != Status::Running {
                 break;
             }
         }
@@ -748,16 +742,16 @@ impl Env for Usv {
         let (x, y) = self.to_cells(self.north, self.east);
         let mut reward = r.step;
         let terminated = match end {
-            EndReason::Goal => {
+            Status::Goal => {
                 reward += r.progress * self.distance_cells + r.goal;
                 self.distance_cells = 0.0;
                 true
             }
-            EndReason::Collision | EndReason::LeftChart => {
+            Status::Collision | Status::LeftChart => {
                 reward += r.collision;
                 true
             }
-            EndReason::Running => {
+            Status::Running => {
                 let d = self.geodesic_distance(x, y);
                 reward += r.progress * (self.distance_cells - d);
                 self.distance_cells = d;
@@ -766,7 +760,7 @@ impl Env for Usv {
         };
         self.episode_return += reward;
         // Off the chart there is nothing to see; the episode is over anyway.
-        if end != EndReason::LeftChart {
+        if end != Status::LeftChart {
             self.encode();
         }
         Step {
@@ -858,7 +852,7 @@ impl Env for Usv {
             r: state[3],
             delta: state[4],
         };
-        self.end = EndReason::Running;
+        self.end = Status::Running;
         self.distance_cells = self.geodesic_distance(x, y);
         self.encode();
         Ok(())

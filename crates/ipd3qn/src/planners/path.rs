@@ -1,0 +1,102 @@
+//! `path.json`: one planned path on either env. The fields every path has (who planned it,
+//! on which env, whether and why it ended) come first; the env's own track and measures
+//! follow, flattened into the same object: [`CellTrack`] for the maze's grid moves,
+//! [`VesselTrack`] for the vessel's sailed track.
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::{Cell, EnvName};
+
+/// Why a planned path ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    Goal,
+    /// The maze: a move into a blocked cell.
+    Obstacle,
+    /// The vessel: its hull crossed land.
+    Collision,
+    /// The vessel: it sailed off the chart.
+    LeftChart,
+    StepLimit,
+    /// The maze: a cell was visited twice. Under a deterministic policy on a deterministic
+    /// chart the vessel would go round forever.
+    Loop,
+}
+
+impl EndReason {
+    /// The name `path.json` and the tables use.
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::Goal => "goal",
+            EndReason::Obstacle => "obstacle",
+            EndReason::Collision => "collision",
+            EndReason::LeftChart => "left_chart",
+            EndReason::StepLimit => "step_limit",
+            EndReason::Loop => "loop",
+        }
+    }
+}
+
+impl std::fmt::Display for EndReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `path.json`, for a track `T` of either env.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedPath<T> {
+    /// `learned`, `los` or `search`.
+    pub planner: String,
+    pub env: EnvName,
+    pub reached_goal: bool,
+    pub end_reason: EndReason,
+    #[serde(flatten)]
+    pub track: T,
+}
+
+/// The maze's path.
+pub type MazePath = PlannedPath<CellTrack>;
+/// The vessel's path.
+pub type VesselPath = PlannedPath<VesselTrack>;
+
+/// The maze's track: grid moves, against the exact shortest path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellTrack {
+    /// From the start, including it.
+    pub cells: Vec<Cell>,
+    /// Moves (1 straight, sqrt(2) diagonal).
+    pub length: f64,
+    pub shortest_length: f64,
+    pub shortest_path: Vec<Cell>,
+    /// `shortest_length / length`: 1 is optimal; 0 when the goal was not reached.
+    pub optimality: f64,
+}
+
+/// One decision's state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrackPoint {
+    pub north: f64,
+    pub east: f64,
+    pub psi: f64,
+    pub delta: f64,
+}
+
+/// The vessel's track, against the any-angle shortest path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VesselTrack {
+    /// From the start, one point per decision (and the last where the episode ended).
+    pub trajectory: Vec<TrackPoint>,
+    /// Sailed over ground, m (integrated over the substeps).
+    pub length_m: f64,
+    pub time_s: f64,
+    /// The any-angle shortest path from the start to the goal's centre, m.
+    pub shortest_length_m: f64,
+    pub shortest_path_m: Vec<[f64; 2]>,
+    /// `length_m / shortest_length_m` when the goal was reached (1 is the shortest possible;
+    /// the goal circle lets it dip just below 1); `None` otherwise.
+    pub length_ratio: Option<f64>,
+    pub start_m: [f64; 2],
+    pub goal_m: [f64; 2],
+}
