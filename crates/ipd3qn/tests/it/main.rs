@@ -3,6 +3,7 @@
 mod charts;
 mod experiments;
 mod learning;
+mod least_time;
 mod maze;
 mod parity;
 mod parsers;
