@@ -104,7 +104,7 @@ def test_usv_bench_with_a_model_writes_the_clis_tables(cli, tmp_path):
     assert normalised(ours / "pairs.csv", ours) == normalised(theirs / "pairs.csv", theirs)
     written = csv_columns(theirs / "pairs.csv")
     assert table["planner"] == written["planner"]
-    assert set(table["planner"]) == {"learned", "los", "search"}
+    assert set(table["planner"]) == {"learned", "least-time", "los", "search"}
     assert [as_cell(v) for v in table["reached_goal"]] == written["reached_goal"]
     assert table["length_m"] == [float(x) for x in written["length_m"]]
 

@@ -34,6 +34,7 @@ fn bench(c: &mut Criterion) {
                 circulation: -1.5 * std::f64::consts::TAU * 4_000.0,
             },
         ],
+        grid: None,
     };
     let current = |(x, y): (f64, f64)| {
         let (vn, ve) = field.at((h - y) * cell_m, x * cell_m);

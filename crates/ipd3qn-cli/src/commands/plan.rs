@@ -26,6 +26,9 @@ pub enum Planner {
     Los,
     /// Exhaustive search over 3 decisions of rudder commands, at every decision.
     Search,
+    /// LOS guidance, with the same controller and gains, along the least-time route in the
+    /// current.
+    LeastTime,
 }
 
 #[derive(Debug, Args)]
@@ -33,7 +36,7 @@ pub struct PlanArgs {
     /// maze (the paper's grid) or usv (a vessel with Nomoto steering on the chart).
     #[arg(long, default_value = "maze", value_parser = crate::flags::parse_env_name)]
     pub env: EnvName,
-    /// With --env usv: learned (default), los or search.
+    /// With --env usv: learned (default), los, least-time or search.
     #[arg(long, value_enum, default_value = "learned")]
     pub planner: Planner,
     #[command(flatten)]
@@ -257,11 +260,14 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
     };
     let path = with_control(|ctl| plan_vessel(&req, ctl))?;
     println!(
-        "reached_goal {}, length {:.1} m, shortest {:.1} m, length_ratio {}, end {} -> {}",
+        "reached_goal {}, length {:.1} m, shortest {:.1} m, length_ratio {}, time {:.0} s, least time {}, time_ratio {}, end {} -> {}",
         path.reached_goal,
         path.track.length_m,
         path.track.shortest_length_m,
         path.track.length_ratio.map_or("n/a".into(), |r| format!("{r:.3}")),
+        path.track.time_s,
+        path.track.least_time_s.map_or("n/a".into(), |t| format!("{t:.0} s")),
+        path.track.time_ratio.map_or("n/a".into(), |r| format!("{r:.3}")),
         path.end_reason,
         args.out.display()
     );
@@ -274,6 +280,7 @@ impl From<Planner> for VesselPlanner {
             Planner::Learned => VesselPlanner::Learned,
             Planner::Los => VesselPlanner::Los,
             Planner::Search => VesselPlanner::Search,
+            Planner::LeastTime => VesselPlanner::LeastTime,
         }
     }
 }

@@ -10,7 +10,8 @@ use ipd3qn::env::{Cell, Connectivity, EnvConfig, EnvName, GridMap, parse_scenari
 use ipd3qn::planning::any_angle;
 use serde_json::json;
 
-use crate::flags::{parse_cell, parse_connectivity};
+use crate::flags::{ChartArgs, EnvArgs, parse_cell, parse_connectivity};
+use ipd3qn::config::{Overrides, Plan};
 
 #[derive(Debug, Args)]
 pub struct ShortestPathArgs {
@@ -46,6 +47,26 @@ pub struct ShortestPathArgs {
     /// georeferenced chart's own cell size when absent.
     #[arg(long, requires = "any_angle", allow_hyphen_values = true)]
     pub cell_m: Option<f64>,
+    /// The least-time route for the vessel in the current (with --env usv): the vessel's
+    /// speed through the water from env.vessel, the field from env.current, as `plan --env
+    /// usv` reads them from --config and --set. Prints time_s, length_m, waypoints,
+    /// waypoints_lonlat (georeferenced charts) and still_water_time_s.
+    #[arg(long, requires = "env", conflicts_with_all = ["connectivity", "scen", "any_angle"])]
+    pub least_time: bool,
+    /// With --least-time: the env, which must be usv.
+    #[arg(long, value_parser = crate::flags::parse_env_name, requires = "least_time")]
+    pub env: Option<EnvName>,
+    /// With --least-time: a TOML config (the embedded usv default when absent).
+    #[arg(long, requires = "least_time")]
+    pub config: Option<PathBuf>,
+    /// With --least-time: override a config key, e.g. --set env.current.speed=0.5
+    /// (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "least_time")]
+    pub sets: Vec<String>,
+    /// With --least-time: the seed of the episode whose current (and random start and goal,
+    /// if the config draws them) is used, as `plan --seed`.
+    #[arg(long, default_value_t = 0, requires = "least_time")]
+    pub seed: u64,
 }
 
 pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
@@ -100,6 +121,9 @@ pub fn run(args: ShortestPathArgs) -> anyhow::Result<ExitCode> {
         });
     }
 
+    if args.least_time {
+        return least_time(&args);
+    }
     let mut config = EnvConfig::new(EnvName::Maze);
     config.map = Some(args.map.clone());
     config.start = args.start;
@@ -191,5 +215,44 @@ fn any_angle(args: &ShortestPathArgs, map: &GridMap, start: Cell, goal: Cell) ->
         out["waypoints_m"] = json!(metres);
     }
     println!("{out}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--least-time --env usv`: the plan as `plan --env usv` resolves it, then the library's
+/// reference.
+fn least_time(args: &ShortestPathArgs) -> anyhow::Result<ExitCode> {
+    if args.env != Some(EnvName::Usv) {
+        anyhow::bail!(
+            "--least-time is the vessel's reference; --env {} has no current\n  help: give --env usv",
+            args.env.map_or("?".to_string(), |e| e.to_string())
+        );
+    }
+    let env_args = EnvArgs {
+        env: Some(EnvName::Usv),
+        chart: ChartArgs {
+            map: Some(args.map.clone()),
+            scen: None,
+            scen_index: 0,
+            start: args.start,
+            goal: args.goal,
+            start_lonlat: args.start_lonlat,
+            goal_lonlat: args.goal_lonlat,
+        },
+        connectivity: None,
+        encoding: None,
+        max_steps: None,
+    };
+    let source = crate::flags::config_source(&args.config, &env_args)?;
+    let plan = Plan::resolve(
+        &source,
+        &Overrides {
+            flags: env_args.overrides(),
+            algo: None,
+            sets: args.sets.clone(),
+        },
+    )?;
+    crate::progress::warn_chart(&plan.env);
+    let reference = ipd3qn::experiments::plan::least_time_reference(&plan, args.seed)?;
+    println!("{}", serde_json::to_string(&reference)?);
     Ok(ExitCode::SUCCESS)
 }

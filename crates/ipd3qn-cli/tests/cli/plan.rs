@@ -139,6 +139,35 @@ fn plan_for_the_vessel_writes_its_track() {
         assert!(track[0][key].is_number(), "{key}");
     }
     assert!(out.join("path.png").exists() && out.join("path.svg").exists());
+    // LOS along the least-time route, in a vortex beside the route: the same gains, its own
+    // route, a time ratio no smaller than the reference's error allows.
+    let fastest = dir.join("least-time");
+    let vortex = "env.current.vortex=[{north = 2000.0, east = 2000.0, core_m = 600.0, circulation = 3000.0}]";
+    let o = ipd3qn(&[
+        "plan",
+        "--env",
+        "usv",
+        "--planner",
+        "least-time",
+        "--set",
+        "env.vessel.preset=zeefakkel",
+        "--set",
+        "env.decision_s=10",
+        "--set",
+        vortex,
+        "--out",
+        fastest.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let f: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fastest.join("path.json")).unwrap()).unwrap();
+    assert_eq!(
+        (f["planner"].as_str(), f["reached_goal"].as_bool()),
+        (Some("least-time"), Some(true)),
+        "{f}"
+    );
+    assert!(f["time_ratio"].as_f64().unwrap() >= 0.99, "{f}");
+    assert!(f["least_time_path_m"].as_array().unwrap().len() >= 2);
     // The learned planner trains first and writes the run beside the track.
     let learned = dir.join("learned");
     let o = ipd3qn(&[
@@ -244,6 +273,18 @@ fn plan_on_a_georeferenced_chart_writes_the_route_in_lonlat() {
         close(shortest[0], georef.cell_centre(start)) && close(*shortest.last().unwrap(), georef.cell_centre(goal))
     );
     assert!(out.join("path.png").exists() && out.join("path.svg").exists());
+    // The third line: the least-time route, start to the goal's centre, with its time; the
+    // track's time over it is the time ratio, which no track beats (still water here: the
+    // least time is the any-angle length over U, up to the goal circle).
+    let (fastest, fprops) = &lines[2];
+    assert_eq!(fprops["role"], "least-time route", "{fprops:?}");
+    assert!(close(fastest[0], georef.cell_centre(start)) && close(*fastest.last().unwrap(), georef.cell_centre(goal)));
+    let planned: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+    let ratio = planned["time_ratio"].as_f64().unwrap();
+    assert!((1.0 - 1e-6..1.5).contains(&ratio), "{planned}");
+    assert!((planned["time_s"].as_f64().unwrap() / planned["least_time_s"].as_f64().unwrap() - ratio).abs() < 1e-12);
+    assert_eq!(props["time_ratio"], planned["time_ratio"]);
 
     // A start on land or off the chart: exit 2, nothing written.
     let land = (0..55)

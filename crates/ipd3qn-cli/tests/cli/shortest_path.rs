@@ -97,3 +97,82 @@ fn shortest_path_any_angle_is_between_the_line_and_the_grid_path() {
     ]);
     assert_bad_input(&bad, &["--cell-m"]);
 }
+
+/// `--least-time --env usv`: in still water the any-angle length over U (within 1%, never
+/// below); in a uniform current across open water, Zermelo's closed form for the straight
+/// route; a current the vessel cannot stem has no route (exit 2), nor has --env maze.
+#[test]
+fn shortest_path_least_time_meets_zermelos_closed_forms() {
+    let dir = temp_dir("least-time");
+    let rows = vec![".".repeat(30); 30].join("\n") + "\n";
+    let open = write_map(&dir, "open.txt", &rows);
+    let run = |sets: &[&str]| {
+        let mut args = vec![
+            "shortest-path",
+            "--least-time",
+            "--env",
+            "usv",
+            "--map",
+            &open,
+            "--start",
+            "20,3",
+            "--goal",
+            "5,25",
+        ];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let o = ipd3qn(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let still = run(&[]);
+    let u = still["speed_mps"].as_f64().unwrap();
+    let t = still["time_s"].as_f64().unwrap();
+    let any = still["any_angle_length_m"].as_f64().unwrap();
+    assert!(t * u >= any * (1.0 - 1e-9) && t * u <= any * 1.01, "{still}");
+    assert!((still["still_water_time_s"].as_f64().unwrap() - any / u).abs() < 1e-6);
+    let w = still["waypoints"].as_array().unwrap();
+    assert_eq!(w.first().unwrap(), &serde_json::json!([20.5, 3.5]));
+    assert_eq!(w.last().unwrap(), &serde_json::json!([5.5, 25.5]));
+    // 3 m/s toward the east-south-east (112 deg); the vessel makes U through the water.
+    let drift = run(&["env.current.speed=3.0", "env.current.direction_deg=112"]);
+    let (s, g) = (
+        drift["start_m"].as_array().unwrap(),
+        drift["goal_m"].as_array().unwrap(),
+    );
+    let (dn, de) = (
+        g[0].as_f64().unwrap() - s[0].as_f64().unwrap(),
+        g[1].as_f64().unwrap() - s[1].as_f64().unwrap(),
+    );
+    let l = dn.hypot(de);
+    let e = (dn / l, de / l);
+    let c = (3.0 * 112f64.to_radians().cos(), 3.0 * 112f64.to_radians().sin());
+    let along = c.0 * e.0 + c.1 * e.1;
+    let cross = c.0 * e.1 - c.1 * e.0;
+    let closed = l / (along + (u * u - cross * cross).sqrt());
+    let got = drift["time_s"].as_f64().unwrap();
+    assert!((got - closed).abs() <= 0.005 * closed, "{got} against {closed}");
+    assert!(got < t, "a following current is faster than still water");
+    // Faster than U against the route everywhere: no way.
+    let o = ipd3qn(&[
+        "shortest-path",
+        "--least-time",
+        "--env",
+        "usv",
+        "--map",
+        &open,
+        "--start",
+        "20,3",
+        "--goal",
+        "5,25",
+        "--set",
+        "env.current.speed=20.0",
+        "--set",
+        "env.current.direction_deg=270",
+    ]);
+    assert_bad_input(&o, &["no route makes way"]);
+    let o = ipd3qn(&["shortest-path", "--least-time", "--env", "maze", "--map", &open]);
+    assert_bad_input(&o, &["--env usv"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -41,11 +41,25 @@ fn usv_bench_writes_one_table_and_does_not_depend_on_the_threads() {
     assert!(out.status.success(), "{}", stderr(&out));
     let rows = std::fs::read_to_string(a.join("pairs.csv")).unwrap();
     assert_eq!(rows, std::fs::read_to_string(b.join("pairs.csv")).unwrap());
-    // A header, and per pair: 2 learned runs, LOS and the search.
-    assert_eq!(rows.lines().count(), 1 + 4 * 4);
+    // A header, and per pair: 2 learned runs, LOS, least-time and the search.
+    assert_eq!(rows.lines().count(), 1 + 4 * 5);
     let table = std::fs::read_to_string(a.join("USV-BENCH.md")).unwrap();
-    for planner in ["| learned | 8 |", "| los | 4 |", "| search | 4 |"] {
+    for planner in ["| learned | 8 |", "| los | 4 |", "| least-time | 4 |", "| search | 4 |"] {
         assert!(table.contains(planner), "{planner} in {table}");
+    }
+    // No track beats the least-time reference by more than the reference's discretisation
+    // error (1%); a run that reached the goal has a time ratio, one that did not has none.
+    let mut csv = csv::Reader::from_reader(rows.as_bytes());
+    let header = csv.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (reached, ratio) = (col("reached_goal"), col("time_ratio"));
+    for r in csv.records() {
+        let r = r.unwrap();
+        match (&r[reached], r[ratio].parse::<f64>()) {
+            ("true", Ok(t)) => assert!(t >= 0.99, "{r:?}"),
+            ("false", Err(_)) => {}
+            _ => panic!("{r:?}"),
+        }
     }
     // A run again reuses the trained models (same plan): none is written again.
     let models = mtimes(&a, "model.safetensors");

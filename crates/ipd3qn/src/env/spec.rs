@@ -21,6 +21,22 @@ pub const DEFAULT_MAP: &str = include_str!("../../../../maps/default-8x8.txt");
 /// Mariner cannot steer between the default chart's reefs).
 pub const DEFAULT_CELL_M: f64 = 500.0;
 
+/// `env.current.file` read and interpolated onto `map`'s cells, with its warnings.
+fn current_file_on(
+    current: &crate::env::usv::current::CurrentConfig,
+    map: &GridMap,
+    cell_m: f64,
+) -> Result<(crate::env::usv::current_file::CurrentGrid, Vec<String>)> {
+    let path = current.file.as_ref().expect("a file");
+    let file = crate::env::usv::current_file::CurrentFile::load(
+        path,
+        current.time.unwrap_or(0),
+        current.u_variable.as_deref(),
+        current.v_variable.as_deref(),
+    )?;
+    file.onto(map, cell_m)
+}
+
 /// The named environments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
@@ -445,8 +461,19 @@ impl EnvConfig {
             goal_radius_m,
         } = checked;
         let current = filled.current.clone().expect("filled");
+        let current_grid = match &current.file {
+            Some(_) if filled.chart_generator.is_some() => {
+                return bad(
+                    "env.current.file covers one chart, but env.chart_generator draws a new chart every episode".into(),
+                    "drop one of them",
+                );
+            }
+            Some(_) => Some(Arc::new(current_file_on(&current, map, cell_m)?.0)),
+            None => None,
+        };
+        let grid_speed = current_grid.as_ref().map_or(0.0, |g| g.max_speed);
         let commands = filled.rudder_commands_deg.clone().expect("filled");
-        let substeps = UsvParams::substeps_for(&vessel, &current, cell_m, decision_s);
+        let substeps = UsvParams::substeps_for(&vessel, &current, grid_speed, cell_m, decision_s);
         Ok(UsvParams {
             vessel,
             cell_m,
@@ -461,6 +488,7 @@ impl EnvConfig {
             min_distance_m,
             generator: filled.chart_generator.clone(),
             rewards: filled.usv_rewards.expect("filled"),
+            current_grid,
         })
     }
 
@@ -674,6 +702,18 @@ impl EnvConfig {
             Some(path) => GridMap::load(path).map(|m| m.warnings).unwrap_or_default(),
             None => Vec::new(),
         };
+        if self.name == EnvName::Usv
+            && let Some(current) = &self.current
+            && current.file.is_some()
+            && let Some(path) = &self.map
+            && let Ok(map) = GridMap::load(path)
+        {
+            let mut filled = self.clone();
+            filled.fill_usv_defaults();
+            if let Ok((_, warnings)) = current_file_on(current, &map, filled.cell_m.expect("filled")) {
+                out.extend(warnings);
+            }
+        }
         if let Some(scen) = &self.scen
             && let Ok(text) = std::fs::read_to_string(scen)
             && let Ok((_, warnings)) = crate::map::parse_scenarios_with_warnings(&text, &scen.display().to_string())

@@ -23,6 +23,7 @@ use crate::output::atomic_write;
 use crate::planners::maze::greedy_path;
 use crate::planners::path::EndReason;
 use crate::planning::generator::{ChartGenerator, ChartStyle};
+use crate::planning::shortest_path::least_moves;
 use serde::{Deserialize, Serialize};
 
 /// `generalize`: a trained maze model on chart files and generated charts.
@@ -79,6 +80,13 @@ pub struct Row {
     pub length: f64,
     pub shortest_length: f64,
     pub optimality: f64,
+    /// `length / shortest_length` when the goal was reached.
+    #[serde(default)]
+    pub length_ratio: Option<f64>,
+    /// Moves (the maze's time: one step each, straight or diagonal) over the fewest moves
+    /// that reach the goal, when it was reached. With 4-way moves, the length ratio.
+    #[serde(default)]
+    pub time_ratio: Option<f64>,
     /// The greedy rollout, microseconds (without its reference A*).
     pub policy_us: f64,
     /// A* (BFS for 4-way moves) on the same pair, microseconds.
@@ -280,6 +288,12 @@ fn plan_pairs(
                     length: p.track.length,
                     shortest_length: p.track.shortest_length,
                     optimality: p.track.optimality,
+                    length_ratio: p.reached_goal.then(|| p.track.length / p.track.shortest_length),
+                    time_ratio: p
+                        .reached_goal
+                        .then(|| least_moves(&job.map, start, goal, config.connectivity))
+                        .flatten()
+                        .map(|least| (p.track.cells.len() - 1) as f64 / least as f64),
                     policy_us: 1e6 * (total - astar).max(0.0),
                     astar_us: 1e6 * astar,
                 },
@@ -342,7 +356,7 @@ fn maze_on(
 
 fn table(args: &GeneralizeRequest, plan: &Plan, rows: &[Row]) -> String {
     let mut md = format!(
-        "# generalize: {} on charts it never saw\n\nModel `{}`: encoding {:?}, patch {} (memory {}), guidance {:?}, {}-way moves. Pairs drawn from seed {}. Optimality = A*'s length / the greedy path's (1 is optimal), over the paths that reached the goal; policy time is the greedy rollout's, A*'s the exact search on the same pair.\n\n| charts | pairs | reached the goal | mean optimality | optimal | loops | collisions | step limit | policy time (us) | A* time (us) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "# generalize: {} on charts it never saw\n\nModel `{}`: encoding {:?}, patch {} (memory {}), guidance {:?}, {}-way moves. Pairs drawn from seed {}. Optimality = A*'s length / the greedy path's (1 is optimal), over the paths that reached the goal; the length ratio is its inverse, and the time ratio the moves over the fewest moves (a move is one step of the maze, straight or diagonal; with 4-way moves it is the length ratio); policy time is the greedy rollout's, A*'s the exact search on the same pair.\n\n| charts | pairs | reached the goal | mean optimality | optimal | mean length ratio | mean time ratio | loops | collisions | step limit | policy time (us) | A* time (us) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         args.model.display(),
         args.model.display(),
         plan.env.encoding,
@@ -372,11 +386,21 @@ fn table(args: &GeneralizeRequest, plan: &Plan, rows: &[Row]) -> String {
             )
         };
         let pct = |k: usize| format!("{k} ({:.1}%)", 100.0 * k as f64 / n as f64);
+        let mean_of = |f: &dyn Fn(&Row) -> Option<f64>| {
+            let v: Vec<f64> = reached.iter().filter_map(|r| f(r)).collect();
+            if v.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.3}", v.iter().sum::<f64>() / v.len() as f64)
+            }
+        };
         let mean = |f: &dyn Fn(&Row) -> f64| rs.iter().map(|r| f(r)).sum::<f64>() / n as f64;
         md.push_str(&format!(
-            "| {g} | {n} | {} | {mean_opt} | {} | {} | {} | {} | {:.0} | {:.0} |\n",
+            "| {g} | {n} | {} | {mean_opt} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} |\n",
             pct(reached.len()),
             pct(rs.iter().filter(|r| is_optimal(r.optimality)).count()),
+            mean_of(&|r| r.length_ratio),
+            mean_of(&|r| r.time_ratio),
             pct(count(EndReason::Loop)),
             pct(count(EndReason::Obstacle)),
             pct(count(EndReason::StepLimit)),

@@ -5,6 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
+use serde::Serialize;
+
 use super::control::Control;
 use crate::config::{ConfigSource, Plan};
 use crate::env::usv::Usv;
@@ -206,6 +208,8 @@ pub enum VesselPlanner {
     Los,
     /// Exhaustive search over 3 decisions of rudder commands, at every decision.
     Search,
+    /// LOS guidance along the least-time route in the current (same controller and gains).
+    LeastTime,
 }
 
 impl VesselPlanner {
@@ -214,6 +218,7 @@ impl VesselPlanner {
             VesselPlanner::Learned => "learned",
             VesselPlanner::Los => "los",
             VesselPlanner::Search => "search",
+            VesselPlanner::LeastTime => "least-time",
         }
     }
 }
@@ -316,21 +321,32 @@ pub fn plan_vessel(req: &VesselPlanRequest, ctl: Control) -> Result<VesselPath> 
     // the planning seed.
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(req.seed);
     let _ = Env::reset(&mut env, &mut rng);
+    let reference = rollout::Reference::of(env.inner(), true);
+    let gains = los::LosGains::default_for(env.inner().params());
+    let gains_text = format!(
+        "kp {}, kd {} s, lookahead {} m, acceptance {} m, clearance {} m",
+        gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m, gains.clearance_m
+    );
     let (path, what) = match (req.planner, learned) {
-        (VesselPlanner::Learned, Some((net, params, what))) => (rollout::plan_learned(&mut env, &net, &params), what),
+        (VesselPlanner::Learned, Some((net, params, what))) => {
+            (rollout::plan_learned(&mut env, &reference, &net, &params), what)
+        }
         (VesselPlanner::Los, _) => {
-            let gains = los::LosGains::default_for(env.inner().params());
-            let p = rollout::plan_los(&mut env, gains).ok_or_else(|| {
+            let p = rollout::plan_los(&mut env, &reference, gains).ok_or_else(|| {
                 crate::error_msg!("no free-water path from the start to the goal\n  help: move the start or goal")
             })?;
-            let what = format!(
-                "LOS guidance (kp {}, kd {} s, lookahead {} m, acceptance {} m, clearance {} m)",
-                gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m, gains.clearance_m
-            );
-            (p, what)
+            (p, format!("LOS guidance ({gains_text})"))
+        }
+        (VesselPlanner::LeastTime, _) => {
+            let p = rollout::plan_least_time(&mut env, &reference, gains).ok_or_else(|| {
+                crate::error_msg!(
+                    "no route makes way from the start to the goal in this current\n  help: move the start or goal, or weaken env.current"
+                )
+            })?;
+            (p, format!("LOS along the least-time route ({gains_text})"))
         }
         (VesselPlanner::Search, _) => (
-            rollout::plan_search(&mut env, 3),
+            rollout::plan_search(&mut env, &reference, 3),
             "search over 3 decisions of rudder commands".to_string(),
         ),
         (VesselPlanner::Learned, None) => unreachable!("a learned planner has a network"),
@@ -359,9 +375,13 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
     let out = &req.out;
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     atomic_write(&out.join("path.json"), &serde_json::to_vec_pretty(path)?)?;
+    let time = match (path.track.time_ratio, path.track.least_time_s) {
+        (Some(r), Some(t)) => format!("; least time {t:.0} s, time ratio {r:.3}"),
+        _ => String::new(),
+    };
     let verdict = match path.track.length_ratio {
         Some(r) => format!(
-            "reached the goal: {:.0} m in {:.0} s, shortest {:.0} m, length ratio {r:.3}",
+            "reached the goal: {:.0} m in {:.0} s, shortest {:.0} m, length ratio {r:.3}{time}",
             path.track.length_m, path.track.time_s, path.track.shortest_length_m
         ),
         None => format!(
@@ -377,6 +397,7 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
             (VesselPlanner::Learned, None) => req.plan.algo.map_or("custom", |a| a.label()).to_string(),
             (VesselPlanner::Los, _) => "LOS guidance".into(),
             (VesselPlanner::Search, _) => "search over 3 decisions".into(),
+            (VesselPlanner::LeastTime, _) => "LOS guidance along the least-time route".into(),
         };
         let route = RouteLine::through_ned(georef, path.track.trajectory.iter().map(|p| [p.north, p.east]))
             .with("role", "route")
@@ -389,7 +410,9 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
             .with("time_s", path.track.time_s)
             .with("shortest_length_m", path.track.shortest_length_m)
             .with("length_ratio", path.track.length_ratio)
-            .with("optimality", path.track.length_ratio.map(|r| 1.0 / r));
+            .with("optimality", path.track.length_ratio.map(|r| 1.0 / r))
+            .with("least_time_s", path.track.least_time_s)
+            .with("time_ratio", path.track.time_ratio);
         let shortest = RouteLine::through_ned(georef, path.track.shortest_path_m.iter().copied())
             .with("role", "shortest path")
             .with(
@@ -397,7 +420,26 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
                 "exact any-angle shortest path among the land cells (visibility graph, A*)",
             )
             .with("length_m", path.track.shortest_length_m);
-        atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
+        let mut lines = vec![route, shortest];
+        if !path.track.least_time_path_m.is_empty() {
+            let length_m: f64 = path
+                .track
+                .least_time_path_m
+                .windows(2)
+                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+                .sum();
+            lines.push(
+                RouteLine::through_ned(georef, path.track.least_time_path_m.iter().copied())
+                    .with("role", "least-time route")
+                    .with(
+                        "method",
+                        "kinematic least-time route in the current (Zermelo; graph search over 32 headings, refined)",
+                    )
+                    .with("time_s", path.track.least_time_s)
+                    .with("length_m", length_m),
+            );
+        }
+        atomic_write(&out.join("path.geojson"), routes_geojson(&lines).as_bytes())?;
     }
     let coast = crate::report::figures::coast_of(u.map());
     crate::report::figures::TrackFigure {
@@ -410,4 +452,81 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
         coast: coast.as_ref(),
     }
     .write(&out.join("path"))
+}
+
+/// `shortest-path --least-time --env usv`: the least-time route of the vessel's episode (the
+/// plan's chart, start and goal; the current and any random start drawn from `seed`, as
+/// `plan` draws them), to the goal's centre.
+#[derive(Debug, Clone, Serialize)]
+pub struct LeastTimeReference {
+    /// To the goal's centre, s.
+    pub time_s: f64,
+    pub length_m: f64,
+    /// `[row, col]` in cells from the chart's north-west corner, as `--any-angle` prints
+    /// them (a cell centre is +0.5).
+    pub waypoints: Vec<[f64; 2]>,
+    /// `[north, east]` m from the chart's south-west corner, as the vessel env.
+    pub waypoints_m: Vec<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoints_lonlat: Option<Vec<[f64; 2]>>,
+    /// The any-angle shortest path's length over `U`: the time without the current, s.
+    pub still_water_time_s: f64,
+    pub any_angle_length_m: f64,
+    /// The any-angle shortest path sailed in the current (what LOS tracks), s; `None` where
+    /// the current makes a leg of it impassable.
+    pub any_angle_time_s: Option<f64>,
+    /// The vessel's speed through the water, m/s.
+    pub speed_mps: f64,
+    /// To where the route enters the goal circle (how a track's time is counted), s.
+    pub time_to_goal_circle_s: f64,
+    pub goal_radius_m: f64,
+    pub start_m: [f64; 2],
+    pub goal_m: [f64; 2],
+    pub method: &'static str,
+}
+
+/// Computes [`LeastTimeReference`] for a plan of the `usv` env.
+pub fn least_time_reference(plan: &Plan, seed: u64) -> Result<LeastTimeReference> {
+    let mut env = plan.env.make_usv()?;
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    let _ = Env::reset(&mut env, &mut rng);
+    let u = env.inner();
+    let route = rollout::least_time(u, 0.0).ok_or_else(|| {
+        crate::error_msg!(
+            "no route makes way from the start to the goal: land, or a current whose cross component reaches the vessel's speed, closes every way\n  help: move the start or goal, or weaken env.current"
+        )
+    })?;
+    let reference = rollout::Reference::of(u, false);
+    let cell_m = u.params().cell_m;
+    let h = u.map().height() as f64;
+    let speed = u.params().vessel.speed;
+    let waypoints: Vec<[f64; 2]> = route
+        .path_m
+        .iter()
+        .map(|&[n, e]| [h - n / cell_m, e / cell_m])
+        .collect();
+    let waypoints_lonlat = u.map().georef.as_ref().map(|g| {
+        route
+            .path_m
+            .iter()
+            .map(|&[n, e]| g.from_xy(e, h * cell_m - n).into())
+            .collect()
+    });
+    let shortest: Vec<(f64, f64)> = reference.shortest_path_m.iter().map(|&[n, e]| (n, e)).collect();
+    Ok(LeastTimeReference {
+        time_s: route.time_to_centre_s,
+        length_m: route.length_m,
+        waypoints,
+        waypoints_m: route.path_m.clone(),
+        waypoints_lonlat,
+        still_water_time_s: reference.shortest_length_m / speed,
+        any_angle_length_m: reference.shortest_length_m,
+        any_angle_time_s: rollout::time_along(u, &shortest),
+        speed_mps: speed,
+        time_to_goal_circle_s: route.time_s,
+        goal_radius_m: u.params().goal_radius_m,
+        start_m: u.position_m().into(),
+        goal_m: u.goal_m().into(),
+        method: "kinematic least-time route (Zermelo): A* over cell centres with 32 headings and current-aware leg times, refined; land as --any-angle",
+    })
 }

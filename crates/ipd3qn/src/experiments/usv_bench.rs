@@ -20,7 +20,7 @@ use crate::nn::{self, QNetwork};
 use crate::output::atomic_write;
 use crate::planners::los::LosGains;
 use crate::planners::path::VesselPath;
-use crate::planners::rollout;
+use crate::planners::rollout::{self, Reference};
 
 /// `usv-bench`: the planners on `pairs` test pairs of the chart of `base`.
 #[derive(Debug, Clone)]
@@ -103,7 +103,10 @@ pub struct Row {
     pub length_m: f64,
     pub shortest_length_m: f64,
     pub length_ratio: Option<f64>,
+    /// The time sailed over the least-time reference's, in the pair's current.
+    pub time_ratio: Option<f64>,
     pub time_s: f64,
+    pub least_time_s: Option<f64>,
 }
 
 fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &VesselPath) -> Row {
@@ -120,7 +123,9 @@ fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &
         length_m: p.track.length_m,
         shortest_length_m: p.track.shortest_length_m,
         length_ratio: p.track.length_ratio,
+        time_ratio: p.track.time_ratio,
         time_s: p.track.time_s,
+        least_time_s: p.track.least_time_s,
     }
 }
 
@@ -339,7 +344,8 @@ fn tune_los(args: &UsvBenchRequest, probe: &TimeLimit<Usv>, validation: &[Pair],
                     if start_on(&mut env, i, pair, args.pair_seed + 1).is_err() {
                         continue;
                     }
-                    if let Some(p) = rollout::plan_los(&mut env, gains)
+                    let reference = Reference::of(env.inner(), false);
+                    if let Some(p) = rollout::plan_los(&mut env, &reference, gains)
                         && let Some(r) = p.track.length_ratio
                     {
                         ok += 1;
@@ -383,18 +389,26 @@ fn plan_test_pairs(
                 .map(|(i, &pair)| -> Result<Vec<Row>> {
                     let mut env = probe.clone();
                     let mut out = Vec::new();
+                    // One reference per pair, in the pair's own current: every planner meets
+                    // the same water.
+                    start_on(&mut env, i, pair, args.pair_seed)?;
+                    let reference = Reference::of(env.inner(), true);
                     for (seed, (net, params, _)) in models.iter().enumerate() {
                         start_on(&mut env, i, pair, args.pair_seed)?;
-                        let p = rollout::plan_learned(&mut env, net, params);
+                        let p = rollout::plan_learned(&mut env, &reference, net, params);
                         out.push(row("learned", Some(seed as u64), i, pair, &p));
                     }
                     start_on(&mut env, i, pair, args.pair_seed)?;
-                    if let Some(p) = rollout::plan_los(&mut env, gains) {
+                    if let Some(p) = rollout::plan_los(&mut env, &reference, gains) {
                         out.push(row("los", None, i, pair, &p));
+                    }
+                    start_on(&mut env, i, pair, args.pair_seed)?;
+                    if let Some(p) = rollout::plan_least_time(&mut env, &reference, gains) {
+                        out.push(row("least-time", None, i, pair, &p));
                     }
                     if !args.no_search {
                         start_on(&mut env, i, pair, args.pair_seed)?;
-                        let p = rollout::plan_search(&mut env, 3);
+                        let p = rollout::plan_search(&mut env, &reference, 3);
                         out.push(row("search", None, i, pair, &p));
                     }
                     Ok(out)
@@ -442,7 +456,7 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
     ));
     md.push_str(&format!("Command: `ipd3qn {}`\n\n", args.command.join(" ")));
     md.push_str(&format!(
-        "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {:?}.\n\n",
+        "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {}.\n\n",
         setup.test,
         setup.validation,
         args.pair_seed,
@@ -453,7 +467,7 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
         params.vessel.rudder_max.to_degrees(),
         params.vessel.rudder_rate.to_degrees(),
         params.decision_s,
-        params.current
+        params.current.describe()
     ));
     if args.models.is_empty() {
         md.push_str(&format!(
@@ -483,7 +497,7 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
         setup.validation,
         best_ratio
     ));
-    md.push_str("| planner | runs | reached the goal | success rate | mean length ratio | median length ratio | mean time (s) | ends |\n|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| planner | runs | reached the goal | success rate | mean length ratio | median length ratio | mean time ratio | median time ratio | mean time (s) | ends |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let mut planners: Vec<String> = rows.iter().map(|r| r.planner.clone()).collect();
     planners.dedup();
     for planner in &planners {
@@ -496,6 +510,13 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
             format!("{:.3}", ratios.iter().sum::<f64>() / ratios.len() as f64)
         };
         let med = median(&mut ratios).map_or("n/a".into(), |m| format!("{m:.3}"));
+        let mut times: Vec<f64> = ok.iter().filter_map(|r| r.time_ratio).collect();
+        let mean_time_ratio = if times.is_empty() {
+            "n/a".to_string()
+        } else {
+            format!("{:.3}", times.iter().sum::<f64>() / times.len() as f64)
+        };
+        let med_time = median(&mut times).map_or("n/a".into(), |m| format!("{m:.3}"));
         let mean_time = if ok.is_empty() {
             "n/a".to_string()
         } else {
@@ -510,14 +531,14 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
         }
         let ends: Vec<String> = ends.iter().map(|(e, n)| format!("{e} {n}")).collect();
         md.push_str(&format!(
-            "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time} | {} |\n",
+            "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time_ratio} | {med_time} | {mean_time} | {} |\n",
             these.len(),
             ok.len(),
             100.0 * ok.len() as f64 / these.len().max(1) as f64,
             ends.join(", ")
         ));
     }
-    md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
+    md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Time ratio: the time sailed over the least-time route's in the pair's own current, to where that route enters the goal circle (the kinematic limit: no turning dynamics; `least-time` is LOS with the same gains along it). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
     md
 }
 
@@ -562,16 +583,21 @@ fn write_failure_figures(
         let mut env = probe.clone();
         let pair = ((r.start_row, r.start_col), (r.goal_row, r.goal_col));
         start_on(&mut env, r.pair, pair, args.pair_seed)?;
+        let reference = Reference::of(env.inner(), true);
         let path = match r.planner.as_str() {
             "learned" => {
                 let (net, params, _) = &models[r.seed.unwrap_or(0) as usize];
-                rollout::plan_learned(&mut env, net, params)
+                rollout::plan_learned(&mut env, &reference, net, params)
             }
-            "los" => match rollout::plan_los(&mut env, gains) {
+            "los" => match rollout::plan_los(&mut env, &reference, gains) {
                 Some(p) => p,
                 None => continue,
             },
-            _ => rollout::plan_search(&mut env, 3),
+            "least-time" => match rollout::plan_least_time(&mut env, &reference, gains) {
+                Some(p) => p,
+                None => continue,
+            },
+            _ => rollout::plan_search(&mut env, &reference, 3),
         };
         std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
         let u = env.inner();

@@ -97,6 +97,18 @@ pub struct VesselTrack {
     /// `length_m / shortest_length_m` when the goal was reached (1 is the shortest possible;
     /// the goal circle lets it dip just below 1); `None` otherwise.
     pub length_ratio: Option<f64>,
+    /// `time_s / least_time_s` when the goal was reached (1 is the least time possible,
+    /// within the reference's discretisation error); `None` otherwise or without the
+    /// reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_ratio: Option<f64>,
+    /// The least-time route's time in the same current, to where it enters the goal circle
+    /// (as `time_s` counts), s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub least_time_s: Option<f64>,
+    /// The least-time route, `[north, east]` m, to the goal's centre.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub least_time_path_m: Vec<[f64; 2]>,
     pub start_m: [f64; 2],
     pub goal_m: [f64; 2],
 }

@@ -9,12 +9,131 @@ use super::path::{EndReason, TrackPoint, VesselPath, VesselTrack};
 use crate::env::usv::{Status, Usv};
 use crate::env::{Cell, Env, EnvName, GridMap, TimeLimit};
 use crate::nn::{self, QNetwork};
-use crate::planning::any_angle;
+use crate::planning::any_angle::{self, Point};
 use crate::planning::field::DistanceField;
+use crate::planning::least_time::{self, Flow};
+
+/// What a vessel's track on one pair is measured against, in that pair's current: the
+/// any-angle shortest path and (when asked for) the least-time route, from the vessel's
+/// position to the goal's centre.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    /// m; NaN when the goal cannot be reached.
+    pub shortest_length_m: f64,
+    /// `[north, east]`, m.
+    pub shortest_path_m: Vec<[f64; 2]>,
+    pub least_time: Option<LeastTime>,
+}
+
+/// The least-time route of a pair ([`least_time::least_time_route`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeastTime {
+    /// To the moment the route enters the goal circle, as a track's `time_s` is counted, s.
+    pub time_s: f64,
+    /// To the goal's centre, s.
+    pub time_to_centre_s: f64,
+    pub length_m: f64,
+    /// `[north, east]`, m.
+    pub path_m: Vec<[f64; 2]>,
+}
+
+/// Between the env's metres (north, east from the chart's south-west corner) and the
+/// planning references' cells (x east, y south from the north-west corner).
+struct Frame {
+    cell_m: f64,
+    height: f64,
+}
+
+impl Frame {
+    fn of(u: &Usv) -> Self {
+        Frame {
+            cell_m: u.params().cell_m,
+            height: u.map().height() as f64,
+        }
+    }
+    fn to_cells(&self, (n, e): (f64, f64)) -> Point {
+        (e / self.cell_m, self.height - n / self.cell_m)
+    }
+    fn to_m(&self, (x, y): Point) -> [f64; 2] {
+        [(self.height - y) * self.cell_m, x * self.cell_m]
+    }
+}
+
+/// Runs `f` with the episode's current as a [`Flow`] in cells (speed through the water the
+/// vessel's `U`).
+fn with_flow<R>(u: &Usv, f: impl FnOnce(&Flow<'_>, &Frame) -> R) -> R {
+    let frame = Frame::of(u);
+    let field = u.current_field();
+    let cell_m = frame.cell_m;
+    let current = |(x, y): Point| {
+        let (vn, ve) = field.at((frame.height - y) * cell_m, x * cell_m);
+        (ve / cell_m, -vn / cell_m)
+    };
+    let flow = Flow {
+        speed: u.params().vessel.speed / cell_m,
+        current: &current,
+        max_current: field.max_speed() / cell_m,
+    };
+    f(&flow, &frame)
+}
+
+/// The least-time route from the vessel's position to the goal's centre in the episode's
+/// current, keeping `clearance_m` from land (0: the any-angle reference's land rules);
+/// `None` when no route makes way there.
+pub fn least_time(u: &Usv, clearance_m: f64) -> Option<LeastTime> {
+    with_flow(u, |flow, frame| {
+        let cell_m = frame.cell_m;
+        let (start, goal) = (frame.to_cells(u.position_m()), frame.to_cells(u.goal_m()));
+        let route = least_time::least_time_route(u.map(), start, goal, *flow, clearance_m / cell_m)?;
+        let radius = u.params().goal_radius_m / cell_m;
+        let time_s = least_time::time_to_circle(flow, &route.waypoints, goal, radius)?;
+        Some(LeastTime {
+            time_s,
+            time_to_centre_s: route.time_s,
+            length_m: route.length * cell_m,
+            path_m: route.waypoints.iter().map(|&p| frame.to_m(p)).collect(),
+        })
+    })
+}
+
+/// The time to sail the polyline `points_m` (north, east; m) in the episode's current, s;
+/// `None` where a leg is impassable.
+pub fn time_along(u: &Usv, points_m: &[(f64, f64)]) -> Option<f64> {
+    with_flow(u, |flow, frame| {
+        let cells: Vec<Point> = points_m.iter().map(|&p| frame.to_cells(p)).collect();
+        flow.route_time(&cells)
+    })
+}
+
+impl Reference {
+    /// The references from the env's state after a reset; the least-time route only with
+    /// `least_time` (it costs a search in the current, where the any-angle path does not).
+    pub fn of(u: &Usv, with_least_time: bool) -> Self {
+        let frame = Frame::of(u);
+        let (s, g) = (frame.to_cells(u.position_m()), frame.to_cells(u.goal_m()));
+        let (shortest_length_m, shortest_path_m) = match any_angle::shortest_path_points(u.map(), s, g) {
+            Some(p) => (
+                p.length * frame.cell_m,
+                p.waypoints.iter().map(|&w| frame.to_m(w)).collect(),
+            ),
+            None => (f64::NAN, Vec::new()),
+        };
+        Reference {
+            shortest_length_m,
+            shortest_path_m,
+            least_time: if with_least_time { least_time(u, 0.0) } else { None },
+        }
+    }
+}
 
 /// Rolls `policy` out from the env's state after a reset (the caller resets and may place
 /// the vessel), until the episode ends.
-pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&Usv, &[f32]) -> usize) -> VesselPath {
+pub fn rollout(
+    env: &mut TimeLimit<Usv>,
+    planner: &str,
+    reference: &Reference,
+    policy: &mut dyn FnMut(&Usv, &[f32]) -> usize,
+) -> VesselPath {
     let point = |u: &Usv| {
         let (north, east) = u.position_m();
         let y = u.yaw();
@@ -45,21 +164,11 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
     let u = env.inner();
     // Over the substeps: the chords between decision points would cut each turn's corners.
     let length_m = u.sailed_m();
-    let map = u.map();
-    let cell_m = u.params().cell_m;
-    let h = map.height() as f64;
-    let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
-    let shortest = any_angle::shortest_path_points(map, to_cells(start), to_cells(goal));
-    let (shortest_length_m, shortest_path_m) = match shortest {
-        Some(p) => (
-            p.length * cell_m,
-            p.waypoints
-                .iter()
-                .map(|&(x, y)| [(h - y) * cell_m, x * cell_m])
-                .collect(),
-        ),
-        None => (f64::NAN, Vec::new()),
-    };
+    let Reference {
+        shortest_length_m,
+        shortest_path_m,
+        least_time,
+    } = reference.clone();
     let reached_goal = end == Status::Goal;
     VesselPath {
         planner: planner.to_string(),
@@ -78,6 +187,12 @@ pub fn rollout(env: &mut TimeLimit<Usv>, planner: &str, policy: &mut dyn FnMut(&
             shortest_length_m,
             shortest_path_m,
             length_ratio: (reached_goal && shortest_length_m > 0.0).then(|| length_m / shortest_length_m),
+            time_ratio: least_time
+                .as_ref()
+                .filter(|l| reached_goal && l.time_s > 0.0)
+                .map(|l| u.time_s() / l.time_s),
+            least_time_s: least_time.as_ref().map(|l| l.time_s),
+            least_time_path_m: least_time.map_or_else(Vec::new, |l| l.path_m),
             start_m: [start.0, start.1],
             goal_m: [goal.0, goal.1],
         },
@@ -116,36 +231,56 @@ fn best_sequence(env: &TimeLimit<Usv>, depth: usize) -> (f64, usize) {
 }
 
 /// The greedy policy of a Q-network, from the env's current state.
-pub fn plan_learned(env: &mut TimeLimit<Usv>, net: &QNetwork, params: &[f32]) -> VesselPath {
+pub fn plan_learned(env: &mut TimeLimit<Usv>, reference: &Reference, net: &QNetwork, params: &[f32]) -> VesselPath {
     let mut ws = net.workspace(1);
-    rollout(env, "learned", &mut |_, obs| {
+    rollout(env, "learned", reference, &mut |_, obs| {
         nn::argmax(net.forward(params, obs, 1, &mut ws))
     })
 }
 
 /// LOS guidance from the env's current state along the path with clearance (or the exact
 /// path where no path keeps the clearance); `None` when the goal cannot be reached at all.
-pub fn plan_los(env: &mut TimeLimit<Usv>, gains: LosGains) -> Option<VesselPath> {
+pub fn plan_los(env: &mut TimeLimit<Usv>, reference: &Reference, gains: LosGains) -> Option<VesselPath> {
     let u = env.inner();
-    let cell_m = u.params().cell_m;
-    let h = u.map().height() as f64;
-    let to_cells = |(n, e): (f64, f64)| (e / cell_m, h - n / cell_m);
-    let (s, g) = (to_cells(u.position_m()), to_cells(u.goal_m()));
-    let path = any_angle::path_with_clearance(u.map(), s, g, gains.clearance_m / cell_m)
+    let frame = Frame::of(u);
+    let (s, g) = (frame.to_cells(u.position_m()), frame.to_cells(u.goal_m()));
+    let path = any_angle::path_with_clearance(u.map(), s, g, gains.clearance_m / frame.cell_m)
         .or_else(|| any_angle::shortest_path_points(u.map(), s, g))?;
-    let waypoints = path
-        .waypoints
-        .iter()
-        .map(|&(x, y)| ((h - y) * cell_m, x * cell_m))
-        .collect();
+    let waypoints = path.waypoints.iter().map(|&w| frame.to_m(w).into()).collect();
     let mut planner = Los::new(gains, waypoints);
-    Some(rollout(env, "los", &mut |u, _| planner.act(u)))
+    Some(rollout(env, "los", reference, &mut |u, _| planner.act(u)))
+}
+
+/// How much time a vertex of the least-time route may save and still be dropped from the
+/// route the least-time planner tracks.
+const SIMPLIFY: f64 = 0.002;
+
+/// LOS guidance, with the same controller and gains, along the least-time route in the
+/// episode's current, kept `gains.clearance_m` from land (or the route with none where no
+/// route keeps it); `None` when no route makes way to the goal.
+pub fn plan_least_time(env: &mut TimeLimit<Usv>, reference: &Reference, gains: LosGains) -> Option<VesselPath> {
+    let u = env.inner();
+    let (route, clearance_m) = match least_time(u, gains.clearance_m) {
+        Some(r) => (r, gains.clearance_m),
+        None => (least_time(u, 0.0)?, 0.0),
+    };
+    // The route's small bends, each worth under 0.2% of the time, are not worth tracking:
+    // a leg of a cell or less leaves LOS no room to settle.
+    let waypoints = with_flow(u, |flow, frame| {
+        let cells: Vec<Point> = route.path_m.iter().map(|&[n, e]| frame.to_cells((n, e))).collect();
+        least_time::simplify(u.map(), &cells, flow, clearance_m / frame.cell_m, SIMPLIFY)
+            .into_iter()
+            .map(|p| frame.to_m(p).into())
+            .collect()
+    });
+    let mut planner = Los::new(gains, waypoints);
+    Some(rollout(env, "least-time", reference, &mut |u, _| planner.act(u)))
 }
 
 /// The 3-decision search from the env's current state.
-pub fn plan_search(env: &mut TimeLimit<Usv>, depth: usize) -> VesselPath {
+pub fn plan_search(env: &mut TimeLimit<Usv>, reference: &Reference, depth: usize) -> VesselPath {
     let mut shadow = env.clone();
-    rollout(env, "search", &mut |_, _| {
+    rollout(env, "search", reference, &mut |_, _| {
         let a = search_action(&shadow, depth);
         let _ = shadow.step(a);
         a

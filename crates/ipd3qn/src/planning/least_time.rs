@@ -112,6 +112,55 @@ impl Flow<'_> {
     }
 }
 
+/// The route with vertices dropped wherever the leg that replaces them is open (keeping
+/// `clearance`) and costs at most `tolerance` (a fraction) more time than the legs it
+/// replaces: fewer, longer legs for a guidance law to track. Not the reference.
+pub fn simplify(map: &GridMap, route: &[Point], flow: &Flow<'_>, clearance: f64, tolerance: f64) -> Vec<Point> {
+    let land = Land::new(map, clearance);
+    let leg = |a: Point, b: Point| if land.open(a, b) { flow.leg_time(a, b) } else { None };
+    let mut out = route.to_vec();
+    let mut i = 1;
+    while i + 1 < out.len() {
+        let via = leg(out[i - 1], out[i]).zip(leg(out[i], out[i + 1])).map(|(x, y)| x + y);
+        match (leg(out[i - 1], out[i + 1]), via) {
+            (Some(direct), Some(via)) if direct <= via * (1.0 + tolerance) => {
+                out.remove(i);
+            }
+            _ => i += 1,
+        }
+    }
+    out
+}
+
+/// The time along `route` until it first comes within `radius` of `centre` (all in cells),
+/// s: the time a vessel sailing it would be counted as reaching a goal circle. The whole
+/// route's time when it never does.
+pub fn time_to_circle(flow: &Flow<'_>, route: &[Point], centre: Point, radius: f64) -> Option<f64> {
+    let inside = |p: Point| (p.0 - centre.0).hypot(p.1 - centre.1) <= radius;
+    if route.first().is_some_and(|&p| inside(p)) {
+        return Some(0.0);
+    }
+    let mut time = 0.0;
+    for w in route.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        // |a + t (b - a) - centre|^2 = radius^2: the smaller root, where the leg enters.
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let (fx, fy) = (a.0 - centre.0, a.1 - centre.1);
+        let qa = dx * dx + dy * dy;
+        let qb = 2.0 * (fx * dx + fy * dy);
+        let qc = fx * fx + fy * fy - radius * radius;
+        let disc = qb * qb - 4.0 * qa * qc;
+        if qa > 0.0 && disc >= 0.0 {
+            let t = (-qb - disc.sqrt()) / (2.0 * qa);
+            if (0.0..=1.0).contains(&t) {
+                return Some(time + flow.leg_time(a, (a.0 + t * dx, a.1 + t * dy))?);
+            }
+        }
+        time += flow.leg_time(a, b)?;
+    }
+    Some(time)
+}
+
 /// Where a leg may run: free water, keeping `clearance` cells from land when above 0.
 struct Land<'a> {
     map: &'a GridMap,

@@ -19,9 +19,19 @@ pub fn shortest_path(map: &GridMap, start: Cell, goal: Cell, connectivity: Conne
         return None;
     }
     match connectivity {
-        Connectivity::Four => bfs(map, start, goal),
+        Connectivity::Four => bfs(map, start, goal, Connectivity::Four),
         Connectivity::Eight => astar(map, start, goal),
     }
+}
+
+/// The fewest moves from `start` to `goal` (each straight or diagonal move one step, one
+/// decision of the maze env): breadth-first search. The maze's least time, in steps; for
+/// 4-way moves the shortest path's length.
+pub fn least_moves(map: &GridMap, start: Cell, goal: Cell, connectivity: Connectivity) -> Option<usize> {
+    if map.is_blocked(start) || map.is_blocked(goal) {
+        return None;
+    }
+    bfs(map, start, goal, connectivity).map(|p| p.cells.len() - 1)
 }
 
 fn index(map: &GridMap, (r, c): Cell) -> usize {
@@ -40,7 +50,7 @@ fn unwind(map: &GridMap, parent: &[usize], start: Cell, goal: Cell) -> Vec<Cell>
     cells
 }
 
-fn bfs(map: &GridMap, start: Cell, goal: Cell) -> Option<ShortestPath> {
+fn bfs(map: &GridMap, start: Cell, goal: Cell, connectivity: Connectivity) -> Option<ShortestPath> {
     let n = map.height() * map.width();
     let mut parent = vec![usize::MAX; n];
     let mut queue = VecDeque::new();
@@ -54,7 +64,7 @@ fn bfs(map: &GridMap, start: Cell, goal: Cell) -> Option<ShortestPath> {
                 cells,
             });
         }
-        for (next, _) in Connectivity::Four.neighbours(map, cell) {
+        for (next, _) in connectivity.neighbours(map, cell) {
             let i = index(map, next);
             if parent[i] == usize::MAX {
                 parent[i] = index(map, cell);

@@ -486,8 +486,11 @@ impl PathFigure<'_> {
     }
 }
 
+/// The least-time route's colour (Okabe-Ito's reddish purple).
+const LEAST_TIME: RGBColor = RGBColor(204, 121, 167);
+
 /// The vessel's track on its chart (`plan --env usv`): the chart, the any-angle shortest path
-/// dashed, the track with heading ticks, the current as arrows and vortex cores as circles,
+/// dashed, the least-time route dotted, the track with heading ticks, the current as arrows and vortex cores as circles,
 /// the start and the goal circle.
 pub struct TrackFigure<'a> {
     pub title: String,
@@ -574,6 +577,23 @@ impl TrackFigure<'_> {
                 .map_err(err)?;
             }
         }
+        // The least-time route in the same current, dotted.
+        let fastest: Vec<(i32, i32)> = self
+            .path
+            .track
+            .least_time_path_m
+            .iter()
+            .map(|p| at(p[0], p[1]))
+            .collect();
+        for pair in fastest.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
+            let steps = ((len / 5.0).ceil() as i32).max(1);
+            for k in 0..=steps {
+                let p = (a.0 + (b.0 - a.0) * k / steps, a.1 + (b.1 - a.1) * k / steps);
+                root.draw(&Circle::new(p, 1, LEAST_TIME.filled())).map_err(err)?;
+            }
+        }
         // The goal circle and the start.
         let g = self.path.track.goal_m;
         root.draw(&Circle::new(
@@ -603,13 +623,18 @@ impl TrackFigure<'_> {
                 .map_err(err)?;
         }
         let ly = y0 + h * cell + 14 + dy;
-        let items: [(&str, RGBColor); 5] = [
+        let mut items: Vec<(&str, RGBColor)> = vec![
             ("track", RGBColor(213, 94, 0)),
             ("any-angle shortest path", RGBColor(0, 114, 178)),
+        ];
+        if !fastest.is_empty() {
+            items.push(("least-time route", LEAST_TIME));
+        }
+        items.extend([
             ("current", RGBColor(100, 100, 200)),
             ("start", RGBColor(0, 158, 115)),
             ("goal", RGBColor(230, 159, 0)),
-        ];
+        ]);
         let mut lx = x0;
         for (label, colour) in items {
             root.draw(&Rectangle::new([(lx, ly + 2), (lx + 22, ly + 14)], colour.filled()))

@@ -139,7 +139,12 @@ fn usv_bench_with_a_model_gives_a_row_per_planner_and_pair() {
     let planners: Vec<&str> = result.rows.iter().map(|r| r.planner.as_str()).collect();
     assert_eq!(
         planners,
-        ["learned"; 4].iter().chain(&["los"; 4]).copied().collect::<Vec<_>>()
+        ["learned"; 4]
+            .iter()
+            .chain(&["least-time"; 4])
+            .chain(&["los"; 4])
+            .copied()
+            .collect::<Vec<_>>()
     );
     assert!(
         result.markdown.starts_with("# usv-bench: IPD3QN on "),

@@ -1,6 +1,7 @@
 //! The library's integration tests, as one binary.
 
 mod charts;
+mod current_file;
 mod experiments;
 mod learning;
 mod least_time;

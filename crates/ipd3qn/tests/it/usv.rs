@@ -517,7 +517,8 @@ fn the_track_length_follows_the_arcs_of_the_turns() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let _ = env.reset(&mut rng);
     env.inner_mut().set_state(&[15000.0, 15000.0, 0.0, 0.0, 0.0]).unwrap();
-    let path = ipd3qn::planners::rollout::rollout(&mut env, "hard turn", &mut |_, _| TWENTY);
+    let reference = ipd3qn::planners::rollout::Reference::of(env.inner(), false);
+    let path = ipd3qn::planners::rollout::rollout(&mut env, "hard turn", &reference, &mut |_, _| TWENTY);
     assert_eq!(path.end_reason.name(), "step_limit");
     let u = env.inner().params().vessel.speed;
     let expected = u * path.track.time_s;

@@ -87,6 +87,21 @@ pub struct CurrentConfig {
     pub vortices: Vec<Vortex>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random: Option<RandomCurrent>,
+    /// A gridded current from a NetCDF file (CF conventions: u eastward, v northward, m/s),
+    /// interpolated onto the chart's cells and added to the parts above (see
+    /// [`super::current_file`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<std::path::PathBuf>,
+    /// With `file`: the index of the time slice (0-based).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<usize>,
+    /// With `file`: the eastward velocity's variable (default: the CF standard name
+    /// `eastward_sea_water_velocity`, else `uo`, `u`, `water_u`, ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_variable: Option<String>,
+    /// With `file`: the northward velocity's variable.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_variable: Option<String>,
 }
 
 impl CurrentConfig {
@@ -115,6 +130,17 @@ impl CurrentConfig {
                 ));
             }
         }
+        if self.file.is_none() {
+            for (key, given) in [
+                ("time", self.time.is_some()),
+                ("u_variable", self.u_variable.is_some()),
+                ("v_variable", self.v_variable.is_some()),
+            ] {
+                if given {
+                    return Err(format!("env.current.{key} is read only with env.current.file"));
+                }
+            }
+        }
         if let Some(r) = &self.random {
             finite_nonneg("random.max_speed", r.max_speed)?;
             finite_nonneg("random.max_circulation", r.max_circulation)?;
@@ -128,12 +154,45 @@ impl CurrentConfig {
         Ok(())
     }
 
+    /// The current in words, for reports: "none", or its parts.
+    pub fn describe(&self) -> String {
+        let mut parts = Vec::new();
+        if self.speed > 0.0 {
+            parts.push(format!("uniform {} m/s toward {} deg", self.speed, self.direction_deg));
+        }
+        for v in &self.vortices {
+            parts.push(format!(
+                "a Rankine vortex at ({} m N, {} m E), core {} m, circulation {} m^2/s",
+                v.north, v.east, v.core_m, v.circulation
+            ));
+        }
+        if let Some(r) = &self.random {
+            parts.push(format!(
+                "a random part drawn per episode (uniform up to {} m/s in any direction; {} vortices with cores {}-{} m and circulations up to {} m^2/s, either sign)",
+                r.max_speed, r.vortices, r.core_m[0], r.core_m[1], r.max_circulation
+            ));
+        }
+        if let Some(f) = &self.file {
+            parts.push(format!(
+                "the field of {}, time slice {}",
+                f.display(),
+                self.time.unwrap_or(0)
+            ));
+        }
+        if parts.is_empty() {
+            "none".into()
+        } else {
+            parts.join("; plus ")
+        }
+    }
+
     /// The fixed part of the field (the random part is drawn per episode).
     pub fn fixed_field(&self) -> CurrentField {
         let dir = self.direction_deg.to_radians();
         CurrentField {
             uniform: (self.speed * dir.cos(), self.speed * dir.sin()),
             vortices: self.vortices.clone(),
+            grid: None,
         }
     }
 
@@ -186,14 +245,32 @@ pub struct CurrentField {
     /// `(north, east)` velocity of the uniform part, m/s.
     pub uniform: (f64, f64),
     pub vortices: Vec<Vortex>,
+    /// The file's current on the chart's cells (`env.current.file`), shared by every episode.
+    pub grid: Option<std::sync::Arc<super::current_file::CurrentGrid>>,
 }
 
 impl CurrentField {
+    /// A bound on the speed anywhere: the uniform part's plus each vortex's peak, at the
+    /// edge of its core, `|G| / (2 pi rc)`.
+    pub fn max_speed(&self) -> f64 {
+        let peaks: f64 = self
+            .vortices
+            .iter()
+            .map(|v| v.circulation.abs() / (std::f64::consts::TAU * v.core_m))
+            .sum();
+        self.uniform.0.hypot(self.uniform.1) + peaks + self.grid.as_ref().map_or(0.0, |g| g.max_speed)
+    }
+
     /// The water's velocity `(north, east)` at a position, m/s.
     pub fn at(&self, north: f64, east: f64) -> (f64, f64) {
         let (mut vn, mut ve) = self.uniform;
         for v in &self.vortices {
             let (a, b) = v.velocity(north, east);
+            vn += a;
+            ve += b;
+        }
+        if let Some(g) = &self.grid {
+            let (a, b) = g.at(north, east);
             vn += a;
             ve += b;
         }

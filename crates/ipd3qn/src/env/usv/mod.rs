@@ -22,6 +22,7 @@
 //! it, and no step tunnels through a reef's corner.
 
 pub mod current;
+pub mod current_file;
 pub mod sensors;
 pub mod vessel;
 
@@ -154,13 +155,21 @@ pub struct UsvParams {
     /// A new generated chart every episode (issue #14), with its own start and goal a
     /// quarter of its diagonal or more apart and a random heading.
     pub generator: Option<crate::planning::generator::ChartGenerator>,
+    /// `env.current.file` on this chart's cells.
+    pub current_grid: Option<Arc<current_file::CurrentGrid>>,
 }
 
 impl UsvParams {
     /// The substeps a decision needs: at least 4, and at most a quarter cell of travel each
-    /// at the highest ground speed the current allows.
-    pub fn substeps_for(vessel: &Vessel, current: &CurrentConfig, cell_m: f64, decision_s: f64) -> usize {
-        let travel = decision_s * (vessel.speed + current.max_speed());
+    /// at the highest ground speed the current allows (`grid_speed`: the file's largest).
+    pub fn substeps_for(
+        vessel: &Vessel,
+        current: &CurrentConfig,
+        grid_speed: f64,
+        cell_m: f64,
+        decision_s: f64,
+    ) -> usize {
+        let travel = decision_s * (vessel.speed + current.max_speed() + grid_speed);
         ((travel / (0.25 * cell_m)).ceil() as usize).max(4)
     }
 }
@@ -269,7 +278,7 @@ impl Usv {
             p,
             block: Default::default(),
         };
-        env.current = env.p.current.fixed_field();
+        env.current = env.fixed_current();
         env.place(start, None);
         Ok(env)
     }
@@ -446,7 +455,15 @@ impl Usv {
         );
         let mut field = std::mem::take(&mut self.current);
         self.p.current.draw(rng, h, w, &mut field);
+        field.grid.clone_from(&self.p.current_grid);
         self.current = field;
+    }
+
+    /// The fixed part of `[env.current]` with the file's grid.
+    fn fixed_current(&self) -> CurrentField {
+        let mut field = self.p.current.fixed_field();
+        field.grid.clone_from(&self.p.current_grid);
+        field
     }
 
     /// Starts an episode from `start` toward `goal` (cell centres, heading toward the goal),
@@ -457,7 +474,7 @@ impl Usv {
         self.map.check_free(goal, "goal")?;
         match rng {
             Some(rng) => self.draw_current(rng),
-            None => self.current = self.p.current.fixed_field(),
+            None => self.current = self.fixed_current(),
         }
         self.set_goal(goal);
         if !self.field.at(start).is_finite() {
