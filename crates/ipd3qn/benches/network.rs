@@ -20,7 +20,7 @@ fn agent(input: usize, hidden: &[usize], actions: usize, double_q: bool, dueling
     let mut agent = Agent::new(config, input, actions, &mut rng);
     let obs: Vec<f32> = (0..input).map(|_| rng.random_range(-1.0..1.0)).collect();
     for k in 0..2000 {
-        agent.remember(&obs, k % actions, 0.1, &obs, k % 50 == 0);
+        agent.remember(&obs, k % actions, 0.1, &obs, k % 50 == 0, false);
     }
     (agent, rng)
 }

@@ -16,7 +16,7 @@ fn bench(c: &mut Criterion) {
     for (name, sampling) in [("uniform", Sampling::Uniform), ("prioritized", prioritized)] {
         let mut replay = Replay::new(2000, 4, sampling);
         for k in 0..2000 {
-            replay.push(&[k as f32; 4], k % 2, 1.0, &[0.0; 4], false);
+            replay.push(&[k as f32; 4], k % 2, 1.0, &[0.0; 4], false, 1);
         }
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let mut batch = Batch::new(32, 4);

@@ -474,6 +474,13 @@ impl Plan {
                 "give positive layer sizes, e.g. hidden = [20]",
             );
         }
+        if a.n_step == 0 || a.n_step > 1000 {
+            return fail(
+                "agent.n_step",
+                format!("n_step is {}, it must be from 1 (one-step targets) to 1000", a.n_step),
+                "give e.g. agent.n_step = 3",
+            );
+        }
         if a.buffer_capacity == 0 {
             return fail(
                 "agent.buffer_capacity",

@@ -255,9 +255,16 @@ impl Trainer {
             let action = self.agent.act(&self.observation, epsilon, &mut self.agent_rng);
             let step = self.env.step(action);
             let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
-            // Only `terminated` stops the bootstrap; a time-limit cut is not a terminal state.
-            self.agent
-                .remember(&self.observation, action, reward, step.observation, terminated);
+            // Only `terminated` stops the bootstrap; a time-limit cut is not a terminal state
+            // (either ends the episode, which flushes an n-step window).
+            self.agent.remember(
+                &self.observation,
+                action,
+                reward,
+                step.observation,
+                terminated,
+                truncated,
+            );
             self.observation.copy_from_slice(step.observation);
             shaped_return += reward;
             steps += 1;

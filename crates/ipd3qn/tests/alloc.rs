@@ -64,7 +64,14 @@ fn the_training_step_does_not_allocate() {
             for _ in 0..steps {
                 let action = agent.act(&observation, 0.3, &mut rng);
                 let step = env.step(action);
-                agent.remember(&observation, action, step.reward, step.observation, step.terminated);
+                agent.remember(
+                    &observation,
+                    action,
+                    step.reward,
+                    step.observation,
+                    step.terminated,
+                    step.truncated,
+                );
                 observation.copy_from_slice(step.observation);
                 let done = step.terminated || step.truncated;
                 if agent.can_learn() {

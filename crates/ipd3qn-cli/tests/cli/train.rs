@@ -557,3 +557,66 @@ fn a_full_disk_is_a_clear_error_leaves_nothing_half_written_and_the_command_resu
     drop(_fs);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `agent.n_step`: recorded in the plan, changes the learning, resumes from a checkpoint to
+/// the same result (the window is empty at every episode boundary), and a bad value is an
+/// error at its --set.
+#[test]
+fn n_step_targets_are_recorded_change_the_run_and_resume_exactly() {
+    let dir = temp_dir("n-step");
+    let (a, b, one) = (dir.join("a"), dir.join("b"), dir.join("one"));
+    let args = |out: &std::path::Path, n: &str, every: bool| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "train",
+            "--env",
+            "mountaincar",
+            "--algo",
+            "pd3qn",
+            "--episodes",
+            "50",
+            "--seed",
+            "3",
+            "--set",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.push(format!("agent.n_step={n}"));
+        if every {
+            v.extend(["--checkpoint-every".to_string(), "2".to_string()]);
+        }
+        v.extend(["--out".to_string(), out.display().to_string()]);
+        v
+    };
+    let run = |v: Vec<String>| ipd3qn(&v.iter().map(String::as_str).collect::<Vec<_>>());
+    let whole = run(args(&a, "3", false));
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let plan = std::fs::read_to_string(a.join("plan.toml")).unwrap();
+    assert!(plan.contains("n_step = 3"), "{plan}");
+    let single = run(args(&one, "1", false));
+    assert!(single.status.success(), "{}", stderr(&single));
+    assert!(
+        !std::fs::read_to_string(one.join("plan.toml"))
+            .unwrap()
+            .contains("n_step")
+    );
+    let x = std::fs::read_to_string(a.join("episodes.csv")).unwrap();
+    assert_ne!(
+        strip_wall_time(&x),
+        strip_wall_time(&std::fs::read_to_string(one.join("episodes.csv")).unwrap()),
+        "3-step targets learned exactly as 1-step ones"
+    );
+    let checkpoint = b.join("checkpoint.json");
+    let v = args(&b, "3", true);
+    let out = interrupt_when(spawn(&v.iter().map(String::as_str).collect::<Vec<_>>()), || {
+        checkpoint.is_file()
+    });
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let resumed = ipd3qn(&["train", "--resume", &b.display().to_string()]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let y = std::fs::read_to_string(b.join("episodes.csv")).unwrap();
+    assert_eq!(strip_wall_time(&x), strip_wall_time(&y));
+    let bad = run(args(&dir.join("bad"), "0", false));
+    assert_bad_input(&bad, &["--set agent.n_step=0", "from 1"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

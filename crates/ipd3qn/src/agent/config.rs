@@ -66,6 +66,16 @@ pub struct AgentConfig {
     pub sampling: Sampling,
     pub target_update: TargetUpdate,
     pub exploration: Schedule,
+    /// n-step returns (Sutton and Barto 2018, Sec. 7.1; Rainbow's multi-step): each stored
+    /// transition sums `n_step` discounted rewards and bootstraps `n_step` steps on, or ends
+    /// at the episode's end (no bootstrap when terminated, a shorter one when truncated).
+    /// 1, the paper's one-step target, by default.
+    #[serde(skip_serializing_if = "is_one")]
+    pub n_step: usize,
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 impl Default for AgentConfig {
@@ -102,6 +112,7 @@ impl Default for AgentConfig {
                 delta: 25.0,
                 x: 180.0,
             },
+            n_step: 1,
         }
     }
 }

@@ -52,6 +52,30 @@ pub struct Agent {
     td_errors: Vec<f32>,
     d_q: Vec<f32>,
     learn_steps: u64,
+    window: Window,
+}
+
+/// The last `n_step` (observation, action, reward) of the episode, not yet stored: a ring,
+/// allocated once.
+#[derive(Debug, Clone)]
+struct Window {
+    observations: Vec<f32>,
+    actions: Vec<usize>,
+    rewards: Vec<f64>,
+    head: usize,
+    len: usize,
+}
+
+impl Window {
+    fn new(n: usize, dim: usize) -> Self {
+        Window {
+            observations: vec![0.0; n * dim],
+            actions: vec![0; n],
+            rewards: vec![0.0; n],
+            head: 0,
+            len: 0,
+        }
+    }
 }
 
 impl Agent {
@@ -79,6 +103,7 @@ impl Agent {
             td_errors: vec![0.0; b],
             d_q: vec![0.0; b * num_actions],
             learn_steps: 0,
+            window: Window::new(config.n_step.max(1), observation_dim),
             online,
             net,
             config,
@@ -158,7 +183,12 @@ impl Agent {
         }
     }
 
-    /// Stores a transition. `terminated` (not `truncated`) stops the bootstrap.
+    /// Stores a transition. `terminated` (not `truncated`) stops the bootstrap; either ends
+    /// the episode. With `n_step` = n > 1 the step waits in a window of the last n: once
+    /// full, its oldest step is stored as the n-step transition to `next_observation`; when
+    /// the episode ends, every step still waiting is stored with the rewards left to the end
+    /// and that end's observation (terminated: no bootstrap; truncated: `gamma^m` for the
+    /// `m` steps it spans).
     pub fn remember(
         &mut self,
         observation: &[f32],
@@ -166,9 +196,54 @@ impl Agent {
         reward: f64,
         next_observation: &[f32],
         terminated: bool,
+        truncated: bool,
     ) {
-        self.replay
-            .push(observation, action, reward, next_observation, terminated);
+        let n = self.config.n_step;
+        if n <= 1 {
+            self.replay
+                .push(observation, action, reward, next_observation, terminated, 1);
+            return;
+        }
+        let d = observation.len();
+        let w = &mut self.window;
+        let slot = (w.head + w.len) % n;
+        w.observations[slot * d..(slot + 1) * d].copy_from_slice(observation);
+        w.actions[slot] = action;
+        w.rewards[slot] = reward;
+        w.len += 1;
+        if w.len == n {
+            self.store_oldest(next_observation, terminated);
+        }
+        if terminated || truncated {
+            while self.window.len > 0 {
+                self.store_oldest(next_observation, terminated);
+            }
+        }
+    }
+
+    /// Stores the window's oldest step as a transition over the whole window, to `next`.
+    fn store_oldest(&mut self, next: &[f32], terminated: bool) {
+        let n = self.config.n_step;
+        let gamma = self.config.gamma;
+        let w = &mut self.window;
+        let d = next.len();
+        let (mut ret, mut discount) = (0.0, 1.0);
+        for k in 0..w.len {
+            ret += discount * w.rewards[(w.head + k) % n];
+            discount *= gamma;
+        }
+        let h = w.head;
+        let steps = w.len as u16;
+        self.replay.push(
+            &w.observations[h * d..(h + 1) * d],
+            w.actions[h],
+            ret,
+            next,
+            terminated,
+            steps,
+        );
+        w.head = (h + 1) % n;
+        w.len -= 1;
     }
 
     /// Enough stored to learn: at least `learning_starts` transitions and one batch.
@@ -199,6 +274,7 @@ impl Agent {
         td_targets(
             &self.batch.rewards,
             &self.batch.terminated,
+            &self.batch.steps,
             &self.q_next_target,
             q_next_online,
             self.config.gamma as f32,
@@ -286,6 +362,79 @@ mod tests {
         assert_eq!(half, vec![0.25, -0.5]);
     }
 
+    /// n = 3, gamma 0.5, an episode of five steps with rewards 1, 2, 4, 8, 16 that
+    /// terminates (or is truncated) at the end: the first two steps are stored when the
+    /// window fills, with three rewards each; the last three at the end, with the rewards
+    /// left, all to the final observation.
+    #[test]
+    fn n_step_transitions_sum_the_discounted_rewards_and_flush_at_the_episode_end() {
+        for truncated in [false, true] {
+            let config = AgentConfig {
+                n_step: 3,
+                gamma: 0.5,
+                sampling: crate::replay::Sampling::Uniform,
+                ..AgentConfig::default()
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            let mut agent = Agent::new(config, 1, 2, &mut rng);
+            let rewards = [1.0, 2.0, 4.0, 8.0, 16.0];
+            for (t, &r) in rewards.iter().enumerate() {
+                let last = t == 4;
+                agent.remember(
+                    &[t as f32],
+                    t % 2,
+                    r,
+                    &[t as f32 + 1.0],
+                    last && !truncated,
+                    last && truncated,
+                );
+                // Nothing is stored before the window is full.
+                assert_eq!(
+                    agent.replay().len(),
+                    if last { 5 } else { t.saturating_sub(1) },
+                    "after step {t}"
+                );
+            }
+            let s = agent.replay().storage();
+            let got: Vec<(f32, u32, f32, f32, bool, u16)> = (0..5)
+                .map(|i| {
+                    (
+                        s.observations[i],
+                        s.actions[i],
+                        s.rewards[i],
+                        s.next_observations[i],
+                        s.terminated[i],
+                        s.steps_of(i),
+                    )
+                })
+                .collect();
+            let end = !truncated;
+            assert_eq!(
+                got,
+                vec![
+                    (0.0, 0, 1.0 + 0.5 * 2.0 + 0.25 * 4.0, 3.0, false, 3),
+                    (1.0, 1, 2.0 + 0.5 * 4.0 + 0.25 * 8.0, 4.0, false, 3),
+                    (2.0, 0, 4.0 + 0.5 * 8.0 + 0.25 * 16.0, 5.0, end, 3),
+                    (3.0, 1, 8.0 + 0.5 * 16.0, 5.0, end, 2),
+                    (4.0, 0, 16.0, 5.0, end, 1),
+                ]
+            );
+            // The next episode starts with an empty window.
+            agent.remember(&[9.0], 1, 1.0, &[10.0], false, false);
+            assert_eq!(agent.replay().len(), 5);
+        }
+    }
+
+    /// One-step targets store no step counts: a checkpoint's replay is as before the switch.
+    #[test]
+    fn one_step_transitions_store_no_step_counts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut agent = Agent::new(AgentConfig::default(), 1, 2, &mut rng);
+        agent.remember(&[0.0], 0, 1.0, &[1.0], false, true);
+        assert!(agent.replay().storage().steps.is_empty());
+        assert_eq!(agent.replay().storage().steps_of(0), 1);
+    }
+
     #[test]
     fn hard_update_copies_every_period_learn_steps() {
         let config = AgentConfig {
@@ -297,7 +446,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut agent = Agent::new(config, 2, 2, &mut rng);
         for k in 0..8 {
-            agent.remember(&[k as f32, 1.0], k % 2, 1.0, &[0.0, 0.0], false);
+            agent.remember(&[k as f32, 1.0], k % 2, 1.0, &[0.0, 0.0], false, false);
         }
         let before = agent.target_params().to_vec();
         for step in 1..=6 {

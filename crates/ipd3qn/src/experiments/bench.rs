@@ -107,7 +107,14 @@ fn time_updates(plan: &Plan, u: &UpdateOnly, seed: u64) -> (u64, u64, f64) {
         for v in obs.iter_mut().chain(next.iter_mut()) {
             *v = rng.random_range(-1.0..1.0);
         }
-        agent.remember(&obs, k % actions, rng.random_range(-1.0..1.0), &next, k % 50 == 0);
+        agent.remember(
+            &obs,
+            k % actions,
+            rng.random_range(-1.0..1.0),
+            &next,
+            k % 50 == 0,
+            false,
+        );
     }
     let started = Instant::now();
     for _ in 0..u.updates {

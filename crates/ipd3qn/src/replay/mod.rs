@@ -39,6 +39,8 @@ pub struct Batch {
     pub actions: Vec<usize>,
     pub rewards: Vec<f32>,
     pub terminated: Vec<bool>,
+    /// The env steps each transition spans (1 unless `agent.n_step` > 1).
+    pub steps: Vec<u16>,
     /// Importance-sampling weights (all 1 for uniform sampling).
     pub weights: Vec<f32>,
     /// Scratch for the stratified draws.
@@ -54,6 +56,7 @@ impl Batch {
             actions: vec![0; batch_size],
             rewards: vec![0.0; batch_size],
             terminated: vec![false; batch_size],
+            steps: vec![1; batch_size],
             weights: vec![1.0; batch_size],
             masses: vec![0.0; batch_size],
         }
@@ -144,6 +147,8 @@ impl Replay {
         self.priorities.as_ref().map(|p| &p.tree)
     }
 
+    /// Stores a transition spanning `steps` env steps (see [`Storage::push`]); prioritized
+    /// sampling gives it the highest priority so far.
     pub fn push(
         &mut self,
         observation: &[f32],
@@ -151,10 +156,11 @@ impl Replay {
         reward: f64,
         next_observation: &[f32],
         terminated: bool,
+        steps: u16,
     ) {
         let slot = self
             .storage
-            .push(observation, action, reward, next_observation, terminated);
+            .push(observation, action, reward, next_observation, terminated, steps);
         if let Some(p) = &mut self.priorities {
             p.tree.set(slot, p.max_priority);
         }
@@ -208,6 +214,7 @@ impl Replay {
             batch.actions[i] = self.storage.actions[index] as usize;
             batch.rewards[i] = self.storage.rewards[index];
             batch.terminated[i] = self.storage.terminated[index];
+            batch.steps[i] = self.storage.steps_of(index);
         }
     }
 

@@ -11,6 +11,11 @@ pub struct Storage {
     pub(crate) actions: Vec<u32>,
     pub(crate) rewards: Vec<f32>,
     pub(crate) terminated: Vec<bool>,
+    /// The steps each transition spans (n-step returns, `agent.n_step`): its bootstrap is
+    /// discounted by `gamma^steps`. Empty while every transition spans one step, as with
+    /// one-step targets, so their checkpoints are as before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(crate) steps: Vec<u16>,
 }
 
 impl Storage {
@@ -25,7 +30,13 @@ impl Storage {
             actions: vec![0; capacity],
             rewards: vec![0.0; capacity],
             terminated: vec![false; capacity],
+            steps: Vec::new(),
         }
+    }
+
+    /// The steps the transition in `slot` spans.
+    pub fn steps_of(&self, slot: usize) -> u16 {
+        self.steps.get(slot).copied().unwrap_or(1)
     }
 
     pub fn len(&self) -> usize {
@@ -44,7 +55,8 @@ impl Storage {
         self.observation_dim
     }
 
-    /// Stores a transition and returns its slot.
+    /// Stores a transition spanning `steps` env steps (1 for a one-step transition; its
+    /// `reward` is then the discounted sum over them) and returns its slot.
     pub fn push(
         &mut self,
         observation: &[f32],
@@ -52,6 +64,7 @@ impl Storage {
         reward: f64,
         next_observation: &[f32],
         terminated: bool,
+        steps: u16,
     ) -> usize {
         let i = self.next;
         let d = self.observation_dim;
@@ -60,6 +73,13 @@ impl Storage {
         self.actions[i] = action as u32;
         self.rewards[i] = reward as f32;
         self.terminated[i] = terminated;
+        if steps != 1 && self.steps.is_empty() {
+            // Allocated once, at the first transition of more than one step.
+            self.steps = vec![1; self.capacity];
+        }
+        if !self.steps.is_empty() {
+            self.steps[i] = steps;
+        }
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
         i

@@ -93,7 +93,7 @@ fn sampling_frequencies_match_priorities() {
     // Chi-square goodness of fit: 10 cells, 9 degrees of freedom; the 0.999 quantile is 27.9.
     let mut replay = Replay::new(10, 1, prioritized(1.0, 0.4));
     for i in 0..10 {
-        replay.push(&[i as f32], 0, 0.0, &[0.0], false);
+        replay.push(&[i as f32], 0, 0.0, &[0.0], false, 1);
     }
     let priorities: Vec<f32> = (0..10).map(|i| 0.5 + i as f32).collect();
     replay.update_priorities(&(0..10).collect::<Vec<_>>(), &priorities);
@@ -124,7 +124,7 @@ fn sampling_frequencies_match_priorities() {
 fn alpha_zero_is_uniform() {
     let mut replay = Replay::new(6, 1, prioritized(0.0, 0.5));
     for i in 0..6 {
-        replay.push(&[i as f32], 0, 0.0, &[0.0], false);
+        replay.push(&[i as f32], 0, 0.0, &[0.0], false, 1);
     }
     replay.update_priorities(&[0, 1, 2, 3, 4, 5], &[0.01, 5.0, 0.2, 100.0, 3.0, 0.5]);
     let tree = replay.tree().unwrap();
@@ -142,8 +142,8 @@ fn importance_weights_follow_eq_13_before_and_after_the_buffer_wraps() {
     let beta = 0.4;
     let mut replay = Replay::new(4, 1, prioritized(1.0, beta));
     // Before the buffer is full: 2 of 4 slots filled.
-    replay.push(&[0.0], 0, 0.0, &[0.0], false);
-    replay.push(&[1.0], 0, 0.0, &[0.0], false);
+    replay.push(&[0.0], 0, 0.0, &[0.0], false, 1);
+    replay.push(&[1.0], 0, 0.0, &[0.0], false, 1);
     replay.update_priorities(&[0, 1], &[1.0, 4.0]);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut batch = Batch::new(2, 1);
@@ -160,7 +160,7 @@ fn importance_weights_follow_eq_13_before_and_after_the_buffer_wraps() {
 
     // Fill and wrap: slots 0 and 1 are overwritten by new transitions at the max priority.
     for k in 0..4 {
-        replay.push(&[k as f32], 0, 0.0, &[0.0], false);
+        replay.push(&[k as f32], 0, 0.0, &[0.0], false, 1);
     }
     replay.update_priorities(&[0, 1, 2, 3], &[2.0, 8.0, 0.5, 1.0]);
     let mut batch = Batch::new(4, 1);
@@ -174,7 +174,7 @@ fn importance_weights_follow_eq_13_before_and_after_the_buffer_wraps() {
 fn at_beta_one_the_weight_is_the_exact_reciprocal() {
     let mut replay = Replay::new(2, 1, prioritized(1.0, 1.0));
     for k in 0..2 {
-        replay.push(&[k as f32], 0, 0.0, &[0.0], false);
+        replay.push(&[k as f32], 0, 0.0, &[0.0], false, 1);
     }
     // A ratio whose f32 reciprocal and `powf(ratio, -1)` round differently (glibc).
     let ratio = 1.0019627f32;
@@ -201,8 +201,8 @@ fn priorities_are_clipped_then_raised_to_alpha() {
         clip: Some(1.0),
     };
     let mut replay = Replay::new(2, 1, sampling);
-    replay.push(&[0.0], 0, 0.0, &[0.0], false);
-    replay.push(&[1.0], 0, 0.0, &[0.0], false);
+    replay.push(&[0.0], 0, 0.0, &[0.0], false, 1);
+    replay.push(&[1.0], 0, 0.0, &[0.0], false, 1);
     replay.update_priorities(&[0, 1], &[5.0, -0.5]);
     let tree = replay.tree().unwrap();
     // Priorities are computed in f32.
@@ -227,6 +227,7 @@ fn uniform_storage_wraps_and_keeps_transitions_whole() {
             k as f64,
             &[k as f32 + 0.5, 0.0],
             k == 4,
+            1,
         );
     }
     assert_eq!(replay.len(), 3);
