@@ -242,6 +242,9 @@ pub struct EnvConfig {
     pub min_distance_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub usv_rewards: Option<UsvRewards>,
+    /// What the observation says of the current: "true" (default), "drift" or "none".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_observation: Option<crate::env::usv::CurrentObservation>,
 }
 
 /// A value out of range: its dotted key (`env.decision_s`), what is wrong, how to fix it.
@@ -292,6 +295,7 @@ impl EnvConfig {
             random_start_goal: None,
             min_distance_m: None,
             usv_rewards: None,
+            current_observation: None,
         }
     }
 
@@ -488,6 +492,7 @@ impl EnvConfig {
             min_distance_m,
             generator: filled.chart_generator.clone(),
             rewards: filled.usv_rewards.expect("filled"),
+            current_observation: filled.current_observation.unwrap_or_default(),
             current_grid,
         })
     }

@@ -162,6 +162,10 @@ pub struct UsvEnv {
     pub min_distance_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub usv_rewards: Option<UsvRewards>,
+    /// What the observation says of the current: "true" (the field at the vessel; the
+    /// default), "drift" (as GPS and compass measure it over the last hold) or "none".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_observation: Option<crate::env::usv::CurrentObservation>,
 }
 
 impl From<&EnvConfig> for EnvSpec {
@@ -215,6 +219,7 @@ impl From<&EnvConfig> for EnvSpec {
                 random_start_goal: c.random_start_goal,
                 min_distance_m: c.min_distance_m,
                 usv_rewards: c.usv_rewards,
+                current_observation: c.current_observation,
             }),
         }
     }
@@ -276,6 +281,7 @@ impl From<EnvSpec> for EnvConfig {
                 c.random_start_goal = e.random_start_goal;
                 c.min_distance_m = e.min_distance_m;
                 c.usv_rewards = e.usv_rewards;
+                c.current_observation = e.current_observation;
                 c
             }
         }

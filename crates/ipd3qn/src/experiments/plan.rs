@@ -239,13 +239,14 @@ pub struct VesselPlanRequest {
 
 /// The vessel keys that decide what a network sees and what its actions do: a model planning
 /// in an env that differs in any of them is refused, naming them.
-const MODEL_ENV_KEYS: [&str; 6] = [
+const MODEL_ENV_KEYS: [&str; 7] = [
     "cell_m",
     "vessel",
     "rudder_commands_deg",
     "decision_s",
     "sensors",
     "guidance",
+    "current_observation",
 ];
 
 /// The config a vessel model plans with by default: its own plan, the chart it was trained
@@ -266,6 +267,8 @@ pub fn check_model_env(trained: &EnvConfig, planning: &EnvConfig, model: &Path) 
     let table = |c: &EnvConfig| {
         let mut c = c.clone();
         c.fill_usv_defaults();
+        // Absent is the default, "true": the same observation.
+        c.current_observation.get_or_insert_default();
         // A range in cells is a range in metres on this chart.
         let cell_m = c.cell_m.expect("filled");
         if let Some(sensors) = &mut c.sensors

@@ -535,3 +535,63 @@ fn the_track_length_follows_the_arcs_of_the_turns() {
         .sum();
     assert!(chords < 0.99 * expected, "the decision chords are shorter: {chords}");
 }
+
+/// `env.current_observation`: "drift" is the current as GPS and compass measure it over the
+/// last hold: 0 before the first, then, in a uniform current, exactly that current (in the
+/// body frame, over U) while turning; in a vortex the average along the hold, not the value
+/// at the vessel. "none" says nothing; "true" is the field at the vessel.
+#[test]
+fn the_current_the_vessel_observes_true_drift_or_none() {
+    let make = |obs: &str, current: CurrentConfig| {
+        let mut env = env_on(open_chart(80), |c| {
+            c.current = Some(current);
+            c.current_observation = Some(serde_json::from_value(serde_json::json!(obs)).unwrap());
+        });
+        env.set_state(&[20000.0, 20000.0, 0.3, 0.0, 0.0]).unwrap();
+        env
+    };
+    let uniform = CurrentConfig {
+        speed: 0.8,
+        direction_deg: 60.0,
+        ..Default::default()
+    };
+    let (mut truth, mut drift, mut none) = (
+        make("true", uniform.clone()),
+        make("drift", uniform.clone()),
+        make("none", uniform.clone()),
+    );
+    let b = truth.params().sensors.beams;
+    let current = |env: &Usv| {
+        let o = env.observation();
+        (o[b + 5], o[b + 6])
+    };
+    assert_eq!(current(&drift), (0.0, 0.0), "nothing measured before the first hold");
+    assert_ne!(current(&truth), (0.0, 0.0));
+    for _ in 0..5 {
+        // A hard turn: the heading sweeps during the hold; the drift is still the current.
+        for env in [&mut truth, &mut drift, &mut none] {
+            let _ = env.step(TWENTY);
+        }
+        let (t, d) = (current(&truth), current(&drift));
+        assert!(
+            (t.0 - d.0).abs() < 1e-5 && (t.1 - d.1).abs() < 1e-5,
+            "{t:?} against {d:?}"
+        );
+        assert_eq!(current(&none), (0.0, 0.0));
+    }
+    // Beside a vortex the hold's average differs from the value where the vessel ends.
+    let vortex = CurrentConfig {
+        vortices: vec![Vortex {
+            north: 20000.0,
+            east: 21500.0,
+            core_m: 800.0,
+            circulation: 20000.0,
+        }],
+        ..Default::default()
+    };
+    let (mut truth, mut drift) = (make("true", vortex.clone()), make("drift", vortex));
+    let _ = truth.step(ZERO);
+    let _ = drift.step(ZERO);
+    let (t, d) = (current(&truth), current(&drift));
+    assert!((t.0 - d.0).abs() + (t.1 - d.1).abs() > 1e-3, "{t:?} against {d:?}");
+}

@@ -73,6 +73,22 @@ impl Default for SensorConfig {
     }
 }
 
+/// `env.current_observation`: what the observation says of the current at the vessel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum CurrentObservation {
+    /// The true current at the vessel (no instrument gives it).
+    #[default]
+    True,
+    /// The drift as GPS and compass measure it: the displacement over ground during the
+    /// last hold less the vessel's own through the water (`U` along the heading, integrated),
+    /// over the hold's time, i.e. the current averaged along the last hold's track. Zero
+    /// before the first hold of an episode.
+    Drift,
+    /// Nothing: the two inputs are 0.
+    None,
+}
+
 /// `env.guidance`: what the observation adds about the way to the goal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -148,6 +164,7 @@ pub struct UsvParams {
     pub current: CurrentConfig,
     pub sensors: SensorConfig,
     pub guidance: Guidance,
+    pub current_observation: CurrentObservation,
     pub goal_radius_m: f64,
     pub random_start_goal: bool,
     pub min_distance_m: f64,
@@ -198,6 +215,10 @@ pub struct Usv {
     goal_of_field: Cell,
     field: DistanceField,
     current: CurrentField,
+    /// The drift measured over the last hold, `(north, east)` m/s (`current_observation =
+    /// "drift"`), and the vessel's own displacement through the water during the hold so far.
+    drift: (f64, f64),
+    own_m: (f64, f64),
     north: f64,
     east: f64,
     yaw: Yaw,
@@ -270,6 +291,8 @@ impl Usv {
             },
             time_s: 0.0,
             sailed_m: 0.0,
+            drift: (0.0, 0.0),
+            own_m: (0.0, 0.0),
             distance_cells: 0.0,
             episode_return: 0.0,
             end: Status::Running,
@@ -431,6 +454,7 @@ impl Usv {
         };
         self.time_s = 0.0;
         self.sailed_m = 0.0;
+        self.drift = (0.0, 0.0);
         self.episode_return = 0.0;
         self.end = Status::Running;
         let (x, y) = self.to_cells(n, e);
@@ -524,8 +548,12 @@ impl Usv {
         let v = &self.p.vessel;
         self.observation[i + 3] = (self.yaw.r / (v.k * v.rudder_max)) as f32;
         self.observation[i + 4] = (self.yaw.delta / v.rudder_max) as f32;
-        // The current in the body frame (surge, sway), over U.
-        let (cn, ce) = self.current.at(self.north, self.east);
+        // The current in the body frame (surge, sway), over U: what the vessel is let know.
+        let (cn, ce) = match self.p.current_observation {
+            CurrentObservation::True => self.current.at(self.north, self.east),
+            CurrentObservation::Drift => self.drift,
+            CurrentObservation::None => (0.0, 0.0),
+        };
         let (s, c) = psi.sin_cos();
         self.observation[i + 5] = ((cn * c + ce * s) / v.speed) as f32;
         self.observation[i + 6] = ((-cn * s + ce * c) / v.speed) as f32;
@@ -590,6 +618,8 @@ impl Usv {
             / 12.0;
         let (end, frac) = self.yaw_and_move(command, h, end_yaw, n1, e1);
         // An event partway through the substep ends the episode at that moment, there.
+        self.own_m.0 += own_n * frac;
+        self.own_m.1 += own_e * frac;
         self.time_s += h * frac;
         self.sailed_m += ground * frac;
         end
@@ -748,11 +778,21 @@ impl Env for Usv {
         let command = self.p.rudder_commands[action];
         let h = self.p.decision_s / self.p.substeps as f64;
         let mut end = Status::Running;
+        let (n0, e0, t0) = (self.north, self.east, self.time_s);
+        self.own_m = (0.0, 0.0);
         for _ in 0..self.p.substeps {
             end = self.substep(command, h);
             if end != Status::Running {
                 break;
             }
+        }
+        // The drift over the hold: over ground, less the vessel's own way through the water.
+        let dt = self.time_s - t0;
+        if dt > 0.0 {
+            self.drift = (
+                (self.north - n0 - self.own_m.0) / dt,
+                (self.east - e0 - self.own_m.1) / dt,
+            );
         }
         self.end = end;
         let r = self.p.rewards;
