@@ -344,11 +344,12 @@ mod tests {
             "sensors",
             "usv_rewards",
             "goal_radius_cells",
+            "current_observation",
         ] {
             assert!(usv.iter().any(|u| u == k) && !maze.iter().any(|m| m == k), "{k}");
         }
         assert_eq!(maze.len(), 16);
-        assert_eq!(usv.len(), 22);
+        assert_eq!(usv.len(), 23);
     }
 
     #[test]
