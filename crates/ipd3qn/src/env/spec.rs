@@ -245,6 +245,9 @@ pub struct EnvConfig {
     /// What the observation says of the current: "true" (default), "drift" or "none".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current_observation: Option<crate::env::usv::CurrentObservation>,
+    /// A safety shield on the planners' commands (`{ horizon_s = ... }`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<crate::planners::shield::Shield>,
 }
 
 /// A value out of range: its dotted key (`env.decision_s`), what is wrong, how to fix it.
@@ -296,6 +299,7 @@ impl EnvConfig {
             min_distance_m: None,
             usv_rewards: None,
             current_observation: None,
+            shield: None,
         }
     }
 
@@ -476,6 +480,17 @@ impl EnvConfig {
             None => None,
         };
         let grid_speed = current_grid.as_ref().map_or(0.0, |g| g.max_speed);
+        if let Some(s) = &filled.shield
+            && !(s.horizon_s.is_finite() && s.horizon_s > 0.0)
+        {
+            return bad(
+                format!(
+                    "env.shield.horizon_s = {} must be a positive number of seconds",
+                    s.horizon_s
+                ),
+                "give e.g. env.shield = { horizon_s = 120.0 }, about the time the vessel needs to turn away",
+            );
+        }
         let commands = filled.rudder_commands_deg.clone().expect("filled");
         let substeps = UsvParams::substeps_for(&vessel, &current, grid_speed, cell_m, decision_s);
         Ok(UsvParams {
@@ -493,6 +508,7 @@ impl EnvConfig {
             generator: filled.chart_generator.clone(),
             rewards: filled.usv_rewards.expect("filled"),
             current_observation: filled.current_observation.unwrap_or_default(),
+            shield: filled.shield,
             current_grid,
         })
     }

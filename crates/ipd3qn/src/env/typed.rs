@@ -166,6 +166,9 @@ pub struct UsvEnv {
     /// default), "drift" (as GPS and compass measure it over the last hold) or "none".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current_observation: Option<crate::env::usv::CurrentObservation>,
+    /// A safety shield on the planners' commands.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<crate::planners::shield::Shield>,
 }
 
 impl From<&EnvConfig> for EnvSpec {
@@ -220,6 +223,7 @@ impl From<&EnvConfig> for EnvSpec {
                 min_distance_m: c.min_distance_m,
                 usv_rewards: c.usv_rewards,
                 current_observation: c.current_observation,
+                shield: c.shield,
             }),
         }
     }
@@ -282,6 +286,7 @@ impl From<EnvSpec> for EnvConfig {
                 c.min_distance_m = e.min_distance_m;
                 c.usv_rewards = e.usv_rewards;
                 c.current_observation = e.current_observation;
+                c.shield = e.shield;
                 c
             }
         }
@@ -345,11 +350,12 @@ mod tests {
             "usv_rewards",
             "goal_radius_cells",
             "current_observation",
+            "shield",
         ] {
             assert!(usv.iter().any(|u| u == k) && !maze.iter().any(|m| m == k), "{k}");
         }
         assert_eq!(maze.len(), 16);
-        assert_eq!(usv.len(), 23);
+        assert_eq!(usv.len(), 24);
     }
 
     #[test]

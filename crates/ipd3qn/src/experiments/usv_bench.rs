@@ -339,6 +339,7 @@ fn tune_los(args: &UsvBenchRequest, probe: &TimeLimit<Usv>, validation: &[Pair],
         grid.par_iter()
             .map(|&gains| {
                 let mut env = probe.clone();
+                env.inner_mut().set_shield(None);
                 let (mut ok, mut ratios) = (0, 0.0);
                 for (i, &pair) in validation.iter().enumerate() {
                     if start_on(&mut env, i, pair, args.pair_seed + 1).is_err() {
@@ -393,19 +394,25 @@ fn plan_test_pairs(
                     // the same water.
                     start_on(&mut env, i, pair, args.pair_seed)?;
                     let reference = Reference::of(env.inner(), true);
-                    for (seed, (net, params, _)) in models.iter().enumerate() {
+                    // Each planner without the shield, and (with env.shield) with it.
+                    let shield = probe.inner().params().shield;
+                    for shielded in std::iter::once(None).chain(shield.map(Some)) {
+                        env.inner_mut().set_shield(shielded);
+                        for (seed, (net, params, _)) in models.iter().enumerate() {
+                            start_on(&mut env, i, pair, args.pair_seed)?;
+                            let p = rollout::plan_learned(&mut env, &reference, net, params);
+                            out.push(row(&p.planner, Some(seed as u64), i, pair, &p));
+                        }
                         start_on(&mut env, i, pair, args.pair_seed)?;
-                        let p = rollout::plan_learned(&mut env, &reference, net, params);
-                        out.push(row("learned", Some(seed as u64), i, pair, &p));
+                        if let Some(p) = rollout::plan_los(&mut env, &reference, gains) {
+                            out.push(row(&p.planner, None, i, pair, &p));
+                        }
+                        start_on(&mut env, i, pair, args.pair_seed)?;
+                        if let Some(p) = rollout::plan_least_time(&mut env, &reference, gains) {
+                            out.push(row(&p.planner, None, i, pair, &p));
+                        }
                     }
-                    start_on(&mut env, i, pair, args.pair_seed)?;
-                    if let Some(p) = rollout::plan_los(&mut env, &reference, gains) {
-                        out.push(row("los", None, i, pair, &p));
-                    }
-                    start_on(&mut env, i, pair, args.pair_seed)?;
-                    if let Some(p) = rollout::plan_least_time(&mut env, &reference, gains) {
-                        out.push(row("least-time", None, i, pair, &p));
-                    }
+                    env.inner_mut().set_shield(None);
                     if !args.no_search {
                         start_on(&mut env, i, pair, args.pair_seed)?;
                         let p = rollout::plan_search(&mut env, &reference, 3);
@@ -577,14 +584,20 @@ fn write_failure_figures(
             Some(s) => format!("{}-seed-{s}", r.planner),
             None => r.planner.clone(),
         };
-        if done.contains(&key) || (r.planner == "learned" && r.seed != Some(0)) {
+        if done.contains(&key) || (r.planner.starts_with("learned") && r.seed != Some(0)) {
             continue;
         }
         let mut env = probe.clone();
         let pair = ((r.start_row, r.start_col), (r.goal_row, r.goal_col));
         start_on(&mut env, r.pair, pair, args.pair_seed)?;
         let reference = Reference::of(env.inner(), true);
-        let path = match r.planner.as_str() {
+        let (base, shielded) = r
+            .planner
+            .strip_suffix("+shield")
+            .map_or((r.planner.as_str(), false), |b| (b, true));
+        let shield = probe.inner().params().shield.filter(|_| shielded);
+        env.inner_mut().set_shield(shield);
+        let path = match base {
             "learned" => {
                 let (net, params, _) = &models[r.seed.unwrap_or(0) as usize];
                 rollout::plan_learned(&mut env, &reference, net, params)

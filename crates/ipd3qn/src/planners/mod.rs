@@ -7,6 +7,7 @@
 //! - [`path`]: `path.json`, one type for both envs.
 //! - [`rollout`]: a vessel's planned track (`path.json`) from any policy: learned, LOS or the
 //!   3-decision search.
+//! - [`shield`]: vetoes a command that no recovery can keep off land, for any planner.
 //!
 //! They drive envs ([`crate::env`]); the envs never call them.
 
@@ -14,3 +15,4 @@ pub mod los;
 pub mod maze;
 pub mod path;
 pub mod rollout;
+pub mod shield;

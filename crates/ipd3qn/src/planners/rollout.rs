@@ -148,8 +148,19 @@ pub fn rollout(
     let goal = env.inner().goal_m();
     let mut trajectory = vec![point(env.inner())];
     let mut observation = env.observation().to_vec();
+    // The search plans on a shadow env of its own, which a vetoed command would leave
+    // behind; it looks ahead itself.
+    let shield = env.inner().params().shield.filter(|_| planner != "search");
+    let planner = match shield {
+        Some(_) => format!("{planner}+shield"),
+        None => planner.to_string(),
+    };
     let end = loop {
         let action = policy(env.inner(), &observation);
+        let action = match &shield {
+            Some(s) => s.filter(env, action),
+            None => action,
+        };
         let step = env.step(action);
         let (terminated, truncated) = (step.terminated, step.truncated);
         observation.copy_from_slice(step.observation);
@@ -171,7 +182,7 @@ pub fn rollout(
     } = reference.clone();
     let reached_goal = end == Status::Goal;
     VesselPath {
-        planner: planner.to_string(),
+        planner,
         env: EnvName::Usv,
         reached_goal,
         end_reason: match end {

@@ -595,3 +595,36 @@ fn the_current_the_vessel_observes_true_drift_or_none() {
     let (t, d) = (current(&truth), current(&drift));
     assert!((t.0 - d.0).abs() + (t.1 - d.1).abs() > 1e-3, "{t:?} against {d:?}");
 }
+
+/// The shield: a planner that holds its rudder amidships toward the chart's edge leaves the
+/// chart without it; with it, the vetoed command is replaced by the nearest safe one and the
+/// vessel is still on the chart at the step limit. The planner's name says it was shielded.
+#[test]
+fn the_shield_vetoes_commands_that_no_recovery_keeps_off_land() {
+    let run = |shield: Option<ipd3qn::planners::shield::Shield>| {
+        let mut env = ipd3qn::env::TimeLimit::new(env_on(open_chart(40), |c| c.decision_s = Some(16.0)), 120);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let _ = env.reset(&mut rng);
+        // 3 km south of the north edge, heading north.
+        let north = 40.0 * env.inner().params().cell_m - 3000.0;
+        env.inner_mut().set_state(&[north, 10000.0, 0.0, 0.0, 0.0]).unwrap();
+        env.inner_mut().set_shield(shield);
+        let reference = ipd3qn::planners::rollout::Reference::of(env.inner(), false);
+        ipd3qn::planners::rollout::rollout(&mut env, "straight", &reference, &mut |_, _| ZERO)
+    };
+    let bare = run(None);
+    assert_eq!(
+        (bare.planner.as_str(), bare.end_reason.name()),
+        ("straight", "left_chart")
+    );
+    let shielded = run(Some(ipd3qn::planners::shield::Shield { horizon_s: 120.0 }));
+    assert_eq!(shielded.planner, "straight+shield");
+    assert_eq!(shielded.end_reason.name(), "step_limit", "{:?}", shielded.end_reason);
+    // It turned: some decision's rudder is not amidships.
+    assert!(shielded.track.trajectory.iter().any(|p| p.delta.abs() > 1e-6));
+    // A horizon that is not a positive time is an error that names the key.
+    let mut c = EnvConfig::new(EnvName::Usv);
+    c.shield = Some(ipd3qn::planners::shield::Shield { horizon_s: -1.0 });
+    let err = c.usv_params(&open_chart(10)).unwrap_err().to_string();
+    assert!(err.contains("env.shield.horizon_s = -1"), "{err}");
+}

@@ -165,6 +165,8 @@ pub struct UsvParams {
     pub sensors: SensorConfig,
     pub guidance: Guidance,
     pub current_observation: CurrentObservation,
+    /// `env.shield`: planners' commands pass through it ([`crate::planners::shield`]).
+    pub shield: Option<crate::planners::shield::Shield>,
     pub goal_radius_m: f64,
     pub random_start_goal: bool,
     pub min_distance_m: f64,
@@ -334,6 +336,11 @@ impl Usv {
     pub fn map(&self) -> &GridMap {
         &self.map
     }
+    /// Sets or clears the shield planners use (a bench runs each planner with and without).
+    pub fn set_shield(&mut self, shield: Option<crate::planners::shield::Shield>) {
+        self.p.shield = shield;
+    }
+
     pub fn params(&self) -> &UsvParams {
         &self.p
     }
