@@ -60,6 +60,9 @@ fn sample() -> Vec<(&'static str, Vec<&'static str>)> {
                 "maps/coast/stockholm-1000m.txt",
                 "--pairs",
                 "10",
+                // The start rule the manifest was blessed with (the default is now "path").
+                "--start-heading",
+                "goal",
             ],
         ),
         (

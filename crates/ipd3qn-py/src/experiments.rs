@@ -14,7 +14,7 @@ use ipd3qn::experiments::compare::{CompareRequest, ExperimentRequest, parse_algo
 use ipd3qn::experiments::control::{Control, Silent};
 use ipd3qn::experiments::generalize::{GeneralizeRequest, parse_style};
 use ipd3qn::experiments::path_bench::PathBenchRequest;
-use ipd3qn::experiments::usv_bench::{UsvBenchRequest, bench_plan};
+use ipd3qn::experiments::usv_bench::{StartHeading, UsvBenchRequest, bench_plan};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -146,7 +146,7 @@ pub fn compare<'py>(
 
 /// `ipd3qn usv-bench`: returns `pairs.csv` as a dict of columns.
 #[pyfunction]
-#[pyo3(signature = (out, config=None, sets=Vec::new(), map=None, algo="ipd3qn", episodes=None, seeds=3, pairs=100, validation_pairs=20, pair_seed=1000, no_search=false, models=Vec::new(), jobs=None))]
+#[pyo3(signature = (out, config=None, sets=Vec::new(), map=None, algo="ipd3qn", episodes=None, seeds=3, pairs=100, validation_pairs=20, pair_seed=1000, no_search=false, models=Vec::new(), jobs=None, start_heading="path"))]
 #[allow(clippy::too_many_arguments)]
 pub fn usv_bench<'py>(
     py: Python<'py>,
@@ -163,6 +163,7 @@ pub fn usv_bench<'py>(
     no_search: bool,
     models: Vec<PathBuf>,
     jobs: Option<usize>,
+    start_heading: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = ConfigSource::load(config.as_deref(), Some(EnvName::Usv)).map_err(py_err)?;
     let overrides = Overrides {
@@ -192,6 +193,7 @@ pub fn usv_bench<'py>(
         validation_pairs,
         pair_seed,
         no_search,
+        start_heading: parse::<StartHeading>(start_heading)?,
         models,
         jobs,
         out,

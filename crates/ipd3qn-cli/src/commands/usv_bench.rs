@@ -9,7 +9,7 @@ use ipd3qn::agent::Algo;
 use ipd3qn::config::Overrides;
 use ipd3qn::env::EnvName;
 use ipd3qn::experiments::shard::{Invocation, Shard};
-use ipd3qn::experiments::usv_bench::{self, UsvBenchRequest, bench_plan};
+use ipd3qn::experiments::usv_bench::{self, StartHeading, UsvBenchRequest, bench_plan};
 
 use crate::flags::{ChartArgs, EnvArgs};
 use crate::progress::with_control;
@@ -50,6 +50,11 @@ pub struct UsvBenchArgs {
     /// Skip the 3-decision search planner.
     #[arg(long)]
     pub no_search: bool,
+    /// How each pair's vessel is headed at the start: path (along the first leg of the
+    /// any-angle path) or goal (straight at the goal, the rule before: a start against a
+    /// shore then faces land no planner can turn away from).
+    #[arg(long, default_value = "path", value_parser = |s: &str| s.parse::<StartHeading>())]
+    pub start_heading: StartHeading,
     /// Plan with these trained models (comma-separated) instead of training: e.g. one model
     /// trained over generated charts, on a chart it never saw. Each is a "seed" of the table.
     #[arg(long, value_delimiter = ',')]
@@ -90,6 +95,7 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         validation_pairs: args.validation_pairs,
         pair_seed: args.pair_seed,
         no_search: args.no_search,
+        start_heading: args.start_heading,
         models: args.model,
         jobs: args.jobs,
         out: args.out,

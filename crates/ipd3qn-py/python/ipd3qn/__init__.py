@@ -145,6 +145,7 @@ def usv_bench(
     models: list[PathLike] | None = None,
     jobs: int | None = None,
     model: PathLike | list[PathLike] | None = None,
+    start_heading: str = "path",
 ) -> dict[str, list[Any]]:
     """The vessel planners (learned, LOS with tuned gains, 3-decision search) on held-out
     pairs, as ``ipd3qn usv-bench`` runs them; ``models`` (or ``model``, the CLI's
@@ -165,6 +166,7 @@ def usv_bench(
         no_search=no_search,
         models=_paths(models) + _paths(model),
         jobs=jobs,
+        start_heading=start_heading,
     )
 
 

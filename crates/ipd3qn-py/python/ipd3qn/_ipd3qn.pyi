@@ -75,6 +75,7 @@ def usv_bench(
     no_search: bool = False,
     models: list[str] = ...,
     jobs: int | None = None,
+    start_heading: str = "path",
 ) -> dict[str, list[Any]]: ...
 def generalize(
     model: str,

@@ -37,6 +37,8 @@ pub struct UsvBenchRequest {
     pub pair_seed: u64,
     /// Skip the 3-decision search planner.
     pub no_search: bool,
+    /// How each pair's vessel is headed at the start.
+    pub start_heading: StartHeading,
     /// Plan with these trained models instead of training (each is a "seed" of the table).
     pub models: Vec<PathBuf>,
     /// Worker threads (all cores when `None`); the results do not depend on it.
@@ -49,6 +51,29 @@ pub struct UsvBenchRequest {
     pub invocation: Option<Invocation>,
     /// The command line USV-BENCH.md names (without the program's name).
     pub command: Vec<String>,
+}
+
+/// How a bench pair's vessel is headed at the start (issue #29's fair pairs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StartHeading {
+    /// Along the first leg of the any-angle shortest path: the way every planner wants to go.
+    #[default]
+    Path,
+    /// Straight at the goal (the rule before): from a start against a shore this puts the bow
+    /// on to land closer than the vessel can turn away from, and no planner wins the pair.
+    Goal,
+}
+
+impl std::str::FromStr for StartHeading {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "path" => Ok(StartHeading::Path),
+            "goal" => Ok(StartHeading::Goal),
+            _ => Err(format!("unknown start heading {s:?}; the choices are path, goal")),
+        }
+    }
 }
 
 /// What the bench found: a row per planner (and model) and pair, and USV-BENCH.md's text.
@@ -131,9 +156,23 @@ fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &
 
 /// Starts the env on a pair; the pair's own generator draws the current's random part, so
 /// every planner meets the same water on the same pair.
-fn start_on(env: &mut TimeLimit<Usv>, pair: usize, (s, g): (Cell, Cell), pair_seed: u64) -> Result<()> {
+fn start_on(
+    env: &mut TimeLimit<Usv>,
+    pair: usize,
+    (s, g): (Cell, Cell),
+    pair_seed: u64,
+    heading: StartHeading,
+) -> Result<()> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(pair_seed ^ (pair as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     env.inner_mut().reset_to(s, g, Some(&mut rng))?;
+    if heading == StartHeading::Path
+        && let Some(path) = crate::planning::any_angle::shortest_path(env.inner().map(), s, g)
+        && path.waypoints.len() >= 2
+    {
+        // Points are (x east, y south) in cells: north is -dy.
+        let (a, b) = (path.waypoints[0], path.waypoints[1]);
+        env.inner_mut().set_heading((b.0 - a.0).atan2(a.1 - b.1));
+    }
     env.restart_clock();
     Ok(())
 }
@@ -342,7 +381,7 @@ fn tune_los(args: &UsvBenchRequest, probe: &TimeLimit<Usv>, validation: &[Pair],
                 env.inner_mut().set_shield(None);
                 let (mut ok, mut ratios) = (0, 0.0);
                 for (i, &pair) in validation.iter().enumerate() {
-                    if start_on(&mut env, i, pair, args.pair_seed + 1).is_err() {
+                    if start_on(&mut env, i, pair, args.pair_seed + 1, args.start_heading).is_err() {
                         continue;
                     }
                     let reference = Reference::of(env.inner(), false);
@@ -392,29 +431,29 @@ fn plan_test_pairs(
                     let mut out = Vec::new();
                     // One reference per pair, in the pair's own current: every planner meets
                     // the same water.
-                    start_on(&mut env, i, pair, args.pair_seed)?;
+                    start_on(&mut env, i, pair, args.pair_seed, args.start_heading)?;
                     let reference = Reference::of(env.inner(), true);
                     // Each planner without the shield, and (with env.shield) with it.
                     let shield = probe.inner().params().shield;
                     for shielded in std::iter::once(None).chain(shield.map(Some)) {
                         env.inner_mut().set_shield(shielded);
                         for (seed, (net, params, _)) in models.iter().enumerate() {
-                            start_on(&mut env, i, pair, args.pair_seed)?;
+                            start_on(&mut env, i, pair, args.pair_seed, args.start_heading)?;
                             let p = rollout::plan_learned(&mut env, &reference, net, params);
                             out.push(row(&p.planner, Some(seed as u64), i, pair, &p));
                         }
-                        start_on(&mut env, i, pair, args.pair_seed)?;
+                        start_on(&mut env, i, pair, args.pair_seed, args.start_heading)?;
                         if let Some(p) = rollout::plan_los(&mut env, &reference, gains) {
                             out.push(row(&p.planner, None, i, pair, &p));
                         }
-                        start_on(&mut env, i, pair, args.pair_seed)?;
+                        start_on(&mut env, i, pair, args.pair_seed, args.start_heading)?;
                         if let Some(p) = rollout::plan_least_time(&mut env, &reference, gains) {
                             out.push(row(&p.planner, None, i, pair, &p));
                         }
                     }
                     env.inner_mut().set_shield(None);
                     if !args.no_search {
-                        start_on(&mut env, i, pair, args.pair_seed)?;
+                        start_on(&mut env, i, pair, args.pair_seed, args.start_heading)?;
                         let p = rollout::plan_search(&mut env, &reference, 3);
                         out.push(row("search", None, i, pair, &p));
                     }
@@ -463,11 +502,15 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
     ));
     md.push_str(&format!("Command: `ipd3qn {}`\n\n", args.command.join(" ")));
     md.push_str(&format!(
-        "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), heading toward the goal at the start. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {}.\n\n",
+        "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), {}. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {}.\n\n",
         setup.test,
         setup.validation,
         args.pair_seed,
         args.pair_seed + 1,
+        match args.start_heading {
+            StartHeading::Path => "heading along the first leg of the any-angle path at the start",
+            StartHeading::Goal => "heading straight at the goal at the start (--start-heading goal)",
+        },
         params.vessel.k,
         params.vessel.t,
         params.vessel.speed,
@@ -545,6 +588,36 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
             ends.join(", ")
         ));
     }
+    // The pairs no planner won, and each planner's success on the others.
+    let mut pairs: Vec<usize> = rows.iter().map(|r| r.pair).collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let lost: Vec<usize> = pairs
+        .iter()
+        .copied()
+        .filter(|&p| !rows.iter().any(|r| r.pair == p && r.reached_goal))
+        .collect();
+    if !lost.is_empty() {
+        let rest = pairs.len() - lost.len();
+        let on_rest: Vec<String> = planners
+            .iter()
+            .map(|planner| {
+                let these: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| &r.planner == planner && !lost.contains(&r.pair))
+                    .collect();
+                let ok = these.iter().filter(|r| r.reached_goal).count();
+                format!("{planner} {:.1}%", 100.0 * ok as f64 / these.len().max(1) as f64)
+            })
+            .collect();
+        md.push_str(&format!(
+            "\nNo planner reached the goal on {} of the {} pairs (pairs {}); on the other {rest}: {}.\n",
+            lost.len(),
+            pairs.len(),
+            lost.iter().map(usize::to_string).collect::<Vec<_>>().join(", "),
+            on_rest.join(", ")
+        ));
+    }
     md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Time ratio: the time sailed over the least-time route's in the pair's own current, to where that route enters the goal circle (the kinematic limit: no turning dynamics; `least-time` is LOS with the same gains along it). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
     md
 }
@@ -589,7 +662,7 @@ fn write_failure_figures(
         }
         let mut env = probe.clone();
         let pair = ((r.start_row, r.start_col), (r.goal_row, r.goal_col));
-        start_on(&mut env, r.pair, pair, args.pair_seed)?;
+        start_on(&mut env, r.pair, pair, args.pair_seed, args.start_heading)?;
         let reference = Reference::of(env.inner(), true);
         let (base, shielded) = r
             .planner

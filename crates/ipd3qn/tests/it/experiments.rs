@@ -128,6 +128,7 @@ fn usv_bench_with_a_model_gives_a_row_per_planner_and_pair() {
         validation_pairs: 2,
         pair_seed: 1000,
         no_search: true,
+        start_heading: Default::default(),
         models: vec![root().join("models/usv-general-ipd3qn.safetensors")],
         jobs: Some(2),
         out: out.clone(),

@@ -336,6 +336,17 @@ impl Usv {
     pub fn map(&self) -> &GridMap {
         &self.map
     }
+    /// Turns the vessel to heading `psi` (rad) where it stands, at rest in yaw: a bench's own
+    /// start rule.
+    pub fn set_heading(&mut self, psi: f64) {
+        self.yaw = Yaw {
+            psi,
+            r: 0.0,
+            delta: 0.0,
+        };
+        self.encode();
+    }
+
     /// Sets or clears the shield planners use (a bench runs each planner with and without).
     pub fn set_shield(&mut self, shield: Option<crate::planners::shield::Shield>) {
         self.p.shield = shield;
