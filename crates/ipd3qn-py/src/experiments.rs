@@ -180,12 +180,37 @@ pub fn usv_bench<'py>(
         let list: Vec<String> = models.iter().map(|m| m.display().to_string()).collect();
         command.extend(["--model".into(), list.join(",")]);
     }
-    command.extend([
-        "--pairs".into(),
-        pairs.to_string(),
-        "--out".into(),
-        out.display().to_string(),
-    ]);
+    command.extend(["--pairs".into(), pairs.to_string()]);
+    // Every other argument the call gives a value other than its default, as its CLI flag.
+    if let Some(c) = &config {
+        command.extend(["--config".into(), c.display().to_string()]);
+    }
+    for set in &overrides.sets {
+        command.extend(["--set".into(), set.clone()]);
+    }
+    let numbers = [
+        ("--algo", (algo != "ipd3qn").then(|| algo.to_string())),
+        ("--episodes", episodes.map(|e| e.to_string())),
+        ("--seeds", (seeds != 3).then(|| seeds.to_string())),
+        (
+            "--validation-pairs",
+            (validation_pairs != 20).then(|| validation_pairs.to_string()),
+        ),
+        ("--pair-seed", (pair_seed != 1000).then(|| pair_seed.to_string())),
+        (
+            "--start-heading",
+            (start_heading != "path").then(|| start_heading.to_string()),
+        ),
+    ];
+    for (flag, value) in numbers {
+        if let Some(v) = value {
+            command.extend([flag.to_string(), v]);
+        }
+    }
+    if no_search {
+        command.push("--no-search".into());
+    }
+    command.extend(["--out".into(), out.display().to_string()]);
     let req = UsvBenchRequest {
         base: bench_plan(&source, &overrides, config.is_some()).map_err(py_err)?,
         seeds,

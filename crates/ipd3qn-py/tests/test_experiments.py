@@ -96,9 +96,14 @@ def test_usv_bench_with_a_model_writes_the_clis_tables(cli, tmp_path):
     model = str(REPO / "models/usv-general-ipd3qn.safetensors")
     chart = str(REPO / "maps/coast/stockholm-1000m.txt")
     # --model as the CLI spells it, one path.
-    table = ipd3qn.usv_bench(out=ours, map=chart, model=model, pairs=5, jobs=2)
-    run_cli(cli, "usv-bench", "--map", chart, "--model", model, "--pairs", "5", "--jobs", "2", "--out", str(theirs))
-    # USV-BENCH.md names the command: ours gives the CLI command it is, without --jobs.
+    # Two validation pairs: LOS's tuning over them is most of the bench's time.
+    table = ipd3qn.usv_bench(out=ours, map=chart, model=model, pairs=5, validation_pairs=2, jobs=2)
+    run_cli(
+        cli, "usv-bench", "--map", chart, "--model", model, "--pairs", "5", "--validation-pairs", "2",
+        "--jobs", "2", "--out", str(theirs),
+    )
+    # USV-BENCH.md names the command: ours gives the CLI command it is (with every argument
+    # off its default, here --validation-pairs), without --jobs.
     md = lambda d: normalised(d / "USV-BENCH.md", d).replace(b" --jobs 2", b"")  # noqa: E731
     assert md(ours) == md(theirs)
     assert normalised(ours / "pairs.csv", ours) == normalised(theirs / "pairs.csv", theirs)
@@ -146,17 +151,33 @@ def test_experiments_refuse_bad_input_with_the_clis_message(tmp_path):
     assert not (tmp_path / "a").exists()
 
 
+# About 1 s a run here: long enough that the signal, 0.3 s after the first run starts, finds
+# runs in progress (the other two wait for a worker), short enough for the suite's budget.
+CTRL_C_EPISODES = 8000
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_compare(cli, tmp_path_factory) -> Path:
+    """The CLI's comparison of the Ctrl-C test's experiment, never interrupted: made once,
+    the reference of both launchers."""
+    theirs = tmp_path_factory.mktemp("uninterrupted") / "cli"
+    run_cli(
+        cli, "compare", "--env", "maze", "--algos", "dqn,ipd3qn", "--seeds", "2", "--episodes",
+        str(CTRL_C_EPISODES), "--jobs", "2", "--out", str(theirs),
+    )
+    return theirs
+
+
 @pytest.mark.parametrize("launcher", ["sigint-default", "sigint-ignored"])
-def test_ctrl_c_stops_an_experiment_keeping_its_runs_and_the_rerun_finishes_it(cli, tmp_path, launcher):
+def test_ctrl_c_stops_an_experiment_keeping_its_runs_and_the_rerun_finishes_it(uninterrupted_compare, tmp_path, launcher):
     import signal
     import subprocess
     import sys
     import textwrap
     import time
 
-    out, theirs = tmp_path / "python", tmp_path / "cli"
-    # About 3 s a run here: long enough that the signal finds runs in progress.
-    args = dict(env="maze", algos="dqn,ipd3qn", seeds=2, episodes=30000, jobs=2)
+    out, theirs = tmp_path / "python", uninterrupted_compare
+    args = dict(env="maze", algos="dqn,ipd3qn", seeds=2, episodes=CTRL_C_EPISODES, jobs=2)
     # The child sets the SIGINT disposition it is tested with itself (see test_train.py).
     script = textwrap.dedent(
         f"""
@@ -194,9 +215,5 @@ def test_ctrl_c_stops_an_experiment_keeping_its_runs_and_the_rerun_finishes_it(c
     assert stopped, "the runs in progress keep their progress"
     # The same call finishes the experiment, equal to one never interrupted.
     ipd3qn.compare(out=out, **args)
-    run_cli(
-        cli, "compare", "--env", "maze", "--algos", "dqn,ipd3qn", "--seeds", "2", "--episodes", "30000",
-        "--jobs", "2", "--out", str(theirs),
-    )
     assert (out / "comparison.csv").read_bytes() == (theirs / "comparison.csv").read_bytes()
     assert not list(out.rglob("checkpoint.json"))
