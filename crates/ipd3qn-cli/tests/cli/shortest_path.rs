@@ -106,7 +106,7 @@ fn shortest_path_least_time_meets_zermelos_closed_forms() {
     let dir = temp_dir("least-time");
     let rows = vec![".".repeat(30); 30].join("\n") + "\n";
     let open = write_map(&dir, "open.txt", &rows);
-    let run = |sets: &[&str]| {
+    let output = |sets: &[&str]| {
         let mut args = vec![
             "shortest-path",
             "--least-time",
@@ -122,7 +122,10 @@ fn shortest_path_least_time_meets_zermelos_closed_forms() {
         for s in sets {
             args.extend(["--set", s]);
         }
-        let o = ipd3qn(&args);
+        ipd3qn(&args)
+    };
+    let run = |sets: &[&str]| {
+        let o = output(sets);
         assert!(o.status.success(), "{}", stderr(&o));
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
     };
@@ -155,22 +158,7 @@ fn shortest_path_least_time_meets_zermelos_closed_forms() {
     assert!((got - closed).abs() <= 0.005 * closed, "{got} against {closed}");
     assert!(got < t, "a following current is faster than still water");
     // Faster than U against the route everywhere: no way.
-    let o = ipd3qn(&[
-        "shortest-path",
-        "--least-time",
-        "--env",
-        "usv",
-        "--map",
-        &open,
-        "--start",
-        "20,3",
-        "--goal",
-        "5,25",
-        "--set",
-        "env.current.speed=20.0",
-        "--set",
-        "env.current.direction_deg=270",
-    ]);
+    let o = output(&["env.current.speed=20.0", "env.current.direction_deg=270"]);
     assert_bad_input(&o, &["no route makes way"]);
     let o = ipd3qn(&["shortest-path", "--least-time", "--env", "maze", "--map", &open]);
     assert_bad_input(&o, &["--env usv"]);

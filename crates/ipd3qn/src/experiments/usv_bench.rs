@@ -374,18 +374,28 @@ fn tune_los(args: &UsvBenchRequest, probe: &TimeLimit<Usv>, validation: &[Pair],
             }
         }
     }
+    let mut env = probe.clone();
+    env.inner_mut().set_shield(None);
+    // Each validation pair's reference once, not once per gain: it depends on the pair only.
+    let references: Vec<Option<Reference>> = validation
+        .iter()
+        .enumerate()
+        .map(|(i, &pair)| {
+            start_on(&mut env, i, pair, args.pair_seed + 1, args.start_heading)
+                .ok()
+                .map(|()| Reference::of(env.inner(), false))
+        })
+        .collect();
     let scored: Vec<(usize, f64, LosGains)> = pool.install(|| {
         grid.par_iter()
             .map(|&gains| {
-                let mut env = probe.clone();
-                env.inner_mut().set_shield(None);
+                let mut env = env.clone();
                 let (mut ok, mut ratios) = (0, 0.0);
-                for (i, &pair) in validation.iter().enumerate() {
-                    if start_on(&mut env, i, pair, args.pair_seed + 1, args.start_heading).is_err() {
-                        continue;
-                    }
-                    let reference = Reference::of(env.inner(), false);
-                    if let Some(p) = rollout::plan_los(&mut env, &reference, gains)
+                for (i, (&pair, reference)) in validation.iter().zip(&references).enumerate() {
+                    let Some(reference) = reference else { continue };
+                    start_on(&mut env, i, pair, args.pair_seed + 1, args.start_heading)
+                        .expect("it started when its reference was made");
+                    if let Some(p) = rollout::plan_los(&mut env, reference, gains)
                         && let Some(r) = p.track.length_ratio
                     {
                         ok += 1;
@@ -588,7 +598,14 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
             ends.join(", ")
         ));
     }
-    // The pairs no planner won, and each planner's success on the others.
+    md.push_str(&unwon_pairs(rows, &planners));
+    md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Time ratio: the time sailed over the least-time route's in the pair's own current, to where that route enters the goal circle (the kinematic limit: no turning dynamics; `least-time` is LOS with the same gains along it). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
+    md
+}
+
+/// USV-BENCH.md's line on the pairs no planner won (none: empty), with each planner's
+/// success on the others.
+fn unwon_pairs(rows: &[Row], planners: &[String]) -> String {
     let mut pairs: Vec<usize> = rows.iter().map(|r| r.pair).collect();
     pairs.sort_unstable();
     pairs.dedup();
@@ -597,29 +614,28 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
         .copied()
         .filter(|&p| !rows.iter().any(|r| r.pair == p && r.reached_goal))
         .collect();
-    if !lost.is_empty() {
-        let rest = pairs.len() - lost.len();
-        let on_rest: Vec<String> = planners
-            .iter()
-            .map(|planner| {
-                let these: Vec<&Row> = rows
-                    .iter()
-                    .filter(|r| &r.planner == planner && !lost.contains(&r.pair))
-                    .collect();
-                let ok = these.iter().filter(|r| r.reached_goal).count();
-                format!("{planner} {:.1}%", 100.0 * ok as f64 / these.len().max(1) as f64)
-            })
-            .collect();
-        md.push_str(&format!(
-            "\nNo planner reached the goal on {} of the {} pairs (pairs {}); on the other {rest}: {}.\n",
-            lost.len(),
-            pairs.len(),
-            lost.iter().map(usize::to_string).collect::<Vec<_>>().join(", "),
-            on_rest.join(", ")
-        ));
+    if lost.is_empty() {
+        return String::new();
     }
-    md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Time ratio: the time sailed over the least-time route's in the pair's own current, to where that route enters the goal circle (the kinematic limit: no turning dynamics; `least-time` is LOS with the same gains along it). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
-    md
+    let rest = pairs.len() - lost.len();
+    let on_rest: Vec<String> = planners
+        .iter()
+        .map(|planner| {
+            let these: Vec<&Row> = rows
+                .iter()
+                .filter(|r| &r.planner == planner && !lost.contains(&r.pair))
+                .collect();
+            let ok = these.iter().filter(|r| r.reached_goal).count();
+            format!("{planner} {:.1}%", 100.0 * ok as f64 / these.len().max(1) as f64)
+        })
+        .collect();
+    format!(
+        "\nNo planner reached the goal on {} of the {} pairs (pairs {}); on the other {rest}: {}.\n",
+        lost.len(),
+        pairs.len(),
+        lost.iter().map(usize::to_string).collect::<Vec<_>>().join(", "),
+        on_rest.join(", ")
+    )
 }
 
 /// Trains one seed through the one run loop (resuming a checkpoint, under the run
@@ -704,4 +720,49 @@ fn write_failure_figures(
         done.push(key);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(planner: &str, pair: usize, reached: bool) -> Row {
+        Row {
+            planner: planner.into(),
+            seed: None,
+            pair,
+            start_row: 0,
+            start_col: 0,
+            goal_row: 1,
+            goal_col: 1,
+            reached_goal: reached,
+            end_reason: if reached { "goal" } else { "collision" }.into(),
+            length_m: 1.0,
+            shortest_length_m: 1.0,
+            length_ratio: None,
+            time_ratio: None,
+            time_s: 1.0,
+            least_time_s: None,
+        }
+    }
+
+    /// Pair 1 is lost by both planners: it is named, and the success rates are over pairs 0
+    /// and 2 (los won both, learned one). Without a lost pair there is no line.
+    #[test]
+    fn the_pairs_no_planner_won_are_named_and_left_out_of_the_rates() {
+        let planners = vec!["learned".to_string(), "los".to_string()];
+        let rows = [
+            row("learned", 0, true),
+            row("learned", 1, false),
+            row("learned", 2, false),
+            row("los", 0, true),
+            row("los", 1, false),
+            row("los", 2, true),
+        ];
+        assert_eq!(
+            unwon_pairs(&rows, &planners),
+            "\nNo planner reached the goal on 1 of the 3 pairs (pairs 1); on the other 2: learned 50.0%, los 100.0%.\n"
+        );
+        assert_eq!(unwon_pairs(&[rows[3].clone(), rows[5].clone()], &planners[1..]), "");
+    }
 }

@@ -125,10 +125,12 @@ pub fn convex_corners(map: &GridMap) -> Vec<Point> {
     out
 }
 
+/// An open node of an A* search: a min-heap entry on `f`, the lower node first on ties (so
+/// searches are deterministic). Shared with [`super::least_time`].
 #[derive(PartialEq)]
-struct Open {
-    f: f64,
-    node: usize,
+pub(super) struct Open {
+    pub(super) f: f64,
+    pub(super) node: usize,
 }
 impl Eq for Open {}
 impl Ord for Open {

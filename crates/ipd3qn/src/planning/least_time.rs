@@ -31,10 +31,9 @@
 //! chart counts as blocked. Points are in cells, as in [`super::any_angle`]: `x` east, `y`
 //! south.
 
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use super::any_angle::{self, Point, cell_centre, visible, visible_with_clearance};
+use super::any_angle::{self, Open, Point, cell_centre, visible, visible_with_clearance};
 use crate::map::GridMap;
 
 /// The water's velocity at a point, in cells per second along `(x, y)` (east, south).
@@ -117,18 +116,8 @@ impl Flow<'_> {
 /// replaces: fewer, longer legs for a guidance law to track. Not the reference.
 pub fn simplify(map: &GridMap, route: &[Point], flow: &Flow<'_>, clearance: f64, tolerance: f64) -> Vec<Point> {
     let land = Land::new(map, clearance);
-    let leg = |a: Point, b: Point| if land.open(a, b) { flow.leg_time(a, b) } else { None };
     let mut out = route.to_vec();
-    let mut i = 1;
-    while i + 1 < out.len() {
-        let via = leg(out[i - 1], out[i]).zip(leg(out[i], out[i + 1])).map(|(x, y)| x + y);
-        match (leg(out[i - 1], out[i + 1]), via) {
-            (Some(direct), Some(via)) if direct <= via * (1.0 + tolerance) => {
-                out.remove(i);
-            }
-            _ => i += 1,
-        }
-    }
+    drop_vertices(&mut out, &|a, b| land.leg(flow, a, b), tolerance);
     out
 }
 
@@ -171,6 +160,11 @@ struct Land<'a> {
 }
 
 impl<'a> Land<'a> {
+    /// The time of the leg `a`-`b` where it runs in open water and makes way.
+    fn leg(&self, flow: &Flow<'_>, a: Point, b: Point) -> Option<f64> {
+        if self.open(a, b) { flow.leg_time(a, b) } else { None }
+    }
+
     fn new(map: &'a GridMap, clearance: f64) -> Self {
         let (w, h) = (map.width(), map.height());
         let mut blocked = vec![0u32; (w + 1) * (h + 1)];
@@ -221,10 +215,8 @@ pub fn least_time_route(
     clearance: f64,
 ) -> Option<LeastTimeRoute> {
     let land = Land::new(map, clearance);
-    let graph = graph_route(&land, start, goal, &flow).map(|route| {
-        let leg = |a: Point, b: Point| if land.open(a, b) { flow.leg_time(a, b) } else { None };
-        refine(&land, pull(&route, &leg), &flow)
-    });
+    let graph = graph_route(&land, start, goal, &flow)
+        .map(|route| refine(&land, pull(&route, &|a, b| land.leg(&flow, a, b)), &flow));
     let shortest = if clearance > 0.0 {
         any_angle::path_with_clearance(map, start, goal, clearance)
     } else {
@@ -260,27 +252,6 @@ fn densify(points: &[Point]) -> Vec<Point> {
         }
     }
     out
-}
-
-#[derive(PartialEq)]
-struct Open {
-    f: f64,
-    node: usize,
-}
-
-impl Eq for Open {}
-
-impl Ord for Open {
-    fn cmp(&self, other: &Self) -> Ordering {
-        // A min-heap on f; the lower node first on ties, so the search is deterministic.
-        other.f.total_cmp(&self.f).then_with(|| other.node.cmp(&self.node))
-    }
-}
-
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
 }
 
 fn gcd(a: i64, b: i64) -> i64 {
@@ -377,9 +348,7 @@ fn graph_route(land: &Land<'_>, start: Point, goal: Point, flow: &Flow<'_>) -> O
 /// search while the time falls (passes until one gains less than a part in 10^8), then drop
 /// the vertices a direct leg makes no slower. Returns the route and its time.
 fn refine(land: &Land<'_>, route: Vec<Point>, flow: &Flow<'_>) -> (Vec<Point>, f64) {
-    let leg = |a: Point, b: Point| {
-        if land.open(a, b) { flow.leg_time(a, b) } else { None }
-    };
+    let leg = |a: Point, b: Point| land.leg(flow, a, b);
     let mut route = densify(&route);
     let mut time = flow.route_time(&route).unwrap_or(f64::INFINITY);
     const MOVES: [(f64, f64); 8] = [
@@ -426,19 +395,25 @@ fn refine(land: &Land<'_>, route: Vec<Point>, flow: &Flow<'_>) -> (Vec<Point>, f
         }
     }
     // Drop the vertices whose neighbours one leg joins no slower (collinear runs, mostly).
+    drop_vertices(&mut route, &leg, 1e-12);
+    let time = flow.route_time(&route).unwrap_or(f64::INFINITY);
+    (route, time)
+}
+
+/// Drops each inner vertex whose neighbours one open leg joins in at most `1 + tolerance`
+/// times the time of the two legs through it, in one pass from the start.
+fn drop_vertices(route: &mut Vec<Point>, leg: &dyn Fn(Point, Point) -> Option<f64>, tolerance: f64) {
     let mut i = 1;
     while i + 1 < route.len() {
         let (a, p, b) = (route[i - 1], route[i], route[i + 1]);
         let via = leg(a, p).zip(leg(p, b)).map(|(x, y)| x + y);
         match (leg(a, b), via) {
-            (Some(direct), Some(via)) if direct <= via * (1.0 + 1e-12) => {
+            (Some(direct), Some(via)) if direct <= via * (1.0 + tolerance) => {
                 route.remove(i);
             }
             _ => i += 1,
         }
     }
-    let time = flow.route_time(&route).unwrap_or(f64::INFINITY);
-    (route, time)
 }
 
 /// The route with runs of vertices replaced by one leg where that leg is open and sails no

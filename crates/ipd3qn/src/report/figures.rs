@@ -486,6 +486,38 @@ impl PathFigure<'_> {
     }
 }
 
+/// The any-angle shortest path (pixels) dashed and the least-time route dotted.
+fn draw_reference_routes<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    shortest: &[(i32, i32)],
+    fastest: &[(i32, i32)],
+) -> Result<()> {
+    for pair in shortest.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
+        let steps = ((len / 6.0).ceil() as i32).max(2);
+        for k in (0..steps).step_by(2) {
+            let p = |t: i32| (a.0 + (b.0 - a.0) * t / steps, a.1 + (b.1 - a.1) * t / steps);
+            root.draw(&PathElement::new(
+                vec![p(k), p(k + 1)],
+                RGBColor(0, 114, 178).stroke_width(2),
+            ))
+            .map_err(err)?;
+        }
+    }
+    // The least-time route in the same current, dotted.
+    for pair in fastest.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
+        let steps = ((len / 5.0).ceil() as i32).max(1);
+        for k in 0..=steps {
+            let p = (a.0 + (b.0 - a.0) * k / steps, a.1 + (b.1 - a.1) * k / steps);
+            root.draw(&Circle::new(p, 1, LEAST_TIME.filled())).map_err(err)?;
+        }
+    }
+    Ok(())
+}
+
 /// The least-time route's colour (Okabe-Ito's reddish purple).
 const LEAST_TIME: RGBColor = RGBColor(204, 121, 167);
 
@@ -562,22 +594,8 @@ impl TrackFigure<'_> {
             ))
             .map_err(err)?;
         }
-        // The any-angle shortest path, dashed.
+        // The any-angle shortest path dashed, the least-time route dotted.
         let shortest: Vec<(i32, i32)> = self.path.track.shortest_path_m.iter().map(|p| at(p[0], p[1])).collect();
-        for pair in shortest.windows(2) {
-            let (a, b) = (pair[0], pair[1]);
-            let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
-            let steps = ((len / 6.0).ceil() as i32).max(2);
-            for k in (0..steps).step_by(2) {
-                let p = |t: i32| (a.0 + (b.0 - a.0) * t / steps, a.1 + (b.1 - a.1) * t / steps);
-                root.draw(&PathElement::new(
-                    vec![p(k), p(k + 1)],
-                    RGBColor(0, 114, 178).stroke_width(2),
-                ))
-                .map_err(err)?;
-            }
-        }
-        // The least-time route in the same current, dotted.
         let fastest: Vec<(i32, i32)> = self
             .path
             .track
@@ -585,15 +603,7 @@ impl TrackFigure<'_> {
             .iter()
             .map(|p| at(p[0], p[1]))
             .collect();
-        for pair in fastest.windows(2) {
-            let (a, b) = (pair[0], pair[1]);
-            let len = (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
-            let steps = ((len / 5.0).ceil() as i32).max(1);
-            for k in 0..=steps {
-                let p = (a.0 + (b.0 - a.0) * k / steps, a.1 + (b.1 - a.1) * k / steps);
-                root.draw(&Circle::new(p, 1, LEAST_TIME.filled())).map_err(err)?;
-            }
-        }
+        draw_reference_routes(&root, &shortest, &fastest)?;
         // The goal circle and the start.
         let g = self.path.track.goal_m;
         root.draw(&Circle::new(

@@ -39,6 +39,11 @@ impl Vortex {
         }
     }
 
+    /// Its largest speed, at the edge of its core: `|G| / (2 pi rc)`.
+    pub fn peak_speed(&self) -> f64 {
+        self.circulation.abs() / (2.0 * std::f64::consts::PI * self.core_m)
+    }
+
     /// The velocity it induces at `(north, east)`.
     pub fn velocity(&self, north: f64, east: f64) -> (f64, f64) {
         let (dn, de) = (north - self.north, east - self.east);
@@ -227,11 +232,7 @@ impl CurrentConfig {
     /// The largest speed the field can reach anywhere (for the substep size).
     pub fn max_speed(&self) -> f64 {
         let two_pi = 2.0 * std::f64::consts::PI;
-        let vortices: f64 = self
-            .vortices
-            .iter()
-            .map(|v| v.circulation.abs() / (two_pi * v.core_m))
-            .sum();
+        let vortices: f64 = self.vortices.iter().map(Vortex::peak_speed).sum();
         let random = self.random.as_ref().map_or(0.0, |r| {
             r.max_speed + r.vortices as f64 * r.max_circulation / (two_pi * r.core_m[0])
         });
@@ -253,11 +254,7 @@ impl CurrentField {
     /// A bound on the speed anywhere: the uniform part's plus each vortex's peak, at the
     /// edge of its core, `|G| / (2 pi rc)`.
     pub fn max_speed(&self) -> f64 {
-        let peaks: f64 = self
-            .vortices
-            .iter()
-            .map(|v| v.circulation.abs() / (std::f64::consts::TAU * v.core_m))
-            .sum();
+        let peaks: f64 = self.vortices.iter().map(Vortex::peak_speed).sum();
         self.uniform.0.hypot(self.uniform.1) + peaks + self.grid.as_ref().map_or(0.0, |g| g.max_speed)
     }
 

@@ -172,47 +172,7 @@ impl CurrentFile {
     pub fn load(path: &Path, time: usize, u_name: Option<&str>, v_name: Option<&str>) -> Result<Self> {
         let help_file = "give a NetCDF file (classic or NetCDF-4) with CF attributes, e.g. CMEMS's uo/vo";
         let file = NcFile::open(path).map_err(|e| bad(path, format!("cannot read it as NetCDF: {e}"), help_file))?;
-        let missing = |which: &str, given: Option<&str>, standard: &str, names: &[&str]| {
-            let present: Vec<String> = file
-                .variables()
-                .map(|vs| vs.iter().map(|v| v.name().to_string()).collect())
-                .unwrap_or_default();
-            let what = match given {
-                Some(n) => format!("no variable {n:?} (env.current.{which}_variable)"),
-                None => format!(
-                    "no {which} velocity: no variable with standard_name {standard:?} nor named {}",
-                    names.join(", ")
-                ),
-            };
-            bad(
-                path,
-                format!("{what}; the file has {}", present.join(", ")),
-                &format!("name the variable with env.current.{which}_variable"),
-            )
-        };
-        let u_var = find_velocity(&file, u_name, U_STANDARD, &U_NAMES)
-            .ok_or_else(|| missing("u", u_name, U_STANDARD, &U_NAMES))?;
-        let v_var = find_velocity(&file, v_name, V_STANDARD, &V_NAMES)
-            .ok_or_else(|| missing("v", v_name, V_STANDARD, &V_NAMES))?;
-        for var in [u_var, v_var] {
-            match attr_string(var, "units") {
-                None => {
-                    return Err(bad(
-                        path,
-                        format!("variable {} has no units attribute", var.name()),
-                        "give it units = \"m s-1\" (the reader does not guess a velocity's unit)",
-                    ));
-                }
-                Some(u) if !is_metres_per_second(&u) => {
-                    return Err(bad(
-                        path,
-                        format!("variable {} is in {u:?}, not m/s", var.name()),
-                        "convert it to m s-1 (e.g. cm/s divided by 100) and set its units attribute",
-                    ));
-                }
-                Some(_) => {}
-            }
-        }
+        let (u_var, v_var) = velocities(&file, path, u_name, v_name)?;
         let dims: Vec<String> = u_var.dimensions().iter().map(|d| d.name.clone()).collect();
         let v_dims: Vec<String> = v_var.dimensions().iter().map(|d| d.name.clone()).collect();
         if dims != v_dims {
@@ -253,45 +213,7 @@ impl CurrentFile {
                 ));
             }
         };
-        let mut selection = Vec::with_capacity(dims.len());
-        for (k, (dim, role)) in u_var.dimensions().iter().zip(&roles).enumerate() {
-            let sel = match role {
-                _ if k == ix || k == iy => NcSliceInfoElem::Slice {
-                    start: 0,
-                    end: dim.size,
-                    step: 1,
-                },
-                Some(Role::Time) => {
-                    if time as u64 >= dim.size {
-                        return Err(bad(
-                            path,
-                            format!(
-                                "env.current.time = {time}, but the time axis {} has {} slices",
-                                dim.name, dim.size
-                            ),
-                            &format!("give a time index from 0 to {}", dim.size.saturating_sub(1)),
-                        ));
-                    }
-                    NcSliceInfoElem::Index(time as u64)
-                }
-                Some(Role::Depth) => NcSliceInfoElem::Index(0),
-                _ if dim.size == 1 => NcSliceInfoElem::Index(0),
-                _ => {
-                    return Err(bad(
-                        path,
-                        format!(
-                            "{} has a dimension {} of size {} that is neither time, depth nor a horizontal axis",
-                            u_var.name(),
-                            dim.name,
-                            dim.size
-                        ),
-                        "give the surface current on (time, [depth,] lat, lon)",
-                    ));
-                }
-            };
-            selection.push(sel);
-        }
-        let selection = NcSliceInfo { selections: selection };
+        let selection = selection(path, u_var, &roles, (ix, iy), time)?;
         let read = |var: &NcVariable| -> Result<Vec<f64>> {
             let a = file
                 .read_variable_slice_unpacked_masked(var.name(), &selection)
@@ -467,6 +389,106 @@ impl CurrentFile {
         }
         Ok((CurrentGrid::from_cells(h, w, cell_m, velocity), warnings))
     }
+}
+
+/// The eastward and northward velocity variables, with units of m/s.
+fn velocities<'a>(
+    file: &'a NcFile,
+    path: &Path,
+    u_name: Option<&str>,
+    v_name: Option<&str>,
+) -> Result<(&'a NcVariable, &'a NcVariable)> {
+    let missing = |which: &str, given: Option<&str>, standard: &str, names: &[&str]| {
+        let present: Vec<String> = file
+            .variables()
+            .map(|vs| vs.iter().map(|v| v.name().to_string()).collect())
+            .unwrap_or_default();
+        let what = match given {
+            Some(n) => format!("no variable {n:?} (env.current.{which}_variable)"),
+            None => format!(
+                "no {which} velocity: no variable with standard_name {standard:?} nor named {}",
+                names.join(", ")
+            ),
+        };
+        bad(
+            path,
+            format!("{what}; the file has {}", present.join(", ")),
+            &format!("name the variable with env.current.{which}_variable"),
+        )
+    };
+    let u_var =
+        find_velocity(file, u_name, U_STANDARD, &U_NAMES).ok_or_else(|| missing("u", u_name, U_STANDARD, &U_NAMES))?;
+    let v_var =
+        find_velocity(file, v_name, V_STANDARD, &V_NAMES).ok_or_else(|| missing("v", v_name, V_STANDARD, &V_NAMES))?;
+    for var in [u_var, v_var] {
+        match attr_string(var, "units") {
+            None => {
+                return Err(bad(
+                    path,
+                    format!("variable {} has no units attribute", var.name()),
+                    "give it units = \"m s-1\" (the reader does not guess a velocity's unit)",
+                ));
+            }
+            Some(u) if !is_metres_per_second(&u) => {
+                return Err(bad(
+                    path,
+                    format!("variable {} is in {u:?}, not m/s", var.name()),
+                    "convert it to m s-1 (e.g. cm/s divided by 100) and set its units attribute",
+                ));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok((u_var, v_var))
+}
+
+/// The hyperslab of one time slice at the surface over the whole horizontal grid.
+fn selection(
+    path: &Path,
+    u_var: &NcVariable,
+    roles: &[Option<Role>],
+    (ix, iy): (usize, usize),
+    time: usize,
+) -> Result<NcSliceInfo> {
+    let mut selection = Vec::with_capacity(roles.len());
+    for (k, (dim, role)) in u_var.dimensions().iter().zip(roles).enumerate() {
+        let sel = match role {
+            _ if k == ix || k == iy => NcSliceInfoElem::Slice {
+                start: 0,
+                end: dim.size,
+                step: 1,
+            },
+            Some(Role::Time) => {
+                if time as u64 >= dim.size {
+                    return Err(bad(
+                        path,
+                        format!(
+                            "env.current.time = {time}, but the time axis {} has {} slices",
+                            dim.name, dim.size
+                        ),
+                        &format!("give a time index from 0 to {}", dim.size.saturating_sub(1)),
+                    ));
+                }
+                NcSliceInfoElem::Index(time as u64)
+            }
+            Some(Role::Depth) => NcSliceInfoElem::Index(0),
+            _ if dim.size == 1 => NcSliceInfoElem::Index(0),
+            _ => {
+                return Err(bad(
+                    path,
+                    format!(
+                        "{} has a dimension {} of size {} that is neither time, depth nor a horizontal axis",
+                        u_var.name(),
+                        dim.name,
+                        dim.size
+                    ),
+                    "give the surface current on (time, [depth,] lat, lon)",
+                ));
+            }
+        };
+        selection.push(sel);
+    }
+    Ok(NcSliceInfo { selections: selection })
 }
 
 /// `[ix][iy]` row-major to `[iy][ix]`.
