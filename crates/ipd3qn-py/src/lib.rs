@@ -370,7 +370,7 @@ impl Agent {
         let q = if batch == 0 {
             Vec::new()
         } else {
-            self.net.forward(&self.params, x, batch, &mut ws).to_vec()
+            self.net.q_values(&self.params, x, batch, &mut ws).to_vec()
         };
         Ok((q, rows))
     }

@@ -481,6 +481,15 @@ impl Plan {
                 "give e.g. agent.n_step = 3",
             );
         }
+        if let Some(k) = a.distributional.map(crate::agent::Distributional::quantiles)
+            && !(2..=256).contains(&k)
+        {
+            return fail(
+                "agent.distributional.quantiles",
+                format!("{k} quantiles; QR-DQN needs from 2 to 256"),
+                "give e.g. agent.distributional = { kind = \"quantile\", quantiles = 16 }",
+            );
+        }
         if a.buffer_capacity == 0 {
             return fail(
                 "agent.buffer_capacity",
@@ -868,7 +877,7 @@ fn check_pairs(
     Ok(())
 }
 
-const ALGO_HELP: &str = "give algo = one of \"dqn\", \"d3qn\", \"pdqn\", \"pd2qn\", \"pd3qn\", \"ipd3qn\" (a preset of the five switches), or \"custom\" to use [agent]'s switches as written";
+const ALGO_HELP: &str = "give algo = one of \"dqn\", \"d3qn\", \"pdqn\", \"pd2qn\", \"pd3qn\", \"ipd3qn\" (the paper's presets of the switches), \"ipd3qn-n3\", \"ipd3qn-qr\", \"ipd3qn-n3-qr\" (IPD3QN with 3-step targets and/or a QR-DQN head), or \"custom\" to use [agent]'s switches as written";
 
 /// The `algo` key of a config table: absent (`None`), `Some(None)` for "custom", or a preset.
 fn algo_key(table: &toml::Table) -> std::result::Result<Option<Option<Algo>>, String> {

@@ -13,7 +13,8 @@ use crate::progress::with_control;
 pub struct CompareArgs {
     #[command(flatten)]
     pub common: ExperimentArgs,
-    /// `all`, or a comma-separated list such as `dqn,ipd3qn`.
+    /// `all` (the paper's six), or a comma-separated list such as `dqn,ipd3qn` of the six
+    /// and the combinations ipd3qn-n3, ipd3qn-qr, ipd3qn-n3-qr.
     #[arg(long, default_value = "all")]
     pub algos: String,
 }

@@ -44,8 +44,8 @@ pub struct PlanArgs {
     /// A trained model (model.safetensors from `train`); without it, one is trained first.
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Without --model: the algorithm to train (dqn, d3qn, pdqn, pd2qn, pd3qn or ipd3qn;
-    /// default ipd3qn).
+    /// Without --model: the algorithm to train (dqn, d3qn, pdqn, pd2qn, pd3qn, ipd3qn,
+    /// ipd3qn-n3, ipd3qn-qr or ipd3qn-n3-qr; default ipd3qn).
     #[arg(long = "algo", value_name = "ALGO", value_parser = |s: &str| s.parse::<Algo>())]
     pub algo_flag: Option<Algo>,
     /// Without --model: training episodes (default 1000).

@@ -21,8 +21,10 @@ use crate::progress::STOP;
 pub struct TrainArgs {
     #[command(flatten)]
     pub env: EnvArgs,
-    /// dqn, d3qn, pdqn, pd2qn, pd3qn or ipd3qn: sets the agent's five switches. Without it,
-    /// the config's [agent] switches are used as written.
+    /// A preset of the agent's switches: the paper's dqn, d3qn, pdqn, pd2qn, pd3qn, ipd3qn,
+    /// or ipd3qn-n3, ipd3qn-qr, ipd3qn-n3-qr (IPD3QN with 3-step targets and/or a 16-quantile
+    /// QR-DQN head). It overrides the config's `algo` key.
+    /// Without either, ipd3qn; with `algo = "custom"` in the config, [agent] as written.
     #[arg(long, value_parser = |s: &str| s.parse::<Algo>())]
     pub algo: Option<Algo>,
     /// A TOML config (see configs/); the embedded default of --env when absent.

@@ -18,7 +18,8 @@ pub struct TuneArgs {
     /// The env, config and budget flags of `compare` (--seeds is the search seeds S).
     #[command(flatten)]
     pub common: ExperimentArgs,
-    /// `all`, or a comma-separated list such as `dqn,ipd3qn`.
+    /// `all` (the paper's six), or a comma-separated list such as `dqn,ipd3qn` of the six
+    /// and the combinations ipd3qn-n3, ipd3qn-qr, ipd3qn-n3-qr.
     #[arg(long, default_value = "all")]
     pub algos: String,
     /// The points K sampled from the space, the same for every algorithm.

@@ -620,3 +620,87 @@ fn n_step_targets_are_recorded_change_the_run_and_resume_exactly() {
     assert_bad_input(&bad, &["--set agent.n_step=0", "from 1"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The named combinations set their switches (recorded in the plan); a QR-DQN model saves
+/// its quantiles, plans with their means, and a quantile count QR-DQN cannot use is an error
+/// at its --set.
+#[test]
+fn combinations_train_a_quantile_head_that_plans() {
+    let dir = temp_dir("quantile");
+    let a = dir.join("a");
+    let o = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--algo",
+        "ipd3qn-n3-qr",
+        "--episodes",
+        "60",
+        "--seed",
+        "2",
+        "--out",
+        &a.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = std::fs::read_to_string(a.join("plan.toml")).unwrap();
+    assert!(plan.contains("algo = \"ipd3qn-n3-qr\""), "{plan}");
+    assert!(plan.contains("n_step = 3"), "{plan}");
+    assert!(
+        plan.contains("kind = \"quantile\"") && plan.contains("quantiles = 16"),
+        "{plan}"
+    );
+    let model = std::fs::read(a.join("model.safetensors")).unwrap();
+    assert!(String::from_utf8_lossy(&model).contains("\"quantiles\":\"16\""));
+    let p = ipd3qn(&[
+        "plan",
+        "--model",
+        &a.join("model.safetensors").display().to_string(),
+        "--out",
+        &dir.join("path").display().to_string(),
+    ]);
+    assert!(p.status.success(), "{}", stderr(&p));
+    let path = std::fs::read_to_string(dir.join("path/path.json")).unwrap();
+    assert!(path.contains("\"end_reason\""), "{path}");
+    // The same run as IPD3QN with the two switches written out: the same weights (the
+    // metadata differs: that plan says algo = "custom").
+    let b = dir.join("b");
+    let o = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--seed",
+        "2",
+        "--set",
+        "agent.n_step=3",
+        "--set",
+        "agent.distributional={kind = \"quantile\", quantiles = 16}",
+        "--out",
+        &b.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let weights = |dir: &std::path::Path| {
+        let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
+        let header = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        bytes[8 + header..].to_vec()
+    };
+    assert!(
+        weights(&a) == weights(&b),
+        "the combination and its switches learned differently"
+    );
+    let bad = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--set",
+        "agent.distributional={kind = \"quantile\", quantiles = 1}",
+        "--out",
+        &dir.join("bad").display().to_string(),
+    ]);
+    assert_bad_input(&bad, &["agent.distributional", "from 2 to 256"]);
+    assert!(!dir.join("bad").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

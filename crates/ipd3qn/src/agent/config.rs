@@ -14,6 +14,27 @@ pub enum TargetUpdate {
     Soft { tau: f64 },
 }
 
+/// A distributional head in place of the Q-value head.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Distributional {
+    /// QR-DQN (Dabney et al. 2018): `quantiles` values per action at the midpoints
+    /// `tau_j = (2j + 1) / 2K`, learned with the quantile Huber loss (kappa = 1, Eq. 10). An
+    /// action's Q-value is its quantiles' mean; Double-Q picks the next action by the online
+    /// net's mean, the dueling head works per quantile, and PER's priority is the
+    /// transition's quantile loss.
+    Quantile { quantiles: usize },
+}
+
+impl Distributional {
+    /// Quantiles per action.
+    pub fn quantiles(self) -> usize {
+        match self {
+            Distributional::Quantile { quantiles } => quantiles,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OptimizerKind {
@@ -72,6 +93,10 @@ pub struct AgentConfig {
     /// 1, the paper's one-step target, by default.
     #[serde(skip_serializing_if = "is_one")]
     pub n_step: usize,
+    /// A distributional head (QR-DQN); none, the Q-value head, by default. `loss` is then
+    /// the quantile Huber loss whatever `loss` says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distributional: Option<Distributional>,
 }
 
 fn is_one(n: &usize) -> bool {
@@ -113,7 +138,15 @@ impl Default for AgentConfig {
                 x: 180.0,
             },
             n_step: 1,
+            distributional: None,
         }
+    }
+}
+
+impl AgentConfig {
+    /// Quantiles per action: 1 without a distributional head.
+    pub fn quantiles(&self) -> usize {
+        self.distributional.map_or(1, Distributional::quantiles)
     }
 }
 

@@ -5,9 +5,9 @@ mod config;
 mod presets;
 mod td_target;
 
-pub use config::{AgentConfig, Loss, OptimizerKind, TargetUpdate};
+pub use config::{AgentConfig, Distributional, Loss, OptimizerKind, TargetUpdate};
 pub use presets::{Algo, Keep, PresetParams, Switches};
-pub use td_target::td_targets;
+pub use td_target::{quantile_huber_loss, quantile_td_targets, td_targets};
 
 use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
@@ -86,9 +86,11 @@ impl Agent {
             hidden: config.hidden.clone(),
             outputs: num_actions,
             dueling: config.dueling,
+            quantiles: config.quantiles(),
         });
         let online = net.init_params(rng);
         let b = config.batch_size;
+        let (width, k) = (net.head_width(), net.quantiles());
         Agent {
             target: online.clone(),
             grads: vec![0.0; net.num_params()],
@@ -98,10 +100,10 @@ impl Agent {
             ws_online: net.workspace(b),
             ws_next: net.workspace(b),
             ws_act: net.workspace(1),
-            q_next_target: vec![0.0; b * num_actions],
-            targets: vec![0.0; b],
+            q_next_target: vec![0.0; b * width],
+            targets: vec![0.0; b * k],
             td_errors: vec![0.0; b],
-            d_q: vec![0.0; b * num_actions],
+            d_q: vec![0.0; b * width],
             learn_steps: 0,
             window: Window::new(config.n_step.max(1), observation_dim),
             online,
@@ -165,9 +167,10 @@ impl Agent {
         self.online = params;
     }
 
-    /// Q-values of one observation under the online net.
+    /// Q-values of one observation under the online net (each action's quantile mean with a
+    /// distributional head).
     pub fn q_values(&mut self, observation: &[f32]) -> &[f32] {
-        self.net.forward(&self.online, observation, 1, &mut self.ws_act)
+        self.net.q_values(&self.online, observation, 1, &mut self.ws_act)
     }
 
     pub fn greedy_action(&mut self, observation: &[f32]) -> usize {
@@ -253,16 +256,50 @@ impl Agent {
     }
 
     /// One learn step: sample, TD targets (Eq. 6 with Double-Q), importance-weighted loss
-    /// (Eq. 14), one optimizer step, new priorities (Eq. 11), target update (Eq. 15 when soft).
+    /// (Eq. 14; the quantile Huber loss with a distributional head), one optimizer step, new
+    /// priorities (Eq. 11), target update (Eq. 15 when soft).
     pub fn learn(&mut self, rng: &mut dyn RngCore) -> LearnStats {
         let b = self.config.batch_size;
-        let n = self.net.num_actions();
         self.replay.sample(rng, &mut self.batch);
-
         let q_next = self
             .net
             .forward(&self.target, &self.batch.next_observations, b, &mut self.ws_next);
         self.q_next_target.copy_from_slice(q_next);
+        let (loss, abs_td, max_abs_q) = if self.net.quantiles() > 1 {
+            self.quantile_loss()
+        } else {
+            self.td_loss()
+        };
+        self.grads.fill(0.0);
+        self.net
+            .backward(&self.online, b, &self.d_q, &mut self.ws_online, &mut self.grads);
+        if let Some(max_norm) = self.config.grad_clip {
+            nn::clip_grad_norm(&mut self.grads, max_norm as f32);
+        }
+        self.optimizer.step(&mut self.online, &self.grads);
+        self.replay.update_priorities(&self.batch.indices, &self.td_errors);
+
+        self.learn_steps += 1;
+        match self.config.target_update {
+            TargetUpdate::Hard { period } => {
+                if self.learn_steps.is_multiple_of(period) {
+                    self.target.copy_from_slice(&self.online);
+                }
+            }
+            TargetUpdate::Soft { tau } => soft_update(&mut self.target, &self.online, tau as f32),
+        }
+        LearnStats {
+            loss: loss / b as f64,
+            mean_abs_td_error: abs_td / b as f64,
+            max_abs_q,
+        }
+    }
+
+    /// The TD targets and the loss's gradient on the taken Q-values, into `d_q`; the TD
+    /// errors into `td_errors`. Returns the summed loss, summed |TD error| and largest |Q|.
+    fn td_loss(&mut self) -> (f64, f64, f64) {
+        let b = self.config.batch_size;
+        let n = self.net.num_actions();
         let q_next_online = if self.config.double_q {
             Some(
                 self.net
@@ -307,29 +344,60 @@ impl Agent {
             loss += f64::from(l);
             self.d_q[i * n + a] = grad * scale;
         }
-        self.grads.fill(0.0);
-        self.net
-            .backward(&self.online, b, &self.d_q, &mut self.ws_online, &mut self.grads);
-        if let Some(max_norm) = self.config.grad_clip {
-            nn::clip_grad_norm(&mut self.grads, max_norm as f32);
-        }
-        self.optimizer.step(&mut self.online, &self.grads);
-        self.replay.update_priorities(&self.batch.indices, &self.td_errors);
+        (loss, abs_td, max_abs_q)
+    }
 
-        self.learn_steps += 1;
-        match self.config.target_update {
-            TargetUpdate::Hard { period } => {
-                if self.learn_steps.is_multiple_of(period) {
-                    self.target.copy_from_slice(&self.online);
-                }
+    /// QR-DQN's step: the target quantiles, the importance-weighted quantile Huber loss and
+    /// its gradient on the taken action's quantiles, into `d_q`. A transition's priority
+    /// (`td_errors`) is its quantile loss; its "TD error" for the stats is the difference
+    /// of the target's and the online quantile means.
+    fn quantile_loss(&mut self) -> (f64, f64, f64) {
+        let b = self.config.batch_size;
+        let (n, k) = (self.net.num_actions(), self.net.quantiles());
+        let width = n * k;
+        let q_next_online = if self.config.double_q {
+            Some(
+                self.net
+                    .forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next),
+            )
+        } else {
+            None
+        };
+        quantile_td_targets(
+            &self.batch.rewards,
+            &self.batch.terminated,
+            &self.batch.steps,
+            &self.q_next_target,
+            q_next_online,
+            self.config.gamma as f32,
+            n,
+            k,
+            &mut self.targets,
+        );
+        let theta = self
+            .net
+            .forward(&self.online, &self.batch.observations, b, &mut self.ws_online);
+        self.d_q.fill(0.0);
+        let (mut loss, mut abs_td, mut max_abs_q) = (0.0f64, 0.0f64, 0.0f64);
+        let scale = 1.0 / b as f32;
+        for i in 0..b {
+            let a = self.batch.actions[i];
+            let taken = &theta[i * width + a * k..i * width + (a + 1) * k];
+            let targets = &self.targets[i * k..(i + 1) * k];
+            let d = &mut self.d_q[i * width + a * k..i * width + (a + 1) * k];
+            let l = quantile_huber_loss(taken, targets, d);
+            let w = self.batch.weights[i];
+            for g in d.iter_mut() {
+                *g *= w * scale;
             }
-            TargetUpdate::Soft { tau } => soft_update(&mut self.target, &self.online, tau as f32),
+            self.td_errors[i] = l;
+            loss += f64::from(w * l);
+            let q = taken.iter().sum::<f32>() / k as f32;
+            let y = targets.iter().sum::<f32>() / k as f32;
+            abs_td += f64::from((y - q).abs());
+            max_abs_q = max_abs_q.max(f64::from(q.abs()));
         }
-        LearnStats {
-            loss: loss / b as f64,
-            mean_abs_td_error: abs_td / b as f64,
-            max_abs_q,
-        }
+        (loss, abs_td, max_abs_q)
     }
 }
 
@@ -459,5 +527,46 @@ mod tests {
                 assert_ne!(agent.target_params(), agent.online_params());
             }
         }
+    }
+
+    /// QR-DQN learns a return distribution, not only its mean: one state whose action 0 ends
+    /// the episode with reward 0 or 2 (each half the time) and action 1 with 0.5. With 4
+    /// quantiles at tau = 1/8, 3/8, 5/8, 7/8 and the Huber (kappa = 1) quantile loss, the
+    /// minimiser for tau < 1/2 solves `(1 - tau) theta = tau` (the residual to 0 is under 1,
+    /// to 2 over 1): theta = tau / (1 - tau), i.e. 1/7 and 3/5, and symmetrically 2 - 3/5 and
+    /// 2 - 1/7 above. Action 0's Q-value is their mean, 1; action 1's quantiles are all 0.5.
+    #[test]
+    fn quantile_head_learns_a_bimodal_return() {
+        let config = AgentConfig {
+            hidden: vec![16],
+            lr: 0.01,
+            optimizer: OptimizerKind::Adam,
+            batch_size: 32,
+            buffer_capacity: 1000,
+            learning_starts: 32,
+            distributional: Some(Distributional::Quantile { quantiles: 4 }),
+            ..AgentConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut agent = Agent::new(config, 1, 2, &mut rng);
+        for k in 0..1000 {
+            let (action, reward) = match k % 4 {
+                0 => (0, 0.0),
+                1 => (0, 2.0),
+                _ => (1, 0.5),
+            };
+            agent.remember(&[1.0], action, reward, &[0.0], true, false);
+        }
+        for _ in 0..3000 {
+            agent.learn(&mut rng);
+        }
+        let theta = agent.net.forward(&agent.online, &[1.0], 1, &mut agent.ws_act).to_vec();
+        let want = [1.0 / 7.0, 0.6, 1.4, 13.0 / 7.0, 0.5, 0.5, 0.5, 0.5];
+        for (j, (&got, &w)) in theta.iter().zip(&want).enumerate() {
+            assert!((got - w).abs() < 0.1, "value {j}: {got} vs {w} (all: {theta:?})");
+        }
+        let q = agent.q_values(&[1.0]).to_vec();
+        assert!((q[0] - 1.0).abs() < 0.2 && (q[1] - 0.5).abs() < 0.2, "{q:?}");
+        assert_eq!(agent.greedy_action(&[1.0]), 0);
     }
 }

@@ -3,7 +3,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::{AgentConfig, TargetUpdate};
+use super::{AgentConfig, Distributional, TargetUpdate};
 use crate::replay::Sampling;
 use crate::schedule::Schedule;
 
@@ -17,6 +17,19 @@ use crate::schedule::Schedule;
 /// | PD2QN | yes | no | yes | hard | conventional |
 /// | PD3QN | yes | yes | yes | hard | conventional |
 /// | IPD3QN | yes | yes | yes | soft | dynamic (Eq. 16) |
+///
+/// Beyond the paper, three combinations add the switches Rainbow (Hessel et al. 2018) found
+/// to matter and the paper's agents lack; each is IPD3QN plus:
+///
+/// | name | n-step | distributional |
+/// |---|---|---|
+/// | `ipd3qn-n3` | 3 | no |
+/// | `ipd3qn-qr` | 1 | QR-DQN, 16 quantiles |
+/// | `ipd3qn-n3-qr` | 3 | QR-DQN, 16 quantiles |
+///
+/// The six presets have one-step targets and no distributional head. A config that writes
+/// its own `n_step` (above 1) or `distributional` keeps it under a combination that has the
+/// switch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum Algo {
@@ -26,6 +39,9 @@ pub enum Algo {
     Pd2qn,
     Pd3qn,
     Ipd3qn,
+    Ipd3qnN3,
+    Ipd3qnQr,
+    Ipd3qnN3Qr,
 }
 
 /// Which switch parameters a config wrote in its `[agent]` (see [`Algo::apply_keeping`]).
@@ -44,7 +60,16 @@ pub struct Switches {
     pub prioritized: bool,
     pub soft_update: bool,
     pub dynamic_epsilon: bool,
+    /// The n of n-step targets (1: one-step).
+    pub n_step: usize,
+    /// Quantiles of a QR-DQN head (1: the Q-value head).
+    pub quantiles: usize,
 }
+
+/// The n of the combinations' n-step targets, as in Rainbow and the calibration of issue #29.
+pub const COMBINATION_N_STEP: usize = 3;
+/// The combinations' quantiles.
+pub const COMBINATION_QUANTILES: usize = 16;
 
 impl Algo {
     /// In the paper's order of comparison.
@@ -57,6 +82,19 @@ impl Algo {
         Algo::Ipd3qn,
     ];
 
+    /// Every name `--algo`/`--algos` takes: the paper's six, then the combinations.
+    pub const NAMED: [Algo; 9] = [
+        Algo::Dqn,
+        Algo::D3qn,
+        Algo::Pdqn,
+        Algo::Pd2qn,
+        Algo::Pd3qn,
+        Algo::Ipd3qn,
+        Algo::Ipd3qnN3,
+        Algo::Ipd3qnQr,
+        Algo::Ipd3qnN3Qr,
+    ];
+
     pub fn as_str(self) -> &'static str {
         match self {
             Algo::Dqn => "dqn",
@@ -65,6 +103,9 @@ impl Algo {
             Algo::Pd2qn => "pd2qn",
             Algo::Pd3qn => "pd3qn",
             Algo::Ipd3qn => "ipd3qn",
+            Algo::Ipd3qnN3 => "ipd3qn-n3",
+            Algo::Ipd3qnQr => "ipd3qn-qr",
+            Algo::Ipd3qnN3Qr => "ipd3qn-n3-qr",
         }
     }
 
@@ -77,6 +118,9 @@ impl Algo {
             Algo::Pd2qn => "PD2QN",
             Algo::Pd3qn => "PD3QN",
             Algo::Ipd3qn => "IPD3QN",
+            Algo::Ipd3qnN3 => "IPD3QN + 3-step",
+            Algo::Ipd3qnQr => "IPD3QN + QR",
+            Algo::Ipd3qnN3Qr => "IPD3QN + 3-step + QR",
         }
     }
 
@@ -86,15 +130,25 @@ impl Algo {
             Algo::D3qn => (true, true, false),
             Algo::Pdqn => (false, false, true),
             Algo::Pd2qn => (true, false, true),
-            Algo::Pd3qn | Algo::Ipd3qn => (true, true, true),
+            _ => (true, true, true),
         };
-        let improved = self == Algo::Ipd3qn;
+        let improved = !matches!(self, Algo::Dqn | Algo::D3qn | Algo::Pdqn | Algo::Pd2qn | Algo::Pd3qn);
+        let n_step = match self {
+            Algo::Ipd3qnN3 | Algo::Ipd3qnN3Qr => COMBINATION_N_STEP,
+            _ => 1,
+        };
+        let quantiles = match self {
+            Algo::Ipd3qnQr | Algo::Ipd3qnN3Qr => COMBINATION_QUANTILES,
+            _ => 1,
+        };
         Switches {
             double_q,
             dueling,
             prioritized,
             soft_update: improved,
             dynamic_epsilon: improved,
+            n_step,
+            quantiles,
         }
     }
 
@@ -133,6 +187,12 @@ impl Algo {
         if !(keep.exploration && dynamic(&agent.exploration) == dynamic(&exploration)) {
             agent.exploration = exploration;
         }
+        if !(s.n_step > 1 && agent.n_step > 1) {
+            agent.n_step = s.n_step;
+        }
+        if !(s.quantiles > 1 && agent.distributional.is_some()) {
+            agent.distributional = (s.quantiles > 1).then_some(Distributional::Quantile { quantiles: s.quantiles });
+        }
     }
 }
 
@@ -164,6 +224,20 @@ impl Algo {
             };
             out.push(("agent.exploration", format!("exploration {kind}")));
         }
+        if (agent.n_step > 1) != (s.n_step > 1) {
+            out.push(("agent.n_step", format!("n_step = {}", s.n_step)));
+        }
+        if agent.distributional.is_some() != (s.quantiles > 1) {
+            let what = if s.quantiles > 1 {
+                format!(
+                    "distributional = {{ kind = \"quantile\", quantiles = {} }}",
+                    s.quantiles
+                )
+            } else {
+                "no distributional head".to_string()
+            };
+            out.push(("agent.distributional", what));
+        }
         out
     }
 }
@@ -178,8 +252,8 @@ impl FromStr for Algo {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         let lower = s.to_ascii_lowercase();
-        Algo::ALL.into_iter().find(|a| a.as_str() == lower).ok_or_else(|| {
-            let names: Vec<_> = Algo::ALL.iter().map(|a| a.as_str()).collect();
+        Algo::NAMED.into_iter().find(|a| a.as_str() == lower).ok_or_else(|| {
+            let names: Vec<_> = Algo::NAMED.iter().map(|a| a.as_str()).collect();
             format!("unknown algorithm {s:?}; the algorithms are {}", names.join(", "))
         })
     }
@@ -280,6 +354,13 @@ mod tests {
     fn names_parse_case_insensitively_and_unknown_names_list_the_choices() {
         assert_eq!("IPD3QN".parse::<Algo>(), Ok(Algo::Ipd3qn));
         let err = "rainbow".parse::<Algo>().unwrap_err();
-        assert!(err.contains("dqn, d3qn, pdqn, pd2qn, pd3qn, ipd3qn"), "{err}");
+        assert!(
+            err.contains("dqn, d3qn, pdqn, pd2qn, pd3qn, ipd3qn, ipd3qn-n3, ipd3qn-qr, ipd3qn-n3-qr"),
+            "{err}"
+        );
+        assert_eq!("ipd3qn-N3-qr".parse::<Algo>(), Ok(Algo::Ipd3qnN3Qr));
+        let qr = Algo::Ipd3qnN3Qr.switches();
+        assert_eq!((qr.n_step, qr.quantiles), (3, 16));
+        assert_eq!(Algo::Ipd3qn.switches().quantiles, 1);
     }
 }

@@ -32,10 +32,10 @@ pub fn parse_algos(s: &str) -> Result<Vec<Algo>> {
         .map(|a| {
             a.trim()
                 .parse::<Algo>()
-                .map_err(|e| Error::invalid(format!("--algos: {e}"), "e.g. --algos dqn,ipd3qn or --algos all"))
+                .map_err(|e| Error::invalid(format!("--algos: {e}"), "e.g. --algos dqn,ipd3qn, --algos ipd3qn,ipd3qn-n3,ipd3qn-qr,ipd3qn-n3-qr or --algos all (the paper's six)"))
         })
         .collect::<Result<_>>()?;
-    algos.sort_by_key(|a| PAPER_ORDER.iter().position(|p| p == a));
+    algos.sort_by_key(|a| Algo::NAMED.iter().position(|p| p == a));
     algos.dedup();
     Ok(algos)
 }

@@ -266,7 +266,7 @@ fn plan_pairs(
             }
             let mut env = maze_on(config, &job.map, start, goal)?;
             let t = Instant::now();
-            let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+            let p = greedy_path(&mut env, &mut |obs| nn::argmax(net.q_values(params, obs, 1, &mut ws)));
             let total = t.elapsed().as_secs_f64();
             // A* alone, timed over enough repeats to rise above the clock's resolution.
             let reps = 20;

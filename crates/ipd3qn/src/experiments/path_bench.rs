@@ -350,7 +350,7 @@ fn train_and_measure(job: &BenchRun, dir: &Path, check_every: usize, ctl: Contro
         if first_optimal.is_none() && e.is_multiple_of(check_every) {
             let agent = t.agent();
             let (net, params) = (agent.network(), agent.online_params());
-            let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+            let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.q_values(params, obs, 1, &mut ws)));
             if p.track.optimality == 1.0 {
                 first_optimal = Some(e);
             }
@@ -364,7 +364,7 @@ fn train_and_measure(job: &BenchRun, dir: &Path, check_every: usize, ctl: Contro
     }
     let agent = trainer.agent();
     let (net, params) = (agent.network(), agent.online_params());
-    let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+    let p = greedy_path(&mut probe, &mut |obs| nn::argmax(net.q_values(params, obs, 1, &mut ws)));
     let row = RunRow {
         map: stem,
         pair: *pair,

@@ -129,7 +129,7 @@ pub fn write_path_outputs(
     seed: Option<u64>,
 ) -> Result<MazePath> {
     let mut ws = net.workspace(1);
-    let planned = greedy_path(env, &mut |obs| nn::argmax(net.forward(params, obs, 1, &mut ws)));
+    let planned = greedy_path(env, &mut |obs| nn::argmax(net.q_values(params, obs, 1, &mut ws)));
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
     atomic_write(&out.join("path.json"), &serde_json::to_vec_pretty(&planned)?)?;
     let maze = env.inner();

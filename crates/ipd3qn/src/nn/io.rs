@@ -31,6 +31,10 @@ pub fn save_safetensors(net: &QNetwork, params: &[f32], extra: &[(&str, String)]
         ("dueling".into(), spec.dueling.to_string()),
         ("layout".into(), "weights are [in, out], input-major".into()),
     ]);
+    if net.quantiles() > 1 {
+        // Only then, so that every model of an ordinary Q-network keeps its bytes.
+        metadata.insert("quantiles".into(), net.quantiles().to_string());
+    }
     for (k, v) in extra {
         metadata.insert((*k).to_string(), v.clone());
     }
@@ -103,8 +107,19 @@ pub fn load_safetensors(bytes: &[u8], source: &Path) -> Result<(QNetwork, Vec<f3
         hidden,
         outputs: number("outputs")?,
         dueling: field("dueling")? == "true",
+        quantiles: if metadata.contains_key("quantiles") {
+            number("quantiles")?
+        } else {
+            1
+        },
     };
-    if spec.input == 0 || spec.outputs == 0 || spec.hidden.contains(&0) || spec.input > 1 << 24 {
+    if spec.input == 0
+        || spec.outputs == 0
+        || spec.hidden.contains(&0)
+        || spec.input > 1 << 24
+        || spec.quantiles == 0
+        || spec.quantiles > 1 << 12
+    {
         return Err(bad("the metadata describes an empty or absurd network".into()));
     }
     let net = QNetwork::new(spec);

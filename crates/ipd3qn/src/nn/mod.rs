@@ -28,8 +28,22 @@ use serde::{Deserialize, Serialize};
 pub struct NetSpec {
     pub input: usize,
     pub hidden: Vec<usize>,
+    /// The actions.
     pub outputs: usize,
     pub dueling: bool,
+    /// Quantiles per action (QR-DQN, Dabney et al. 2018): the head gives `outputs *
+    /// quantiles` values, action-major, and an action's Q-value is their mean. 1 is the
+    /// ordinary Q-network.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub quantiles: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,8 +96,9 @@ impl QNetwork {
             trunk.push(layer(width, h));
             width = h;
         }
-        let value = spec.dueling.then(|| layer(width, 1));
-        let head = layer(width, spec.outputs);
+        let k = spec.quantiles.max(1);
+        let value = spec.dueling.then(|| layer(width, k));
+        let head = layer(width, spec.outputs * k);
         QNetwork {
             trunk,
             head,
@@ -103,6 +118,16 @@ impl QNetwork {
 
     pub fn num_actions(&self) -> usize {
         self.spec.outputs
+    }
+
+    /// Quantiles per action; 1 for an ordinary Q-network.
+    pub fn quantiles(&self) -> usize {
+        self.spec.quantiles.max(1)
+    }
+
+    /// The values [`forward`](Self::forward) gives per observation: actions x quantiles.
+    pub fn head_width(&self) -> usize {
+        self.spec.outputs * self.quantiles()
     }
 
     /// The named tensors in parameter order: `(name, offset, shape)`, shapes `[in, out]` for
@@ -146,22 +171,41 @@ impl QNetwork {
 
     /// A workspace for batches of up to `max_batch` observations.
     pub fn workspace(&self, max_batch: usize) -> Workspace {
-        let n = self.spec.outputs;
+        let (n, k) = (self.head_width(), self.quantiles());
         Workspace {
             max_batch,
             input: vec![0.0; max_batch * self.spec.input],
             hidden: self.trunk.iter().map(|l| vec![0.0; max_batch * l.output]).collect(),
             d_hidden: self.trunk.iter().map(|l| vec![0.0; max_batch * l.output]).collect(),
-            value: vec![0.0; max_batch],
-            d_value: vec![0.0; max_batch],
+            value: vec![0.0; max_batch * k],
+            d_value: vec![0.0; max_batch * k],
             advantage: vec![0.0; max_batch * n],
             d_head: vec![0.0; max_batch * n],
             q: vec![0.0; max_batch * n],
+            q_mean: if k > 1 {
+                vec![0.0; max_batch * self.spec.outputs]
+            } else {
+                Vec::new()
+            },
         }
     }
 
-    /// Q-values of a batch (`x` is `batch` rows of `input` values); returns `batch` rows of
-    /// `outputs` values, and keeps the activations in `ws` for [`backward`](Self::backward).
+    /// Q-values of a batch: [`forward`](Self::forward), with each action's quantiles
+    /// averaged when the net has more than one (QR-DQN's `Q(s, a) = mean_j theta_j(s, a)`).
+    pub fn q_values<'w>(&self, params: &[f32], x: &[f32], batch: usize, ws: &'w mut Workspace) -> &'w [f32] {
+        let k = self.quantiles();
+        if k == 1 {
+            return self.forward(params, x, batch, ws);
+        }
+        self.forward(params, x, batch, ws);
+        let a = self.spec.outputs;
+        quantile_means(&ws.q[..batch * a * k], k, &mut ws.q_mean[..batch * a]);
+        &ws.q_mean[..batch * a]
+    }
+
+    /// The head's values of a batch (`x` is `batch` rows of `input` values); returns `batch`
+    /// rows of [`head_width`](Self::head_width) values (the Q-values, or each action's
+    /// quantiles in turn), and keeps the activations in `ws` for [`backward`](Self::backward).
     ///
     /// Inside, activations are feature-major (`[unit][sample]`), so every inner loop runs
     /// over the batch: contiguous, as long as the batch, whatever the layer's width (a head
@@ -172,7 +216,7 @@ impl QNetwork {
             "batch {batch} exceeds the workspace's {}",
             ws.max_batch
         );
-        let (d, n) = (self.spec.input, self.spec.outputs);
+        let (d, n) = (self.spec.input, self.head_width());
         assert_eq!(x.len(), batch * d, "input size");
         transpose(x, batch, d, &mut ws.input[..batch * d]);
         for k in 0..self.trunk.len() {
@@ -200,17 +244,21 @@ impl QNetwork {
         match &self.value {
             None => transpose(&ws.advantage[..batch * n], n, batch, &mut ws.q[..batch * n]),
             Some(v) => {
-                linear_forward(features, batch, v, params, &mut ws.value[..batch], false);
-                // Eq. (10): Q = V + (A - mean(A)).
+                let (actions, k) = (self.spec.outputs, self.quantiles());
+                linear_forward(features, batch, v, params, &mut ws.value[..batch * k], false);
+                // Eq. (10): Q = V + (A - mean(A)); with quantiles, per quantile j:
+                // theta_j(s, a) = V_j(s) + (A_j(s, a) - mean_a A_j(s, a)).
                 for s in 0..batch {
-                    let mut sum = 0.0;
-                    for a in 0..n {
-                        sum += ws.advantage[a * batch + s];
-                    }
-                    let mean = sum / n as f32;
-                    let value = ws.value[s];
-                    for a in 0..n {
-                        ws.q[s * n + a] = value + (ws.advantage[a * batch + s] - mean);
+                    for j in 0..k {
+                        let mut sum = 0.0;
+                        for a in 0..actions {
+                            sum += ws.advantage[(a * k + j) * batch + s];
+                        }
+                        let mean = sum / actions as f32;
+                        let value = ws.value[j * batch + s];
+                        for a in 0..actions {
+                            ws.q[s * n + a * k + j] = value + (ws.advantage[(a * k + j) * batch + s] - mean);
+                        }
                     }
                 }
             }
@@ -221,19 +269,23 @@ impl QNetwork {
     /// Adds to `grads` the gradient of the loss whose derivative with respect to the Q-values
     /// of the last [`forward`](Self::forward) is `d_q` (`batch` rows of `outputs`).
     pub fn backward(&self, params: &[f32], batch: usize, d_q: &[f32], ws: &mut Workspace, grads: &mut [f32]) {
-        let (d, n) = (self.spec.input, self.spec.outputs);
+        let (d, n) = (self.spec.input, self.head_width());
         let depth = self.trunk.len();
         match &self.value {
             None => transpose(&d_q[..batch * n], batch, n, &mut ws.d_head[..batch * n]),
             Some(_) => {
-                // Through Eq. (10): dV = sum_a dQ_a, dA_j = dQ_j - mean_a dQ_a.
+                // Through Eq. (10), per quantile j: dV_j = sum_a dQ_aj, dA_aj = dQ_aj -
+                // mean_a dQ_aj.
+                let (actions, k) = (self.spec.outputs, self.quantiles());
                 for s in 0..batch {
                     let dq = &d_q[s * n..(s + 1) * n];
-                    let sum: f32 = dq.iter().sum();
-                    ws.d_value[s] = sum;
-                    let mean = sum / n as f32;
-                    for (a, &g) in dq.iter().enumerate() {
-                        ws.d_head[a * batch + s] = g - mean;
+                    for j in 0..k {
+                        let sum: f32 = (0..actions).map(|a| dq[a * k + j]).sum();
+                        ws.d_value[j * batch + s] = sum;
+                        let mean = sum / actions as f32;
+                        for a in 0..actions {
+                            ws.d_head[(a * k + j) * batch + s] = dq[a * k + j] - mean;
+                        }
                     }
                 }
             }
@@ -262,7 +314,7 @@ impl QNetwork {
             if let Some(v) = &self.value {
                 linear_backward(
                     features,
-                    &ws.d_value[..batch],
+                    &ws.d_value[..batch * self.quantiles()],
                     batch,
                     v,
                     params,
@@ -321,6 +373,15 @@ pub struct Workspace {
     d_head: Vec<f32>,
     /// Sample-major, as returned.
     q: Vec<f32>,
+    /// Each action's quantile mean, sample-major (empty for an ordinary Q-network).
+    q_mean: Vec<f32>,
+}
+
+/// `out[s][a] = mean_j q[s][a][j]` over `k` quantiles, summed in order.
+pub fn quantile_means(q: &[f32], k: usize, out: &mut [f32]) {
+    for (o, row) in out.iter_mut().zip(q.chunks_exact(k)) {
+        *o = row.iter().sum::<f32>() / k as f32;
+    }
 }
 
 /// `out[c][r] = x[r][c]` for `x` of `rows` x `cols`.

@@ -23,10 +23,15 @@ fn reference_q(net: &QNetwork, params: &[f64], x: &[f64]) -> Vec<f64> {
     match &net.value {
         None => linear(&net.head, &h, false),
         Some(v) => {
-            let value = linear(v, &h, false)[0];
+            // Per quantile j (1 for a plain Q-net): V_j + A_aj - mean_a A_aj.
+            let k = net.quantiles();
+            let value = linear(v, &h, false);
             let a = linear(&net.head, &h, false);
-            let mean = a.iter().sum::<f64>() / a.len() as f64;
-            a.iter().map(|a| value + a - mean).collect()
+            let actions = a.len() / k;
+            let mean: Vec<f64> = (0..k)
+                .map(|j| (0..actions).map(|b| a[b * k + j]).sum::<f64>() / actions as f64)
+                .collect();
+            (0..a.len()).map(|i| value[i % k] + a[i] - mean[i % k]).collect()
         }
     }
 }
@@ -37,11 +42,15 @@ fn check_gradient(spec: NetSpec, batch: usize, seed: u64) {
     let params = net.init_params(&mut rng);
     let x: Vec<f32> = (0..batch * spec.input).map(|_| rng.random_range(-1.0..1.0)).collect();
     let actions: Vec<usize> = (0..batch).map(|_| rng.random_range(0..spec.outputs)).collect();
-    let coef: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
-    // Loss = sum_b coef_b * Q(x_b)[a_b]: the taken action only, as in the TD loss.
-    let mut d_q = vec![0.0f32; batch * spec.outputs];
+    let (k, width) = (net.quantiles(), net.head_width());
+    let coef: Vec<f32> = (0..batch * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+    // Loss = sum_b sum_j coef_bj * theta_j(x_b)[a_b]: the taken action's outputs only, as in
+    // the TD and quantile losses.
+    let mut d_q = vec![0.0f32; batch * width];
     for b in 0..batch {
-        d_q[b * spec.outputs + actions[b]] = coef[b];
+        for j in 0..k {
+            d_q[b * width + actions[b] * k + j] = coef[b * k + j];
+        }
     }
     let mut ws = net.workspace(batch);
     let mut grads = vec![0.0f32; net.num_params()];
@@ -53,7 +62,9 @@ fn check_gradient(spec: NetSpec, batch: usize, seed: u64) {
         (0..batch)
             .map(|b| {
                 let q = reference_q(&net, p, &x64[b * spec.input..(b + 1) * spec.input]);
-                f64::from(coef[b]) * q[actions[b]]
+                (0..k)
+                    .map(|j| f64::from(coef[b * k + j]) * q[actions[b] * k + j])
+                    .sum::<f64>()
             })
             .sum()
     };
@@ -77,8 +88,8 @@ fn check_gradient(spec: NetSpec, batch: usize, seed: u64) {
     let q = net.forward(&params, &x, batch, &mut ws).to_vec();
     for b in 0..batch {
         let r = reference_q(&net, &p64, &x64[b * spec.input..(b + 1) * spec.input]);
-        for a in 0..spec.outputs {
-            assert!((f64::from(q[b * spec.outputs + a]) - r[a]).abs() < 1e-5);
+        for a in 0..width {
+            assert!((f64::from(q[b * width + a]) - r[a]).abs() < 1e-5);
         }
     }
 }
@@ -94,14 +105,51 @@ fn gradients_match_finite_differences_plain_and_dueling() {
     ];
     for (k, (input, hidden, outputs)) in shapes.into_iter().enumerate() {
         for dueling in [false, true] {
-            let spec = NetSpec {
-                input,
-                hidden: hidden.clone(),
-                outputs,
-                dueling,
-            };
-            check_gradient(spec, 5, k as u64);
+            for quantiles in [1, 3] {
+                let spec = NetSpec {
+                    input,
+                    hidden: hidden.clone(),
+                    outputs,
+                    dueling,
+                    quantiles,
+                };
+                check_gradient(spec, 5, k as u64);
+            }
         }
+    }
+}
+
+#[test]
+fn q_values_are_each_actions_quantile_mean() {
+    let net = QNetwork::new(NetSpec {
+        input: 3,
+        hidden: vec![8],
+        outputs: 2,
+        dueling: true,
+        quantiles: 4,
+    });
+    let params = net.init_params(&mut ChaCha8Rng::seed_from_u64(5));
+    let x = [0.3, -0.2, 0.9, /**/ -0.5, 0.1, 0.4];
+    let mut ws = net.workspace(2);
+    let theta = net.forward(&params, &x, 2, &mut ws).to_vec();
+    assert_eq!(theta.len(), 2 * 2 * 4);
+    let q = net.q_values(&params, &x, 2, &mut ws).to_vec();
+    for s in 0..2 {
+        for a in 0..2 {
+            let row = &theta[s * 8 + a * 4..s * 8 + a * 4 + 4];
+            let want = (row[0] + row[1] + row[2] + row[3]) / 4.0;
+            assert_eq!(q[s * 2 + a], want);
+        }
+    }
+    // The dueling head centres the advantages per quantile: the quantiles averaged over the
+    // actions are the value stream's.
+    for j in 0..4 {
+        let mean = (theta[j] + theta[4 + j]) / 2.0;
+        assert!(
+            (mean - ws.value[j * 2]).abs() < 1e-6,
+            "quantile {j}: {mean} vs {}",
+            ws.value[j * 2]
+        );
     }
 }
 
@@ -112,6 +160,7 @@ fn dueling_head_is_mean_centred() {
         hidden: vec![8],
         outputs: 4,
         dueling: true,
+        quantiles: 1,
     };
     let net = QNetwork::new(spec);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -130,12 +179,13 @@ fn dueling_head_is_mean_centred() {
 
 #[test]
 fn save_then_load_gives_identical_q_values() {
-    for dueling in [false, true] {
+    for (dueling, quantiles) in [(false, 1), (true, 1), (true, 5)] {
         let spec = NetSpec {
             input: 10,
             hidden: vec![32, 16],
             outputs: 4,
             dueling,
+            quantiles,
         };
         let net = QNetwork::new(spec.clone());
         let mut rng = ChaCha8Rng::seed_from_u64(9);
@@ -152,6 +202,10 @@ fn save_then_load_gives_identical_q_values() {
         let a = net.forward(&params, &x, 3, &mut ws).to_vec();
         let b = loaded.forward(&loaded_params, &x, 3, &mut ws).to_vec();
         assert_eq!(a, b);
+        assert_eq!(a.len(), 3 * 4 * quantiles);
+        // An ordinary net's file says nothing of quantiles (the files before them stay valid).
+        let header = String::from_utf8_lossy(&bytes).to_string();
+        assert_eq!(header.contains("quantiles"), quantiles > 1, "{header}");
         // A truncated file is an error, not a panic.
         let err = load_safetensors(&bytes[..bytes.len() / 2], "m.safetensors".as_ref()).unwrap_err();
         assert!(err.to_string().contains("m.safetensors"), "{err}");
@@ -227,6 +281,7 @@ fn one_observation_gives_the_same_bits_as_in_a_batch() {
         hidden: vec![16, 8],
         outputs: 3,
         dueling: true,
+        quantiles: 1,
     };
     let net = QNetwork::new(spec);
     let mut rng = ChaCha8Rng::seed_from_u64(11);

@@ -245,7 +245,7 @@ fn best_sequence(env: &TimeLimit<Usv>, depth: usize) -> (f64, usize) {
 pub fn plan_learned(env: &mut TimeLimit<Usv>, reference: &Reference, net: &QNetwork, params: &[f32]) -> VesselPath {
     let mut ws = net.workspace(1);
     rollout(env, "learned", reference, &mut |_, obs| {
-        nn::argmax(net.forward(params, obs, 1, &mut ws))
+        nn::argmax(net.q_values(params, obs, 1, &mut ws))
     })
 }
 
