@@ -24,6 +24,20 @@ pub struct TrainConfig {
     /// Greedy evaluation every this many training episodes (0: none).
     pub eval_every: usize,
     pub eval_episodes: usize,
+    /// Envs stepped in lockstep, acting with one batched forward pass; each resets on its
+    /// own when its episode ends, and its transitions are stored and learned from in env
+    /// order. 1 (one env, the loop of before) by default; a run with N envs is another run
+    /// than with 1, the same for any `threads`.
+    #[serde(skip_serializing_if = "is_one")]
+    pub envs: usize,
+    /// Threads that step the `envs` (a performance setting: the results are bit-identical
+    /// for every value).
+    #[serde(skip_serializing_if = "is_one")]
+    pub threads: usize,
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 impl Default for TrainConfig {
@@ -33,6 +47,8 @@ impl Default for TrainConfig {
             seed: 0,
             eval_every: 0,
             eval_episodes: 5,
+            envs: 1,
+            threads: 1,
         }
     }
 }
@@ -715,6 +731,23 @@ impl Plan {
                 "train.eval_episodes",
                 "evaluation is on but eval_episodes is 0".into(),
                 "give eval_episodes >= 1, or eval_every = 0",
+            );
+        }
+        if !(1..=256).contains(&t.envs) {
+            return fail(
+                "train.envs",
+                format!("{} envs; lockstep training takes from 1 to 256", t.envs),
+                "give e.g. train.envs = 8",
+            );
+        }
+        if t.threads == 0 || t.threads > t.envs {
+            return fail(
+                "train.threads",
+                format!(
+                    "{} threads for {} envs; each thread steps at least one env",
+                    t.threads, t.envs
+                ),
+                "give train.threads from 1 to train.envs (e.g. train.envs = 8, train.threads = 2)",
             );
         }
         Ok(())

@@ -704,3 +704,36 @@ fn combinations_train_a_quantile_head_that_plans() {
     assert!(!dir.join("bad").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `train.envs`/`train.threads`: recorded in the plan when not 1, the same results on 1 and 2
+/// threads through the CLI, and out-of-range values are errors at their --set.
+#[test]
+fn lockstep_envs_train_alike_on_any_thread_count_and_bad_counts_are_refused() {
+    let dir = temp_dir("lockstep");
+    let run = |out: &str, threads: &str| {
+        ipd3qn(&[
+            "train",
+            "--env",
+            "maze",
+            "--episodes",
+            "60",
+            "--set",
+            "train.envs=4",
+            "--set",
+            &format!("train.threads={threads}"),
+            "--out",
+            &dir.join(out).display().to_string(),
+        ])
+    };
+    for (out, t) in [("t1", "1"), ("t2", "2")] {
+        let o = run(out, t);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let plan = std::fs::read_to_string(dir.join("t2/plan.toml")).unwrap();
+    assert!(plan.contains("envs = 4") && plan.contains("threads = 2"), "{plan}");
+    let csv = |out: &str| strip_wall_time(&std::fs::read_to_string(dir.join(out).join("episodes.csv")).unwrap());
+    assert_eq!(csv("t1"), csv("t2"));
+    assert_bad_input(&run("bad", "5"), &["--set train.threads=5", "5 threads for 4 envs"]);
+    assert!(!dir.join("bad").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -52,13 +52,16 @@ pub struct Agent {
     td_errors: Vec<f32>,
     d_q: Vec<f32>,
     learn_steps: u64,
-    window: Window,
+    /// One n-step window per env of a lockstep run (`train.envs`); one otherwise.
+    windows: Vec<Window>,
+    /// The batched forward pass of a lockstep run's acting, made on first use.
+    ws_lanes: Option<Workspace>,
 }
 
 /// The last `n_step` (observation, action, reward) of the episode, not yet stored: a ring,
-/// allocated once.
-#[derive(Debug, Clone)]
-struct Window {
+/// allocated once. A lockstep run's checkpoint holds each env's, mid-episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Window {
     observations: Vec<f32>,
     actions: Vec<usize>,
     rewards: Vec<f64>,
@@ -105,7 +108,8 @@ impl Agent {
             td_errors: vec![0.0; b],
             d_q: vec![0.0; b * width],
             learn_steps: 0,
-            window: Window::new(config.n_step.max(1), observation_dim),
+            windows: vec![Window::new(config.n_step.max(1), observation_dim)],
+            ws_lanes: None,
             online,
             net,
             config,
@@ -201,6 +205,22 @@ impl Agent {
         terminated: bool,
         truncated: bool,
     ) {
+        self.remember_in(0, observation, action, reward, next_observation, terminated, truncated);
+    }
+
+    /// [`remember`](Self::remember) for env `lane` of a lockstep run, with that env's own
+    /// n-step window.
+    #[allow(clippy::too_many_arguments)]
+    pub fn remember_in(
+        &mut self,
+        lane: usize,
+        observation: &[f32],
+        action: usize,
+        reward: f64,
+        next_observation: &[f32],
+        terminated: bool,
+        truncated: bool,
+    ) {
         let n = self.config.n_step;
         if n <= 1 {
             self.replay
@@ -208,27 +228,59 @@ impl Agent {
             return;
         }
         let d = observation.len();
-        let w = &mut self.window;
+        let w = &mut self.windows[lane];
         let slot = (w.head + w.len) % n;
         w.observations[slot * d..(slot + 1) * d].copy_from_slice(observation);
         w.actions[slot] = action;
         w.rewards[slot] = reward;
         w.len += 1;
         if w.len == n {
-            self.store_oldest(next_observation, terminated);
+            self.store_oldest(lane, next_observation, terminated);
         }
         if terminated || truncated {
-            while self.window.len > 0 {
-                self.store_oldest(next_observation, terminated);
+            while self.windows[lane].len > 0 {
+                self.store_oldest(lane, next_observation, terminated);
             }
         }
     }
 
+    /// One n-step window per env: `lanes` of them, all empty.
+    pub fn set_lanes(&mut self, lanes: usize) {
+        let dim = self.net.spec().input;
+        self.windows = vec![Window::new(self.config.n_step.max(1), dim); lanes.max(1)];
+    }
+
+    /// Each env's n-step window, for a lockstep run's checkpoint.
+    pub fn windows(&self) -> &[Window] {
+        &self.windows
+    }
+
+    /// Restores the windows of [`windows`](Self::windows).
+    pub fn restore_windows(&mut self, windows: Vec<Window>) {
+        assert_eq!(windows.len(), self.windows.len(), "a checkpoint of another lane count");
+        self.windows = windows;
+    }
+
+    /// The greedy action of each of `out.len()` observations (rows of `observations`), with
+    /// one batched forward pass of the online net.
+    pub fn greedy_actions(&mut self, observations: &[f32], out: &mut [usize]) {
+        let batch = out.len();
+        let ws = match &mut self.ws_lanes {
+            Some(ws) => ws,
+            none => none.insert(self.net.workspace(batch)),
+        };
+        let q = self.net.q_values(&self.online, observations, batch, ws);
+        let a = self.net.num_actions();
+        for (o, row) in out.iter_mut().zip(q.chunks_exact(a)) {
+            *o = nn::argmax(row);
+        }
+    }
+
     /// Stores the window's oldest step as a transition over the whole window, to `next`.
-    fn store_oldest(&mut self, next: &[f32], terminated: bool) {
+    fn store_oldest(&mut self, lane: usize, next: &[f32], terminated: bool) {
         let n = self.config.n_step;
         let gamma = self.config.gamma;
-        let w = &mut self.window;
+        let w = &mut self.windows[lane];
         let d = next.len();
         let (mut ret, mut discount) = (0.0, 1.0);
         for k in 0..w.len {

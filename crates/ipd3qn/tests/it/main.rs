@@ -5,6 +5,7 @@ mod current_file;
 mod experiments;
 mod learning;
 mod least_time;
+mod lockstep;
 mod maze;
 mod parity;
 mod parsers;

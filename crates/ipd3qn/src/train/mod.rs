@@ -14,6 +14,8 @@ use crate::error::{Error, Result};
 use crate::metrics::{ConvergenceReport, convergence};
 use crate::schedule::Clock;
 
+mod lockstep;
+
 /// One row of `episodes.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRecord {
@@ -94,6 +96,9 @@ pub struct Checkpoint {
     env_carry: Vec<u64>,
     #[serde(default)]
     eval_env_carry: Vec<u64>,
+    /// A lockstep run's envs, mid-episode (`train.envs` > 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    lanes: Option<lockstep::LanesState>,
 }
 
 /// A training run in progress. The loop is re-entrant at episode boundaries, which is where
@@ -114,6 +119,8 @@ pub struct Trainer {
     started: Instant,
     pub episodes: Vec<EpisodeRecord>,
     pub evals: Vec<EvalRecord>,
+    /// The envs of a lockstep run (`train.envs` > 1); `env` is then only the first's shape.
+    lanes: Option<lockstep::Lanes>,
 }
 
 /// Independent streams of one seed, so that e.g. evaluating more often does not change the
@@ -133,12 +140,26 @@ impl Trainer {
         } else {
             None
         };
-        Ok(Self::with_env(plan, run, env, eval_env))
+        let n = plan.train.envs;
+        if n <= 1 {
+            return Ok(Self::with_env(plan, run, env, eval_env));
+        }
+        let envs = (0..n).map(|_| env::make(&plan.env)).collect::<Result<Vec<_>>>()?;
+        let mut single = plan.clone();
+        single.train.envs = 1;
+        single.train.threads = 1;
+        let mut trainer = Self::with_env(&single, run, env, eval_env);
+        trainer.plan = plan.clone();
+        trainer.agent.set_lanes(n);
+        trainer.lanes = Some(lockstep::Lanes::new(envs, plan.train.seed, plan.train.threads)?);
+        Ok(trainer)
     }
 
     /// A run on an env of the caller's (the plan's `[env]` is then only a label); the second
-    /// env, if any, is for the greedy evaluations.
+    /// env, if any, is for the greedy evaluations. One env: a lockstep plan (`train.envs` >
+    /// 1) needs [`Trainer::new`].
     pub fn with_env(plan: &Plan, run: impl Into<String>, env: Box<dyn Env>, eval_env: Option<Box<dyn Env>>) -> Self {
+        assert_eq!(plan.train.envs, 1, "a lockstep plan makes its envs in Trainer::new");
         let seed = plan.train.seed;
         let mut init_rng = stream(seed, 0);
         let agent = Agent::new(
@@ -163,6 +184,7 @@ impl Trainer {
             started: Instant::now(),
             episodes: Vec::new(),
             evals: Vec::new(),
+            lanes: None,
         }
     }
 
@@ -187,6 +209,7 @@ impl Trainer {
             evals: self.evals.clone(),
             env_carry: self.env.carry(),
             eval_env_carry: self.eval_env.as_ref().map(|e| e.carry()).unwrap_or_default(),
+            lanes: self.lanes.as_ref().map(|l| l.state(self.agent.windows())),
         }
     }
 
@@ -215,6 +238,22 @@ impl Trainer {
         if let Some(e) = trainer.eval_env.as_mut() {
             e.restore_carry(&checkpoint.eval_env_carry)?;
         }
+        match (trainer.lanes.as_mut(), checkpoint.lanes) {
+            (None, None) => {}
+            (Some(lanes), Some(state)) => {
+                let windows = lanes.restore(state)?;
+                trainer.agent.restore_windows(windows);
+            }
+            _ => {
+                return Err(Error::invalid(
+                    format!(
+                        "the checkpoint of {} does not match its plan's train.envs",
+                        checkpoint.run
+                    ),
+                    "resume from the checkpoint's own directory; do not edit its plan",
+                ));
+            }
+        }
         Ok(trainer)
     }
 
@@ -231,7 +270,12 @@ impl Trainer {
         &self.run
     }
 
+    /// The whole budget ran, and (in a lockstep run) every record went to the run loop.
     pub fn is_done(&self) -> bool {
+        self.budget_spent() && self.lanes.as_ref().is_none_or(|l| l.returned >= self.episodes.len())
+    }
+
+    fn budget_spent(&self) -> bool {
         self.episodes.len() >= self.plan.train.episodes
     }
 
@@ -245,6 +289,9 @@ impl Trainer {
 
     /// Runs one training episode (and the greedy evaluation after it, when due).
     pub fn run_episode(&mut self) -> Result<&EpisodeRecord> {
+        if self.lanes.is_some() {
+            return self.lockstep_episode();
+        }
         let train_every = self.plan.agent.train_every;
         self.observation.copy_from_slice(self.env.reset(&mut self.env_rng));
         let (mut shaped_return, mut steps) = (0.0, 0u64);
@@ -270,20 +317,7 @@ impl Trainer {
             steps += 1;
             self.env_steps += 1;
             if self.agent.can_learn() && self.env_steps.is_multiple_of(train_every) {
-                let stats = self.agent.learn(&mut self.agent_rng);
-                if !stats.loss.is_finite() || !stats.max_abs_q.is_finite() {
-                    return Err(Error::Divergence {
-                        run: self.run.clone(),
-                        episode: self.episodes.len() + 1,
-                        step: self.env_steps,
-                        value: if stats.loss.is_finite() {
-                            stats.max_abs_q
-                        } else {
-                            stats.loss
-                        },
-                    });
-                }
-                self.clock.learn_steps = self.agent.learn_steps();
+                let stats = self.learn_once()?;
                 loss_sum += stats.loss;
                 td_sum += stats.mean_abs_td_error;
                 learns += 1;
@@ -305,12 +339,36 @@ impl Trainer {
             wall_seconds: self.wall_seconds(),
         };
         self.episodes.push(record);
+        self.after_episode();
+        Ok(self.episodes.last().expect("just pushed"))
+    }
+
+    /// One learn step, its divergence check, and the clock the schedules read.
+    fn learn_once(&mut self) -> Result<crate::agent::LearnStats> {
+        let stats = self.agent.learn(&mut self.agent_rng);
+        if !stats.loss.is_finite() || !stats.max_abs_q.is_finite() {
+            return Err(Error::Divergence {
+                run: self.run.clone(),
+                episode: self.episodes.len() + 1,
+                step: self.env_steps,
+                value: if stats.loss.is_finite() {
+                    stats.max_abs_q
+                } else {
+                    stats.loss
+                },
+            });
+        }
+        self.clock.learn_steps = self.agent.learn_steps();
+        Ok(stats)
+    }
+
+    /// After an episode's record: the episode clock, and the greedy evaluation when due.
+    fn after_episode(&mut self) {
         self.clock.episode += 1;
         let every = self.plan.train.eval_every;
         if every > 0 && self.episodes.len().is_multiple_of(every) {
             self.evaluate();
         }
-        Ok(self.episodes.last().expect("just pushed"))
     }
 
     /// Greedy episodes on a separate env instance.
