@@ -62,7 +62,8 @@ def cell(rows, planner):
         "success": mean,
         "half": half,
         "seeds": len(rates),
-        "collisions": sum(r["end_reason"] == "collision" for r in pooled) / len(pooled),
+        "collisions": sum(r["end_reason"] == "collision" for r in pooled),
+        "runs": len(pooled),
         "length_ratio": mean_of("length_ratio"),
         "time_ratio": mean_of("time_ratio"),
         "ends": pooled,
@@ -73,7 +74,7 @@ def fmt(c):
     if c is None:
         return "-"
     ci = "" if c["half"] is None else f" ± {100 * c['half']:.1f}"
-    return f"{100 * c['success']:.1f}%{ci} / {100 * c['collisions']:.0f}% / {c['time_ratio']:.3f}"
+    return f"{100 * c['success']:.1f}%{ci} / {c['collisions']}/{c['runs']} / {c['time_ratio']:.3f}"
 
 
 def main():
@@ -98,7 +99,8 @@ def main():
         print(f"| (no model) | {planner} | " + " | ".join(cells) + " |")
     print()
     print("Each cell: success (mean over the seeds ± the 95% t half-width over them; LOS and")
-    print("least-time: one run) / collisions / mean time ratio over the runs that reached the goal.")
+    print("least-time: one run) / collisions of runs / mean time ratio over the runs that reached")
+    print("the goal.")
     print()
     print("| variant | planner | " + " | ".join(f"{c} length ratio" for c in CHARTS) + " |")
     print("|" + "---|" * (2 + len(CHARTS)))

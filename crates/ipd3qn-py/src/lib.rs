@@ -135,6 +135,7 @@ fn train<'py>(
     episodes: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let plan = resolve(env, config, algo, seed, episodes, sets)?;
+    ipd3qn::train::refuse_shield(&plan).map_err(py_err)?;
     let mut trainer = Trainer::new(&plan, plan.run_name()).map_err(py_err)?;
     if let Some(dir) = &out {
         output::write_plan(dir, &plan).map_err(py_err)?;

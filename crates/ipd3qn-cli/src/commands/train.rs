@@ -84,6 +84,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
                     sets: args.sets.clone(),
                 },
             )?;
+            ipd3qn::train::refuse_shield(&plan)?;
             let run_name = plan.run_name();
             // Build the env (and check the chart) before anything is written.
             crate::progress::warn_chart(&plan.env);

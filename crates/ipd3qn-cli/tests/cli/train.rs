@@ -737,3 +737,24 @@ fn lockstep_envs_train_alike_on_any_thread_count_and_bad_counts_are_refused() {
     assert!(!dir.join("bad").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `env.shield` shields planning, not training: `train` with it is an error that says where
+/// it applies (it was accepted and silently unused), and writes nothing.
+#[test]
+fn train_refuses_a_shield_it_would_not_use() {
+    let dir = temp_dir("shield-train");
+    let o = ipd3qn(&[
+        "train",
+        "--env",
+        "usv",
+        "--episodes",
+        "60",
+        "--set",
+        "env.shield={horizon_s = 120.0}",
+        "--out",
+        &dir.join("run").display().to_string(),
+    ]);
+    assert_bad_input(&o, &["env.shield", "training does not use it", "plan --model"]);
+    assert!(!dir.join("run").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -123,6 +123,19 @@ pub struct Trainer {
     lanes: Option<lockstep::Lanes>,
 }
 
+/// `train` on a plan with `env.shield`: an error, since the shield vetoes the planners'
+/// commands when planning (`plan`, `usv-bench`) and a training run would not use it. (The
+/// benches that train and then plan keep it for their planning.)
+pub fn refuse_shield(plan: &Plan) -> Result<()> {
+    if plan.env.shield.is_some() {
+        return Err(Error::invalid(
+            "env.shield: the shield vetoes the planners' commands when planning (plan, usv-bench); training does not use it",
+            "train without env.shield, then give it to `plan --model` or `usv-bench --model` (e.g. --set 'env.shield={horizon_s = 120.0}')",
+        ));
+    }
+    Ok(())
+}
+
 /// Independent streams of one seed, so that e.g. evaluating more often does not change the
 /// training episodes.
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
