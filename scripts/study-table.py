@@ -26,6 +26,7 @@ VARIANTS = [
     ("drift", "drift observed, not the true current"),
     ("none", "no current observed"),
     ("all", "3-step + QR + drift"),
+    ("alllong", "3-step + QR + drift, 30,000 episodes"),
     ("dt8", "IPD3QN, 8 s decisions"),
     ("dt32", "IPD3QN, 32 s decisions"),
     ("beams24", "IPD3QN, 24 beams"),
