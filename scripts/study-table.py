@@ -29,6 +29,7 @@ VARIANTS = [
     ("alllong", "3-step + QR + drift, 30,000 episodes"),
     ("dt8", "IPD3QN, 8 s decisions"),
     ("dt32", "IPD3QN, 32 s decisions"),
+    ("all32", "3-step + QR + drift, 32 s decisions"),
     ("beams24", "IPD3QN, 24 beams"),
 ]
 
