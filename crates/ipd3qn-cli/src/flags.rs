@@ -215,11 +215,14 @@ pub struct ExperimentArgs {
     /// A TOML config (see configs/); the embedded default of --env when absent.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Training seeds per run (0..N); `tune`: the search seeds S each sampled point is trained
+    /// on.
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
     /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Training episodes per run (the config's `train.episodes` when absent).
     #[arg(long)]
     pub episodes: Option<usize>,
     /// Override a config key: --set agent.lr=0.005 (repeatable).
@@ -228,6 +231,8 @@ pub struct ExperimentArgs {
     /// Episodes of the trailing mean that smooths the learning curves.
     #[arg(long, default_value_t = 10)]
     pub smooth: usize,
+    /// The output directory: every run's directory, the tables and figures (an existing one
+    /// is resumed: finished runs are kept).
     #[arg(long)]
     pub out: PathBuf,
     /// Run only shard I of N: the runs whose index in the experiment's run order is I mod N,

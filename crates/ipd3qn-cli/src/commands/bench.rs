@@ -23,6 +23,7 @@ pub struct BenchArgs {
     /// Override a config key: --set agent.hidden=[128,128] (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// `all` (the paper's six), or a comma-separated list of presets and combinations.
     #[arg(long, default_value = "all")]
     pub algos: String,
     /// Time the network update alone (sample, TD targets, backward, optimizer, target
@@ -45,6 +46,7 @@ pub struct BenchArgs {
     /// Interleaved rounds; figures are medians over them.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub repeat: u32,
+    /// The seed of the runs (and of --update-only's random transitions).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Print a JSON array instead of a table.

@@ -40,6 +40,7 @@ pub struct GeneralizeArgs {
     /// run's own seeds).
     #[arg(long, default_value_t = 1_000_000)]
     pub pair_seed: u64,
+    /// The output directory: the tables, rows and figures.
     #[arg(long)]
     pub out: PathBuf,
     /// Plan only shard I of N of the pairs (those whose index, over all charts in order, is

@@ -22,31 +22,40 @@ pub struct PathBenchArgs {
     /// bottom-right).
     #[arg(long, default_value_t = 0)]
     pub random_maps: usize,
+    /// The random charts' side, cells.
     #[arg(long, default_value_t = 8)]
     pub random_size: usize,
+    /// The random charts' reef fraction.
     #[arg(long, default_value_t = 0.28)]
     pub reef_fraction: f64,
     /// With a Moving AI `.map`: the scenario file giving start and goal.
     #[arg(long)]
     pub scen: Option<PathBuf>,
+    /// Which problem of --scen, 0-based.
     #[arg(long, default_value_t = 0)]
     pub scen_index: usize,
+    /// Comma-separated presets or combinations (`all`: the paper's six).
     #[arg(long, default_value = "ipd3qn")]
     pub algos: String,
+    /// Training seeds (0..N) per chart, pair and algorithm.
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
+    /// Training episodes per run.
     #[arg(long, default_value_t = 1000)]
     pub episodes: usize,
     /// Default `local` (see README).
     #[arg(long, value_parser = parse_encoding)]
     pub encoding: Option<ipd3qn::env::Encoding>,
+    /// Maze moves: 4 (the paper's) or 8 (diagonals, no corner cutting).
     #[arg(long, value_parser = parse_connectivity)]
     pub connectivity: Option<Connectivity>,
     /// Check the greedy path every this many episodes for "episodes to the first optimal path".
     #[arg(long, default_value_t = 10)]
     pub check_every: usize,
+    /// Override a config key: --set agent.lr=0.005 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Plan between this many start/goal pairs per chart instead of its S and G (needed for
@@ -57,6 +66,7 @@ pub struct PathBenchArgs {
     /// The seed the pairs are drawn from.
     #[arg(long, default_value_t = 0)]
     pub pair_seed: u64,
+    /// The output directory: the tables, rows and figures.
     #[arg(long)]
     pub out: PathBuf,
     /// Run only shard I of N of the trainings (see `compare --shard`); `ipd3qn merge OUT`

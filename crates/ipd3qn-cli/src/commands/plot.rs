@@ -12,6 +12,7 @@ use ipd3qn::experiments::runs::write_tables_and_figures;
 pub struct PlotArgs {
     /// An output directory of compare, sweep or reproduce.
     pub dir: PathBuf,
+    /// Episodes of the trailing mean that smooths the learning curves.
     #[arg(long, default_value_t = 10)]
     pub smooth: usize,
 }

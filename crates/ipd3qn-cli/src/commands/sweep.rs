@@ -14,6 +14,7 @@ use crate::progress::with_control;
 pub struct SweepArgs {
     #[command(flatten)]
     pub common: ExperimentArgs,
+    /// The algorithm whose parameter is swept (a preset or a named combination).
     #[arg(long, default_value = "ipd3qn", value_parser = |s: &str| s.parse::<Algo>())]
     pub algo: Algo,
     /// The config key and its values: `agent.lr=0.001,0.01,0.1`.

@@ -30,8 +30,10 @@ pub struct TrainArgs {
     /// A TOML config (see configs/); the embedded default of --env when absent.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The run's seed (`train.seed`; every rng stream derives from it).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Training episodes (`train.episodes`; the config's when absent).
     #[arg(long)]
     pub episodes: Option<usize>,
     /// Override a config key: --set agent.lr=0.005 (repeatable).

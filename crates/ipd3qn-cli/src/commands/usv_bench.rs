@@ -62,6 +62,7 @@ pub struct UsvBenchArgs {
     /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// The output directory: the tables, rows and figures.
     #[arg(long)]
     pub out: PathBuf,
     /// Train only shard I of N of the seeds (see `compare --shard`); `ipd3qn merge OUT` then
