@@ -195,6 +195,29 @@ fn the_sample_writes_the_same_files_as_before_the_redesign() {
             hashes.insert(key, fnv1a(&normalise(&rel, &bytes, &out)));
         }
     }
+    // User text, not Rust's debug text (issue #30): config names, plurals, no `Some(..)`.
+    let text = |rel: &str| std::fs::read_to_string(dir.join(rel)).unwrap();
+    let generalize = text("generalize/GENERALIZE.md");
+    assert!(
+        generalize.contains("encoding patch,") && generalize.contains("guidance geodesic,"),
+        "{generalize}"
+    );
+    let report = text("reproduce/REPORT.md");
+    assert!(report.contains(": 1 seed per algorithm"), "{report}");
+    let end = report
+        .split("; end: ")
+        .nth(1)
+        .expect("the maze path's end")
+        .split('.')
+        .next()
+        .unwrap();
+    assert!(
+        !end.is_empty() && end.chars().all(|c| c.is_ascii_lowercase() || c == '_'),
+        "end: {end}"
+    );
+    for md in [&generalize, &report] {
+        assert!(!md.contains("Some(") && !md.contains("Config {"), "debug text in {md}");
+    }
     let manifest: String = hashes.iter().map(|(k, h)| format!("{h:016x}  {k}\n")).collect();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/manifest.txt");
     if std::env::var_os("IPD3QN_BLESS").is_some() {

@@ -12,6 +12,22 @@ use crate::train::{EpisodeRecord, EvalRecord};
 /// Removes what killed writers left of an atomic write in `dir`: the `.NAME.PID.tmp` files
 /// of [`atomic_write`] whose process is gone (a live one's write is in flight). Nothing is
 /// ever half-written under a final name; this only clears the litter.
+/// A value's name as configs write it (its serde name: `patch`, `geodesic`), for user text,
+/// where Rust's `{:?}` would print the variant (`Patch`).
+pub fn serde_name<T: Serialize>(value: &T) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(other) => other.to_string(),
+        Err(_) => String::new(),
+    }
+}
+
+/// `1 seed`, `3 seeds`.
+pub fn count(n: impl Into<u64>, one: &str, many: &str) -> String {
+    let n = n.into();
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 pub fn remove_stale_temporaries(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;

@@ -758,3 +758,19 @@ fn train_refuses_a_shield_it_would_not_use() {
     assert!(!dir.join("run").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A patch key under another encoding names the encoding as configs write it (it said
+/// `Coords`, Rust's debug text).
+#[test]
+fn a_patch_key_without_the_patch_encoding_names_the_encoding_as_written() {
+    let o = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--set",
+        "env.patch_size=5",
+        "--out",
+        "/nonexistent/x",
+    ]);
+    assert_bad_input(&o, &["env.patch_size", "the encoding is \"coords\""]);
+}

@@ -861,8 +861,8 @@ impl EnvConfig {
         if self.encoding != Encoding::Patch && (self.patch_size.is_some() || self.patch_memory.is_some()) {
             return Err(Error::invalid(
                 format!(
-                    "env.patch_size and env.patch_memory are for encoding = \"patch\", but the encoding is {:?}",
-                    self.encoding
+                    "env.patch_size and env.patch_memory are for encoding = \"patch\", but the encoding is \"{}\"",
+                    crate::output::serde_name(&self.encoding)
                 ),
                 "set env.encoding = \"patch\", or remove them",
             ));

@@ -356,13 +356,13 @@ fn maze_on(
 
 fn table(args: &GeneralizeRequest, plan: &Plan, rows: &[Row]) -> String {
     let mut md = format!(
-        "# generalize: {} on charts it never saw\n\nModel `{}`: encoding {:?}, patch {} (memory {}), guidance {:?}, {}-way moves. Pairs drawn from seed {}. Optimality = A*'s length / the greedy path's (1 is optimal), over the paths that reached the goal; the length ratio is its inverse, and the time ratio the moves over the fewest moves (a move is one step of the maze, straight or diagonal; with 4-way moves it is the length ratio); policy time is the greedy rollout's, A*'s the exact search on the same pair.\n\n| charts | pairs | reached the goal | mean optimality | optimal | mean length ratio | mean time ratio | loops | collisions | step limit | policy time (us) | A* time (us) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "# generalize: {} on charts it never saw\n\nModel `{}`: encoding {}, patch {} (memory {}), guidance {}, {}-way moves. Pairs drawn from seed {}. Optimality = A*'s length / the greedy path's (1 is optimal), over the paths that reached the goal; the length ratio is its inverse, and the time ratio the moves over the fewest moves (a move is one step of the maze, straight or diagonal; with 4-way moves it is the length ratio); policy time is the greedy rollout's, A*'s the exact search on the same pair.\n\n| charts | pairs | reached the goal | mean optimality | optimal | mean length ratio | mean time ratio | loops | collisions | step limit | policy time (us) | A* time (us) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         args.model.display(),
         args.model.display(),
-        plan.env.encoding,
+        crate::output::serde_name(&plan.env.encoding),
         plan.env.patch_size.unwrap_or(7),
         plan.env.patch_memory.unwrap_or(false),
-        plan.env.guidance.unwrap_or_default(),
+        crate::output::serde_name(&plan.env.guidance.unwrap_or_default()),
         u8::from(plan.env.connectivity),
         args.pair_seed
     );

@@ -381,8 +381,11 @@ fn train_and_measure(job: &BenchRun, dir: &Path, check_every: usize, ctl: Contro
         end_reason: p.end_reason.name().to_string(),
     };
     ctl.progress.line(&format!(
-        "{run}: reached {} optimality {:.3} first optimal {:?}",
-        row.reached_goal, row.optimality, row.first_optimal_episode
+        "{run}: reached {} optimality {:.3}, first optimal path {}",
+        row.reached_goal,
+        row.optimality,
+        row.first_optimal_episode
+            .map_or("never".to_string(), |e| format!("at episode {e}"))
     ));
     atomic_write(&dir.join(ROW_FILE), &serde_json::to_vec_pretty(&row)?)?;
     Ok(row)

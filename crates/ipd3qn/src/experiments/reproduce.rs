@@ -438,9 +438,9 @@ pub fn write_report(out: &Path) -> Result<()> {
     if let Some(i) = &info {
         writeln!(
             r,
-            "Made by `{}`: {} seeds per algorithm and per swept value, {} worker threads{}.\n",
+            "Made by `{}`: {} per algorithm and per swept value, {} worker threads{}.\n",
             i.command,
-            i.seeds,
+            crate::output::count(i.seeds, "seed", "seeds"),
             i.jobs,
             i.wall_seconds
                 .map_or(String::new(), |s| format!(", {:.1} minutes of wall time", s / 60.0))
@@ -650,7 +650,7 @@ fn path_section(out: &Path, r: &mut String) -> Result<()> {
         )?;
         writeln!(
             r,
-            "IPD3QN's greedy path on the default chart (seed 0): reached the goal: {}; length {} against the shortest {}; optimality {:.3}; end: {:?}. The paper claims the USV plans the optimal path: {}.\n",
+            "IPD3QN's greedy path on the default chart (seed 0): reached the goal: {}; length {} against the shortest {}; optimality {:.3}; end: {}. The paper claims the USV plans the optimal path: {}.\n",
             p.reached_goal,
             p.track.length,
             p.track.shortest_length,

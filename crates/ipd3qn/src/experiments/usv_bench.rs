@@ -531,8 +531,8 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
     ));
     if args.models.is_empty() {
         md.push_str(&format!(
-            "Training: {} seeds x {} episodes with random starts, headings and goals, {:.0} s wall on {} threads (per seed: {}).\n\n",
-            args.seeds,
+            "Training: {} x {} episodes with random starts, headings and goals, {:.0} s wall on {} threads (per seed: {}).\n\n",
+            crate::output::count(args.seeds, "seed", "seeds"),
             base.train.episodes,
             train_wall,
             setup.threads,
