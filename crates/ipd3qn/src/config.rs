@@ -326,8 +326,10 @@ impl Plan {
             .collect::<Result<_>>()?;
         let apply_sets = |table: &mut toml::Table| -> Result<()> {
             for (raw, key, value) in &sets {
-                let bad =
-                    |e: String| Error::invalid(format!("--set {raw}: {e}"), "check the key against configs/*.toml");
+                let bad = |e: String| {
+                    let help = set_help(key, &e);
+                    Error::invalid(format!("--set {raw}: {e}"), help)
+                };
                 set_path(table, key, value.clone()).map_err(bad)?;
                 // A length given once in metres and once in cells: the --set wins, the file's
                 // other form goes.
@@ -384,7 +386,7 @@ impl Plan {
         if plan.env.name == EnvName::Usv {
             plan.env.fill_usv_defaults();
         }
-        plan.validate(source, &sets)?;
+        plan.validate(source, &overrides.flags, &sets)?;
         Ok(plan)
     }
 
@@ -439,9 +441,14 @@ impl Plan {
         toml::to_string(&value).expect("a plan serializes to TOML")
     }
 
-    fn validate(&self, source: &ConfigSource, sets: &[(String, String, toml::Value)]) -> Result<()> {
+    fn validate(
+        &self,
+        source: &ConfigSource,
+        flags: &[(String, toml::Value)],
+        sets: &[(String, String, toml::Value)],
+    ) -> Result<()> {
         // Each part checks itself; the first failure is placed: the last --set of its key,
-        // else its line in the file.
+        // else the command-line flag that gave it, else its line in the file.
         let checked = self
             .check_agent_values()
             .and_then(|()| self.check_learning())
@@ -457,6 +464,11 @@ impl Plan {
         let inside = format!("{key}.");
         let place = if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| *k == key || k.starts_with(&inside)) {
             format!("--set {raw}")
+        } else if let Some((k, value)) = flags.iter().rev().find(|(k, _)| *k == key || k.starts_with(&inside)) {
+            match flag_name(k) {
+                Some(flag) => format!("{flag} {value}"),
+                None => format!("the flag giving {k} = {value}"),
+            }
         } else {
             match locate(&source.text, &key) {
                 Some((line, column)) => format!("{}:{line}:{column}: {key}", source.name),
@@ -908,6 +920,38 @@ fn check_pairs(
         return Err(Error::invalid(message, help));
     }
     Ok(())
+}
+
+/// The command-line flag that writes a plan key, for placing an error on it.
+fn flag_name(key: &str) -> Option<&'static str> {
+    Some(match key {
+        "train.episodes" => "--episodes",
+        "train.seed" => "--seed",
+        "env.max_steps" => "--max-steps",
+        "env.encoding" => "--encoding",
+        "env.connectivity" => "--connectivity",
+        "env.map" => "--map",
+        "env.scen" => "--scen",
+        "env.scen_index" => "--scen-index",
+        "env.start" => "--start",
+        "env.goal" => "--goal",
+        _ => return None,
+    })
+}
+
+/// The hint for a `--set` that does not fit the plan: how to write it, where the error says
+/// more than "unknown" or "invalid type" can.
+fn set_help(key: &str, error: &str) -> String {
+    if key.starts_with("agent.target_update.") && error.contains("expected `period`") {
+        return "this plan's target update is hard (`kind = \"hard\"`, the presets DQN to PD3QN): it copies every `period` learn steps and has no tau; give agent.target_update.period=N, or use --algo ipd3qn (the soft update, Eq. 15, takes tau)".into();
+    }
+    if key.starts_with("agent.target_update.") && error.contains("expected `tau`") {
+        return "this plan's target update is soft (`kind = \"soft\"`, IPD3QN's Eq. 15): it takes tau and has no period; give agent.target_update.tau=0.01, or use a preset with the hard update (e.g. --algo pd3qn)".into();
+    }
+    if error.contains("expected a sequence") {
+        return format!("{key} is a list: write it in brackets, e.g. --set {key}=[64] or --set '{key}=[64, 64]'");
+    }
+    "check the key against configs/*.toml".into()
 }
 
 const ALGO_HELP: &str = "give algo = one of \"dqn\", \"d3qn\", \"pdqn\", \"pd2qn\", \"pd3qn\", \"ipd3qn\" (the paper's presets of the switches), \"ipd3qn-n3\", \"ipd3qn-qr\", \"ipd3qn-n3-qr\" (IPD3QN with 3-step targets and/or a QR-DQN head), or \"custom\" to use [agent]'s switches as written";

@@ -64,7 +64,15 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let (mut trainer, out) = match &args.resume {
         Some(dir) => {
             let checkpoint = output::read_checkpoint(dir)?.ok_or_else(|| {
-                anyhow::anyhow!("{}: no checkpoint.json to resume from\n  help: train with --checkpoint-every K (or stop it with Ctrl-C) to leave one", dir.display())
+                if dir.join("summary.json").is_file() {
+                    // A finished run removes its checkpoint: there is nothing left to run.
+                    anyhow::anyhow!(
+                        "{}: the run is complete (its summary.json is written); there is nothing to resume\n  help: its results are in that directory; to train further, start a new run with more --episodes and a new --out",
+                        dir.display()
+                    )
+                } else {
+                    anyhow::anyhow!("{}: no checkpoint.json to resume from\n  help: train with --checkpoint-every K (or stop it with Ctrl-C) to leave one", dir.display())
+                }
             })?;
             (Trainer::resume(checkpoint)?, dir.clone())
         }

@@ -161,8 +161,14 @@ fn train_stops_on_sigint_with_a_checkpoint_and_resumes_to_the_same_result() {
         std::fs::read(a.join("model.safetensors")).unwrap(),
         std::fs::read(b.join("model.safetensors")).unwrap()
     );
+    // A finished run has no checkpoint left, and says it is complete (issue #30); a
+    // directory with no run has none either.
     assert_bad_input(
         &ipd3qn(&["train", "--resume", &a.display().to_string()]),
+        &["the run is complete"],
+    );
+    assert_bad_input(
+        &ipd3qn(&["train", "--resume", &dir.display().to_string()]),
         &["no checkpoint.json"],
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -773,4 +779,60 @@ fn a_patch_key_without_the_patch_encoding_names_the_encoding_as_written() {
         "/nonexistent/x",
     ]);
     assert_bad_input(&o, &["env.patch_size", "the encoding is \"coords\""]);
+}
+
+/// `--resume` on a run that finished says so (it asked for --checkpoint-every, as if the run
+/// had never left one).
+#[test]
+fn resuming_a_finished_run_says_it_is_complete() {
+    let dir = temp_dir("resume-finished");
+    let out = dir.join("run").display().to_string();
+    let o = ipd3qn(&["train", "--env", "maze", "--episodes", "60", "--out", &out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let again = ipd3qn(&["train", "--resume", &out]);
+    assert_bad_input(&again, &["the run is complete", "nothing to resume"]);
+    assert!(!stderr(&again).contains("--checkpoint-every"), "{}", stderr(&again));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Errors that say how to fix them (issue #30): tau under a hard update, period under a
+/// soft one, and a number where a list goes (each said only "unknown field" or "expected a
+/// sequence").
+#[test]
+fn set_errors_say_how_to_write_the_key() {
+    let run = |args: &[&str]| {
+        let mut v = vec!["train", "--env", "maze", "--out", "/nonexistent/x"];
+        v.extend_from_slice(args);
+        ipd3qn(&v)
+    };
+    let tau = run(&["--algo", "dqn", "--set", "agent.target_update.tau=0.05"]);
+    assert_bad_input(&tau, &["hard", "agent.target_update.period=N", "--algo ipd3qn"]);
+    let period = run(&["--set", "agent.target_update.period=5"]);
+    assert_bad_input(&period, &["soft", "agent.target_update.tau="]);
+    let hidden = run(&["--set", "agent.hidden=64"]);
+    assert_bad_input(&hidden, &["agent.hidden is a list", "agent.hidden=[64]"]);
+    // The form the hint gives is accepted.
+    let dir = temp_dir("hidden-list");
+    let ok = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "60",
+        "--set",
+        "agent.hidden=[64]",
+        "--out",
+        &dir.join("run").display().to_string(),
+    ]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A bad value given by a flag is placed on the flag, not on the config line it overrode
+/// (`--episodes 0` blamed `configs/maze.toml (embedded):51:12`).
+#[test]
+fn a_bad_flag_value_is_placed_on_the_flag() {
+    let o = ipd3qn(&["train", "--env", "maze", "--episodes", "0", "--out", "/nonexistent/x"]);
+    assert_bad_input(&o, &["--episodes 0: the episode budget is 0"]);
+    assert!(!stderr(&o).contains("maze.toml"), "{}", stderr(&o));
 }
