@@ -307,7 +307,8 @@ impl Agent {
         len >= self.config.learning_starts && len >= self.config.batch_size as u64
     }
 
-    /// One learn step: sample, TD targets (Eq. 6 with Double-Q), importance-weighted loss
+    /// One learn step: sample, TD targets (Eq. 6 with Double-Q; target quantiles with a
+    /// distributional head), importance-weighted loss
     /// (Eq. 14; the quantile Huber loss with a distributional head), one optimizer step, new
     /// priorities (Eq. 11), target update (Eq. 15 when soft).
     pub fn learn(&mut self, rng: &mut dyn RngCore) -> LearnStats {
@@ -317,11 +318,42 @@ impl Agent {
             .net
             .forward(&self.target, &self.batch.next_observations, b, &mut self.ws_next);
         self.q_next_target.copy_from_slice(q_next);
-        let (loss, abs_td, max_abs_q) = if self.net.quantiles() > 1 {
-            self.quantile_loss()
+        let q_next_online = if self.config.double_q {
+            Some(
+                self.net
+                    .forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next),
+            )
         } else {
-            self.td_loss()
+            None
         };
+        let (n, k) = (self.net.num_actions(), self.net.quantiles());
+        let gamma = self.config.gamma as f32;
+        let batch = &self.batch;
+        if k > 1 {
+            quantile_td_targets(
+                &batch.rewards,
+                &batch.terminated,
+                &batch.steps,
+                &self.q_next_target,
+                q_next_online,
+                gamma,
+                n,
+                k,
+                &mut self.targets,
+            );
+        } else {
+            td_targets(
+                &batch.rewards,
+                &batch.terminated,
+                &batch.steps,
+                &self.q_next_target,
+                q_next_online,
+                gamma,
+                n,
+                &mut self.targets,
+            );
+        }
+        let (loss, abs_td, max_abs_q) = if k > 1 { self.quantile_loss() } else { self.td_loss() };
         self.grads.fill(0.0);
         self.net
             .backward(&self.online, b, &self.d_q, &mut self.ws_online, &mut self.grads);
@@ -347,30 +379,11 @@ impl Agent {
         }
     }
 
-    /// The TD targets and the loss's gradient on the taken Q-values, into `d_q`; the TD
+    /// The loss's gradient on the taken Q-values against `targets`, into `d_q`; the TD
     /// errors into `td_errors`. Returns the summed loss, summed |TD error| and largest |Q|.
     fn td_loss(&mut self) -> (f64, f64, f64) {
         let b = self.config.batch_size;
         let n = self.net.num_actions();
-        let q_next_online = if self.config.double_q {
-            Some(
-                self.net
-                    .forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next),
-            )
-        } else {
-            None
-        };
-        td_targets(
-            &self.batch.rewards,
-            &self.batch.terminated,
-            &self.batch.steps,
-            &self.q_next_target,
-            q_next_online,
-            self.config.gamma as f32,
-            n,
-            &mut self.targets,
-        );
-
         let q = self
             .net
             .forward(&self.online, &self.batch.observations, b, &mut self.ws_online);
@@ -399,33 +412,14 @@ impl Agent {
         (loss, abs_td, max_abs_q)
     }
 
-    /// QR-DQN's step: the target quantiles, the importance-weighted quantile Huber loss and
-    /// its gradient on the taken action's quantiles, into `d_q`. A transition's priority
-    /// (`td_errors`) is its quantile loss; its "TD error" for the stats is the difference
-    /// of the target's and the online quantile means.
+    /// QR-DQN's step: the importance-weighted quantile Huber loss against the target
+    /// quantiles in `targets`, and its gradient on the taken action's quantiles, into `d_q`.
+    /// A transition's priority (`td_errors`) is its quantile loss; its "TD error" for the
+    /// stats is the difference of the target's and the online quantile means.
     fn quantile_loss(&mut self) -> (f64, f64, f64) {
         let b = self.config.batch_size;
         let (n, k) = (self.net.num_actions(), self.net.quantiles());
         let width = n * k;
-        let q_next_online = if self.config.double_q {
-            Some(
-                self.net
-                    .forward(&self.online, &self.batch.next_observations, b, &mut self.ws_next),
-            )
-        } else {
-            None
-        };
-        quantile_td_targets(
-            &self.batch.rewards,
-            &self.batch.terminated,
-            &self.batch.steps,
-            &self.q_next_target,
-            q_next_online,
-            self.config.gamma as f32,
-            n,
-            k,
-            &mut self.targets,
-        );
         let theta = self
             .net
             .forward(&self.online, &self.batch.observations, b, &mut self.ws_online);
