@@ -198,11 +198,7 @@ fn a_resumed_run_ends_exactly_as_one_never_stopped() {
 /// Runs `plan` whole, and again stopped after `stop` episodes, checkpointed (through JSON,
 /// as on disk) and resumed; asserts that both end alike. Returns the checkpoint's JSON.
 fn resume_at(plan: &Plan, stop: usize, what: &str) -> String {
-    let strip = |t: &Trainer| {
-        let mut e = t.episodes.clone();
-        e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
-        (e, t.evals.clone(), t.agent().online_params().to_vec())
-    };
+    let strip = crate::lockstep::strip;
     let mut whole = Trainer::new(plan, "whole").unwrap();
     whole.run(&mut |_| {}).unwrap();
     let mut first = Trainer::new(plan, "parts").unwrap();

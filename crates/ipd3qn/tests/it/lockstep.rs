@@ -8,13 +8,15 @@ use ipd3qn::config::{ConfigSource, Overrides, Plan};
 use ipd3qn::env::{Encoding, EnvName};
 use ipd3qn::train::Trainer;
 
-type Stripped = (
+pub type Stripped = (
     Vec<ipd3qn::train::EpisodeRecord>,
     Vec<ipd3qn::train::EvalRecord>,
     Vec<f32>,
 );
 
-fn strip(t: &Trainer) -> Stripped {
+/// A run's records and weights, wall times blanked: what two runs that should be the same
+/// bits must share.
+pub fn strip(t: &Trainer) -> Stripped {
     let mut e = t.episodes.clone();
     e.iter_mut().for_each(|r| r.wall_seconds = 0.0);
     (e, t.evals.clone(), t.agent().online_params().to_vec())
