@@ -169,4 +169,52 @@ mod help_tests {
         }
         assert!(missing.is_empty(), "flags without help: {}", missing.join(", "));
     }
+
+    /// Every `--encoding` flag's help names every encoding the parser accepts (`plan`'s once
+    /// left out `patch`).
+    #[test]
+    fn every_encoding_flag_names_every_encoding() {
+        let error = crate::flags::parse_encoding("no-such-encoding").unwrap_err();
+        let names: Vec<&str> = error.rsplit("are ").next().unwrap().split(", ").collect();
+        assert!(names.len() >= 4, "{error}");
+        for sub in Cli::command().get_subcommands() {
+            for arg in sub.get_arguments().filter(|a| a.get_long() == Some("encoding")) {
+                let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
+                for n in &names {
+                    assert!(
+                        help.contains(n),
+                        "{} --encoding's help omits {n}: {help}",
+                        sub.get_name()
+                    );
+                }
+            }
+        }
+    }
+
+    /// The book's command reference is generated from these definitions
+    /// (`docs/book/reference/commands.md`); this fails when it is stale. Regenerate it with
+    /// `IPD3QN_BLESS=1 cargo test -p ipd3qn-cli the_books_command_reference`.
+    #[test]
+    fn the_books_command_reference_is_generated_from_the_flags() {
+        let options = clap_markdown::MarkdownOptions::new()
+            .title("Command reference".into())
+            .show_footer(false)
+            .show_table_of_contents(true);
+        let body = clap_markdown::help_markdown_custom::<Cli>(&options);
+        let generated = format!(
+            "<!-- Generated from the clap definitions in crates/ipd3qn-cli/src/cli.rs by the test \
+             `the_books_command_reference_is_generated_from_the_flags`; do not edit. -->\n\n{body}"
+        );
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/book/reference/commands.md");
+        if std::env::var_os("IPD3QN_BLESS").is_some() {
+            std::fs::write(&path, &generated).unwrap();
+        }
+        let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            on_disk == generated,
+            "{} is stale: regenerate it with IPD3QN_BLESS=1 cargo test -p ipd3qn-cli \
+             the_books_command_reference",
+            path.display()
+        );
+    }
 }

@@ -16,13 +16,17 @@ use crate::replay::Sampling;
 use crate::schedule::Schedule;
 
 /// `[train]`: the budget and the seed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
+    /// The training budget, episodes (E).
     pub episodes: usize,
+    /// The run's seed: the network's initial weights, exploration, replay sampling and the
+    /// env's resets all derive from it.
     pub seed: u64,
     /// Greedy evaluation every this many training episodes (0: none).
     pub eval_every: usize,
+    /// Greedy episodes per evaluation, on a separate env instance.
     pub eval_episodes: usize,
     /// Envs stepped in lockstep, acting with one batched forward pass; each resets on its
     /// own when its episode ends, and its transitions are stored and learned from in env
@@ -1096,3 +1100,5 @@ fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
 
 #[cfg(test)]
 mod tests;
+
+pub mod reference;

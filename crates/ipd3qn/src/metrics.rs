@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Which side of the threshold counts as converged.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Direction {
     /// Rewards: the rolling mean must be at least M.
@@ -14,11 +14,14 @@ pub enum Direction {
 
 /// The convergence condition of Definition 1: the mean score over the last `window` (N)
 /// episodes meets `threshold` (M).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Convergence {
+    /// Definition 1's N: the rolling window of episodes whose mean score is compared with M.
     pub window: usize,
+    /// Definition 1's M: the score the rolling mean must reach (or stay under).
     pub threshold: f64,
+    /// Whether the mean must be at least M (rewards) or at most M (steps, MountainCar).
     pub direction: Direction,
 }
 

@@ -71,7 +71,7 @@ impl Space {
                 line,
                 column,
                 e.message().trim(),
-                "see the README's tune section for the shape of a space",
+                "see docs/book/guide/tuning.md for the shape of a space",
             )
         })?;
         let help = "write \"section.key\" = { log_uniform = [LOW, HIGH] }, { uniform = [LOW, HIGH] } or { choice = [V1, V2, ...] }";

@@ -43,7 +43,8 @@ pub struct PathBenchArgs {
     /// Training episodes per run.
     #[arg(long, default_value_t = 1000)]
     pub episodes: usize,
-    /// Default `local` (see README).
+    /// Maze observation: coords, onehot, local or patch; `local` by default (see
+    /// docs/book/guide/path-planning.md).
     #[arg(long, value_parser = parse_encoding)]
     pub encoding: Option<ipd3qn::env::Encoding>,
     /// Maze moves: 4 (the paper's) or 8 (diagonals, no corner cutting).

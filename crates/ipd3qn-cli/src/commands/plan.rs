@@ -58,8 +58,9 @@ pub struct PlanArgs {
     /// model's own when absent.
     #[arg(long, value_parser = parse_connectivity)]
     pub connectivity: Option<ipd3qn::env::Connectivity>,
-    /// Maze observation: coords, onehot or local. `local` by default: it plans far better
-    /// than the paper's `coords` (see README); with --model, the model's own when absent.
+    /// Maze observation: coords, onehot, local or patch. `local` by default: it plans far
+    /// better than the paper's `coords` (see docs/book/guide/path-planning.md); with --model,
+    /// the model's own when absent.
     #[arg(long, value_parser = parse_encoding)]
     pub encoding: Option<Encoding>,
     /// Without --model: a TOML config to train with (see configs/); the embedded maze
@@ -186,12 +187,12 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let (planned, env) = with_control(|ctl| plan_maze(&req, ctl))?;
     print!("{}", render_text(env.inner(), &planned.track.cells));
     println!(
-        "reached_goal {}, length {}, shortest {}, optimality {:.3}, end {:?} -> {}",
+        "reached_goal {}, length {}, shortest {}, optimality {:.3}, end {} -> {}",
         planned.reached_goal,
         planned.track.length,
         planned.track.shortest_length,
         planned.track.optimality,
-        planned.end_reason,
+        planned.end_reason.name(),
         args.out.display()
     );
     Ok(ExitCode::SUCCESS)

@@ -5,7 +5,7 @@ use crate::replay::Sampling;
 use crate::schedule::Schedule;
 
 /// How the target network follows the online network.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum TargetUpdate {
     /// Copy the online weights every `period` learn steps (DQN's).
@@ -15,7 +15,7 @@ pub enum TargetUpdate {
 }
 
 /// A distributional head in place of the Q-value head.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Distributional {
     /// QR-DQN (Dabney et al. 2018): `quantiles` values per action at the midpoints
@@ -35,7 +35,7 @@ impl Distributional {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum OptimizerKind {
     #[default]
@@ -43,7 +43,7 @@ pub enum OptimizerKind {
     Adam,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Loss {
     /// Eq. (14): the importance-weighted squared TD error, averaged over the batch.
@@ -57,16 +57,20 @@ pub enum Loss {
 /// presets of the five switches (`double_q`, `dueling`, `sampling`, `target_update`,
 /// `exploration`); see [`Algo`](super::Algo).
 /// Keys left out of a config take the values of [`AgentConfig::default`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct AgentConfig {
     /// Eq. (6): the online net chooses the next action, the target net values it.
     pub double_q: bool,
     /// Eq. (10): the dueling head.
     pub dueling: bool,
+    /// The widths of the hidden layers (ReLU), input to output; `[64]` is one layer of 64.
     pub hidden: Vec<usize>,
+    /// The discount factor gamma of the TD target, Eq. (4).
     pub gamma: f64,
+    /// The optimizer's learning rate.
     pub lr: f64,
+    /// The optimizer: RMSProp (the paper's tutorial code) or Adam.
     pub optimizer: OptimizerKind,
     /// RMSProp's decay rho (Keras semantics, see [`OptimizerConfig`]).
     pub rmsprop_rho: f64,
@@ -74,18 +78,26 @@ pub struct AgentConfig {
     pub adam_betas: [f64; 2],
     /// The optimizer's epsilon.
     pub optimizer_eps: f64,
+    /// The TD loss: the squared error (the paper's) or the Huber loss (kappa 1).
     pub loss: Loss,
     /// Clip the gradient's global L2 norm at this value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grad_clip: Option<f64>,
+    /// Transitions per learn step.
     pub batch_size: usize,
+    /// The replay buffer's size, transitions; the oldest are overwritten.
     pub buffer_capacity: usize,
     /// Environment steps stored before the first learn step.
     pub learning_starts: u64,
     /// Learn once every this many environment steps.
     pub train_every: u64,
+    /// How the replay buffer is sampled: uniformly, or prioritized by TD error (Eq. 11-13).
     pub sampling: Sampling,
+    /// How the target net follows the online net: a copy every `period` learn steps, or
+    /// the soft update of Eq. (14) with `tau`.
     pub target_update: TargetUpdate,
+    /// The epsilon-greedy schedule: constant, linear (conventional) or the paper's dynamic
+    /// epsilon (Eq. 17-19).
     pub exploration: Schedule,
     /// n-step returns (Sutton and Barto 2018, Sec. 7.1; Rainbow's multi-step): each stored
     /// transition sums `n_step` discounted rewards and bootstraps `n_step` steps on, or ends

@@ -274,7 +274,7 @@ impl From<Algo> for String {
 
 /// The parameters each switch uses when a preset turns it on (the `[presets]` section of a
 /// config). Defaults: the paper's CartPole setup.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PresetParams {
     /// Sampling of PDQN, PD2QN, PD3QN, IPD3QN (must be `kind = "prioritized"`).

@@ -14,7 +14,7 @@ use crate::planning::generator::{ChartBlock, ChartGenerator, Drawn};
 const RING: [(isize, isize); 8] = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)];
 
 /// How the vessel's situation is given to the network.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Encoding {
     /// Row and column scaled to [0, 1]: the paper-style 2-dim input.
@@ -90,11 +90,14 @@ impl Default for MazeView {
 }
 
 /// The maze's rewards; the paper's by default.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct MazeRewards {
+    /// On reaching the goal (terminated).
     pub goal: f64,
+    /// On a move into a reef or off the chart (terminated).
     pub obstacle: f64,
+    /// Per move otherwise.
     pub step: f64,
 }
 

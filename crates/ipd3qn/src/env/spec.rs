@@ -547,7 +547,13 @@ impl EnvConfig {
         }
         let vessel = match Vessel::from_config(self.vessel.as_ref().expect("filled")) {
             Ok(v) => v,
-            Err(e) => return bad("vessel", e, "see the [env.vessel] keys in the README"),
+            Err(e) => {
+                return bad(
+                    "vessel",
+                    e,
+                    "see the env.vessel keys in docs/book/reference/config-keys.md",
+                );
+            }
         };
         let commands = self.rudder_commands_deg.clone().expect("filled");
         if commands.is_empty() {
@@ -592,7 +598,11 @@ impl EnvConfig {
         };
         let cell_m = self.cell_m.expect("filled");
         if let Err(e) = self.current.as_ref().expect("filled").validate() {
-            return bad("current", e, "see the [env.current] keys in the README");
+            return bad(
+                "current",
+                e,
+                "see the env.current keys in docs/book/reference/config-keys.md",
+            );
         }
         let mut sensors = self.sensors.clone().expect("filled");
         let in_cells = |m: Option<f64>, cells: Option<f64>, key: &str, cells_key: &str| match (m, cells) {

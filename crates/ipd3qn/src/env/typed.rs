@@ -16,7 +16,7 @@ use super::usv::vessel::VesselConfig;
 use super::usv::{Guidance, SensorConfig, UsvRewards};
 
 /// `[env]`, by `name`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "name")]
 // Made once per config read or plan written; its size does not matter.
 #[allow(clippy::large_enum_variant)]
@@ -38,7 +38,7 @@ pub enum EnvSpec {
 }
 
 /// CartPole and MountainCar, Gymnasium's and the paper's: a step limit and reset bounds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ClassicEnv {
     /// The step limit; the variant's own when absent.
@@ -51,7 +51,7 @@ pub struct ClassicEnv {
 }
 
 /// The paper's grid: a chart, its start and goal, and how the network sees it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MazeEnv {
     /// The chart file (maze only); the embedded default 8x8 chart when absent.
@@ -82,6 +82,7 @@ pub struct MazeEnv {
     /// The step limit; the variant's own when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u32>,
+    /// The maze's rewards.
     #[serde(default)]
     pub rewards: MazeRewards,
     /// The side of the `patch` encoding's window (odd; default 7).
@@ -93,18 +94,20 @@ pub struct MazeEnv {
     /// A new chart, start and goal every episode (the maze; issue #14).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chart_generator: Option<crate::planning::generator::ChartGenerator>,
+    /// What the observation adds about the way to the goal (default `"none"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guidance: Option<Guidance>,
 }
 
 /// The vessel on a chart: Nomoto steering, currents, sensors, guidance and rewards.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UsvEnv {
-    /// The chart file (maze only); the embedded default 8x8 chart when absent.
+    /// The chart file (text, Moving AI `.map` or georeferenced); the embedded default 8x8
+    /// chart when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map: Option<PathBuf>,
-    /// A Moving AI `.scen` file giving start and goal (maze with a `.map` chart).
+    /// A Moving AI `.scen` file giving start and goal (with a `.map` chart).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scen: Option<PathBuf>,
     /// Which problem of `scen`, 0-based.
@@ -125,12 +128,13 @@ pub struct UsvEnv {
     /// The step limit; the variant's own when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u32>,
-    /// A new chart, start and goal every episode (the maze; issue #14).
+    /// A new generated chart, start and goal every episode (training over many charts).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chart_generator: Option<crate::planning::generator::ChartGenerator>,
     /// Metres per cell: [`DEFAULT_CELL_M`], or a georeferenced chart's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_m: Option<f64>,
+    /// The vessel's steering model (Nomoto's K and T, the rudder) and speed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vessel: Option<VesselConfig>,
     /// The rudder commands, degrees (default [-20, -10, 0, 10, 20]).
@@ -139,10 +143,13 @@ pub struct UsvEnv {
     /// How long each command is held, s (default: the time to cross one cell, cell_m / U).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub decision_s: Option<f64>,
+    /// The current (none when absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current: Option<CurrentConfig>,
+    /// The range beams of the observation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensors: Option<SensorConfig>,
+    /// What the observation adds about the way to the goal (default `"none"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guidance: Option<Guidance>,
     /// Reached within this distance of the goal's centre, m (default `goal_radius_cells`
@@ -160,6 +167,7 @@ pub struct UsvEnv {
     /// (default a quarter of the chart's diagonal).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_distance_m: Option<f64>,
+    /// The vessel's rewards.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub usv_rewards: Option<UsvRewards>,
     /// What the observation says of the current: "true" (the field at the vessel; the

@@ -36,7 +36,7 @@ pub struct PathBenchRequest {
     pub algos: Vec<Algo>,
     pub seeds: u64,
     pub episodes: usize,
-    /// Default `local` (see README).
+    /// Default `local` (see docs/book/guide/path-planning.md).
     pub encoding: Option<crate::env::Encoding>,
     pub connectivity: Option<Connectivity>,
     /// Check the greedy path every this many episodes for "episodes to the first optimal path".

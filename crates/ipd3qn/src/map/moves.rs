@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::{Cell, GridMap};
 
 /// Which moves the vessel has.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(try_from = "u8", into = "u8")]
 pub enum Connectivity {
     /// Up, down, left, right: the paper's four actions.

@@ -13,7 +13,7 @@ use crate::env::usv::{Status, Usv};
 use crate::env::{Env, TimeLimit};
 
 /// `env.shield`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Shield {
     /// How long each recovery is held after the command's own hold, s.

@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::map::{Cell, GridMap, MAX_SIDE};
 
 /// `[env.chart_generator]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ChartGenerator {
     /// `[min, max]` of each side, cells (height and width drawn separately).
@@ -66,7 +66,7 @@ pub enum Drawn {
 }
 
 /// How the reefs lie.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum ChartStyle {
     /// Each reef at a uniformly random cell.

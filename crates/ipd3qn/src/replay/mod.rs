@@ -11,7 +11,7 @@ use rand::{Rng, RngCore};
 use serde::{Deserialize, Serialize};
 
 /// How transitions are drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Sampling {
     /// Uniformly, with replacement.

@@ -16,11 +16,12 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 /// One Rankine vortex (`[[env.current.vortex]]`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Vortex {
     /// Centre, m (the chart's frame: north and east of its south-west corner).
     pub north: f64,
+    /// Centre, m east of the chart's south-west corner.
     pub east: f64,
     /// Core radius, m.
     pub core_m: f64,
@@ -61,15 +62,19 @@ impl Vortex {
 /// part of speed up to `max_speed` in a random direction, and `vortices` vortices at random
 /// positions over the chart with cores in `core_m` and circulations up to
 /// `max_circulation` in magnitude, either sign.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RandomCurrent {
+    /// The uniform part's largest speed, m/s (drawn uniformly up to it).
     #[serde(default)]
     pub max_speed: f64,
+    /// How many vortices.
     #[serde(default)]
     pub vortices: usize,
+    /// `[min, max]` of the vortices' core radii, m.
     #[serde(default = "default_core_range")]
     pub core_m: [f64; 2],
+    /// The vortices' largest circulation, m^2/s (either sign).
     #[serde(default)]
     pub max_circulation: f64,
 }
@@ -78,8 +83,9 @@ fn default_core_range() -> [f64; 2] {
     [250.0, 750.0]
 }
 
-/// `[env.current]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+/// `[env.current]`: the water's velocity over the chart, the sum of a uniform part, vortices
+/// and a gridded field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CurrentConfig {
     /// Speed of the uniform part, m/s.
@@ -88,8 +94,10 @@ pub struct CurrentConfig {
     /// The compass direction the uniform part flows toward, degrees (90: toward east).
     #[serde(default)]
     pub direction_deg: f64,
+    /// Rankine vortices added to the uniform part (`[[env.current.vortex]]`, one table each).
     #[serde(default, rename = "vortex", skip_serializing_if = "Vec::is_empty")]
     pub vortices: Vec<Vortex>,
+    /// A new random field every episode instead of a fixed one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random: Option<RandomCurrent>,
     /// A gridded current from a NetCDF file (CF conventions: u eastward, v northward, m/s),

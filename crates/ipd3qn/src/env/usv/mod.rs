@@ -38,9 +38,10 @@ use crate::error::{Error, Result};
 use crate::planning::field::DistanceField;
 
 /// `[env.sensors]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensorConfig {
+    /// How many range beams (distances to the nearest blocked cell or chart edge).
     #[serde(default = "default_beams")]
     pub beams: usize,
     /// The sector the beams span, centred on the heading; 360 spreads them all round.
@@ -74,7 +75,7 @@ impl Default for SensorConfig {
 }
 
 /// `env.current_observation`: what the observation says of the current at the vessel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum CurrentObservation {
     /// The true current at the vessel (no instrument gives it).
@@ -90,7 +91,7 @@ pub enum CurrentObservation {
 }
 
 /// `env.guidance`: what the observation adds about the way to the goal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Guidance {
     /// The goal's bearing and distance only.
@@ -128,7 +129,7 @@ impl Guidance {
 }
 
 /// `[env.usv_rewards]`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct UsvRewards {
     /// On reaching the goal (terminated).

@@ -37,7 +37,7 @@ pub struct Vessel {
 }
 
 /// The named vessels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// The Mariner class cargo ship: Fossen 2021 (Sec. 7.2 and the MSS toolbox's
@@ -53,7 +53,7 @@ pub enum Preset {
 }
 
 /// `[env.vessel]`: a preset, optionally rescaled or with its values replaced.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VesselConfig {
     #[serde(default)]
@@ -65,13 +65,16 @@ pub struct VesselConfig {
     /// A new speed, likewise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed: Option<f64>,
-    /// K in 1/s and T in s, replacing the (scaled) preset's.
+    /// Nomoto's gain K, 1/s, replacing the (scaled) preset's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k: Option<f64>,
+    /// Nomoto's time constant T, s, replacing the (scaled) preset's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t: Option<f64>,
+    /// The rudder's limit, degrees.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rudder_max_deg: Option<f64>,
+    /// The rudder's rate limit, degrees per second.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rudder_rate_deg_s: Option<f64>,
 }
