@@ -39,6 +39,9 @@ pub enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Redraw every table and figure of an output directory from its CSV files.
     Plot(plot::PlotArgs),
+    /// An output directory as one self-contained page, report.html: figures, tables,
+    /// verdicts and each route on an interactive map.
+    Report(report::ReportArgs),
     /// Plan a USV's path on a chart and compare it with the shortest path.
     Plan(plan::PlanArgs),
     /// End-to-end training throughput on one thread, per preset.
@@ -71,6 +74,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sweep(args) => sweep::run(args),
         Command::Reproduce(args) => reproduce::run(args),
         Command::Plot(args) => plot::run(args),
+        Command::Report(args) => report::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Bench(args) => bench::run(args),
         Command::PathBench(args) => path_bench::run(args),

@@ -110,10 +110,10 @@ fn reduced(command: &str) -> Vec<String> {
         words.insert(0, "ipd3qn".into());
     }
     for i in 1..words.len() {
-        if let Some(&(_, cap)) = BUDGET.iter().find(|(f, _)| *f == words[i - 1]) {
-            if let Ok(n) = words[i].parse::<u64>() {
-                words[i] = n.min(cap).to_string();
-            }
+        if let Some(&(_, cap)) = BUDGET.iter().find(|(f, _)| *f == words[i - 1])
+            && let Ok(n) = words[i].parse::<u64>()
+        {
+            words[i] = n.min(cap).to_string();
         }
     }
     let sub = words.get(1).cloned().unwrap_or_default();

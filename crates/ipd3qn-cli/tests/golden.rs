@@ -167,6 +167,9 @@ fn files(dir: &Path, base: &Path, out: &mut Vec<PathBuf>) {
         let path = entry.unwrap().path();
         if path.is_dir() {
             files(&path, base, out);
+        } else if path.file_name().is_some_and(|n| n == "report.html") {
+            // A view of the other files (their wall times too), tested by tests/report.rs.
+            continue;
         } else {
             out.push(path.strip_prefix(base).unwrap().to_path_buf());
         }

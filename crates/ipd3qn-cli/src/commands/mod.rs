@@ -8,6 +8,7 @@ pub mod merge;
 pub mod path_bench;
 pub mod plan;
 pub mod plot;
+pub mod report;
 pub mod reproduce;
 pub mod shortest_path;
 pub mod slurm;

@@ -311,6 +311,7 @@ fn write_outputs(args: &GeneralizeRequest, plan: &Plan, rows: Vec<Row>) -> Resul
     atomic_write(&args.out.join("generalize_pairs.csv"), &w.into_inner()?)?;
     let markdown = table(args, plan, &rows);
     atomic_write(&args.out.join("GENERALIZE.md"), markdown.as_bytes())?;
+    crate::report::html::write_report(&args.out)?;
     Ok(GeneralizeResult { rows, markdown })
 }
 

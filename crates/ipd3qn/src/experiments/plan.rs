@@ -76,6 +76,7 @@ pub fn plan_maze(req: &MazePlanRequest, ctl: Control) -> Result<(MazePath, TimeL
         }
     };
     let planned = write_path_outputs(&req.out, &mut env, &net, &params, &what, &algorithm, seed)?;
+    crate::report::html::write_report(&req.out)?;
     Ok((planned, env))
 }
 
@@ -140,8 +141,9 @@ pub fn write_path_outputs(
         )
     } else {
         format!(
-            "goal not reached ({:?}); shortest {}",
-            planned.end_reason, planned.track.shortest_length
+            "goal not reached ({}); shortest {}",
+            planned.end_reason.name(),
+            planned.track.shortest_length
         )
     };
     if let Some(georef) = &maze.map().georef {
@@ -164,7 +166,18 @@ pub fn write_path_outputs(
             .with("length_m", planned.track.shortest_length * cell_m);
         atomic_write(&out.join("path.geojson"), routes_geojson(&[route, shortest]).as_bytes())?;
     }
-    let coast = crate::report::figures::coast_of(maze.map());
+    let land = crate::report::figures::land_of(maze.map());
+    write_chart_layers(
+        out,
+        maze.map(),
+        land.as_ref(),
+        None,
+        maze.map().georef.as_ref().map_or(1.0, |g| g.cell_m),
+    )?;
+    let coast = land
+        .as_ref()
+        .zip(maze.map().georef.as_ref())
+        .map(|(l, g)| l.projected(g));
     PathFigure {
         title: format!("{what}\n{verdict}"),
         map: maze.map(),
@@ -327,7 +340,8 @@ pub fn plan_vessel(req: &VesselPlanRequest, ctl: Control) -> Result<VesselPath> 
     let reference = rollout::Reference::of(env.inner(), true);
     let gains = los::LosGains::default_for(env.inner().params());
     let gains_text = format!(
-        "kp {}, kd {} s, lookahead {} m, acceptance {} m, clearance {} m",
+        // Rounded to what they mean: the gain to 3 figures, times to 0.1 s, lengths to 1 m.
+        "kp {:.3}, kd {:.1} s, lookahead {:.0} m, acceptance {:.0} m, clearance {:.0} m",
         gains.kp, gains.kd, gains.lookahead_m, gains.acceptance_m, gains.clearance_m
     );
     let (path, what) = match (req.planner, learned) {
@@ -355,6 +369,7 @@ pub fn plan_vessel(req: &VesselPlanRequest, ctl: Control) -> Result<VesselPath> 
         (VesselPlanner::Learned, None) => unreachable!("a learned planner has a network"),
     };
     write_track(req, &env, &path, &what)?;
+    crate::report::html::write_report(&req.out)?;
     Ok(path)
 }
 
@@ -444,7 +459,9 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
         }
         atomic_write(&out.join("path.geojson"), routes_geojson(&lines).as_bytes())?;
     }
-    let coast = crate::report::figures::coast_of(u.map());
+    let land = crate::report::figures::land_of(u.map());
+    write_chart_layers(out, u.map(), land.as_ref(), Some(u.current_field()), u.params().cell_m)?;
+    let coast = land.as_ref().zip(u.map().georef.as_ref()).map(|(l, g)| l.projected(g));
     crate::report::figures::TrackFigure {
         title: format!("{what}\n{verdict}"),
         map: u.map(),
@@ -455,6 +472,21 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
         coast: coast.as_ref(),
     }
     .write(&out.join("path"))
+}
+
+/// `chart.geojson` beside `path.geojson` on a georeferenced chart: the chart's box, its land
+/// and the current, for the route's map in `report.html`.
+fn write_chart_layers(
+    out: &Path,
+    map: &crate::env::GridMap,
+    land: Option<&crate::map::coast::Land>,
+    current: Option<&crate::env::usv::current::CurrentField>,
+    cell_m: f64,
+) -> Result<()> {
+    match crate::report::chart_layers::chart_geojson(map, land, current, cell_m) {
+        Some(text) => atomic_write(&out.join("chart.geojson"), text.as_bytes()),
+        None => Ok(()),
+    }
 }
 
 /// `shortest-path --least-time --env usv`: the least-time route of the vessel's episode (the

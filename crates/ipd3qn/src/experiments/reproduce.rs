@@ -463,7 +463,9 @@ pub fn write_report(out: &Path) -> Result<()> {
     {
         writeln!(
             r,
-            "**This report has {n} seeds per group: it cannot test any stability claim, and its speed verdicts rest on {n} runs a group.**\n"
+            "**This report has {} per group: it cannot test any stability claim, and its speed verdicts rest on {} a group.**\n",
+            crate::output::count(n, "seed", "seeds"),
+            crate::output::count(n, "run", "runs"),
         )?;
     }
     verdict_summary(&mut r, &judgements)?;
@@ -472,6 +474,7 @@ pub fn write_report(out: &Path) -> Result<()> {
         tuned_section(&mut r, dir)?;
     }
     atomic_write(&out.join("REPORT.md"), r.as_bytes())?;
+    crate::report::html::write_report(out)?;
     Ok(())
 }
 

@@ -135,9 +135,9 @@ pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> Result<super::Comp
     let curves = super::curves(dir, smooth, false)?;
     CurveFigure {
         title: format!(
-            "{}: {what}; training episodes, mean over {} seeds (smoothed over {smooth}), {band}",
+            "{}: {what}; training episodes, mean over {} (smoothed over {smooth}), {band}",
             m.env,
-            m.seeds.len()
+            crate::output::count(m.seeds.len() as u64, "seed", "seeds")
         ),
         y_label: score_label(&m.env).to_string(),
         curves: &curves,
@@ -148,9 +148,9 @@ pub fn write_tables_and_figures(dir: &Path, smooth: usize) -> Result<super::Comp
         let curves = super::curves(dir, smooth, true)?;
         CurveFigure {
             title: format!(
-                "{}: {what}; greedy policy every {every} episodes, mean over {} seeds, {band}",
+                "{}: {what}; greedy policy every {every} episodes, mean over {}, {band}",
                 m.env,
-                m.seeds.len()
+                crate::output::count(m.seeds.len() as u64, "seed", "seeds")
             ),
             y_label: format!("greedy {}", score_label(&m.env)),
             curves: &curves,

@@ -220,6 +220,7 @@ pub fn tune(args: &TuneRequest, ctl: Control) -> Result<Option<PathBuf>> {
     // 4. TUNING.md.
     let md = study.report(&info.env, episodes, search.len(), &best, &comparison)?;
     atomic_write(&out.join("TUNING.md"), md.as_bytes())?;
+    crate::report::html::write_report(out)?;
     Ok(Some(out.join("TUNING.md")))
 }
 

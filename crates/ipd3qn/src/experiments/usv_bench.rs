@@ -266,6 +266,7 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
     };
     let md = report(args, &setup, &rows);
     atomic_write(&args.out.join("USV-BENCH.md"), md.as_bytes())?;
+    crate::report::html::write_report(&args.out)?;
     Ok(Some(UsvBenchResult { rows, markdown: md }))
 }
 

@@ -14,7 +14,7 @@ use plotters::prelude::*;
 static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+pub(super) fn register_font() {
     REGISTER.call_once(|| {
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
     });
@@ -114,8 +114,32 @@ impl CurveFigure<'_> {
             (lo, hi) = (0.0, 1.0);
         }
         let pad = ((hi - lo) * 0.05).max(1e-9);
-        let mut chart = ChartBuilder::on(&root)
-            .caption(&self.title, ("sans-serif", 22))
+        // The title, wrapped to the figure's width when it does not fit on one line.
+        let (width, _) = root.dim_in_pixel();
+        let title = super::layout::wrap(&self.title, 22.0, width.saturating_sub(24));
+        let (head, area) = if title.len() > 1 {
+            root.split_vertically(12 + 26 * title.len() as u32)
+        } else {
+            root.split_vertically(0)
+        };
+        let mut builder = ChartBuilder::on(&area);
+        if let [one] = title.as_slice() {
+            builder.caption(one, ("sans-serif", 22));
+        } else {
+            let centred = plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Top,
+            );
+            for (i, line) in title.iter().enumerate() {
+                head.draw(&Text::new(
+                    line.clone(),
+                    (width as i32 / 2, 10 + 26 * i as i32),
+                    ("sans-serif", 22).into_font().color(&BLACK).pos(centred),
+                ))
+                .map_err(err)?;
+            }
+        }
+        let mut chart = builder
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(65)
@@ -172,9 +196,25 @@ impl CurveFigure<'_> {
                 .label(format!("threshold M = {m}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.mix(0.7)));
         }
+        // The legend in the corner where it hides the fewest points of the curves.
+        let labels = self.curves.len() + usize::from(self.threshold.is_some());
+        let widest = self
+            .curves
+            .iter()
+            .map(|c| super::layout::text_width(&c.label, 14.0))
+            .max()
+            .unwrap_or(0);
+        let (pw, ph) = chart.plotting_area().dim_in_pixel();
+        let box_frac = ((widest + 50) as f64 / pw as f64, (labels * 20 + 10) as f64 / ph as f64);
+        let (span_x, span_y) = ((len - 1.0).max(1e-9), (hi - lo + 2.0 * pad).max(1e-9));
+        let points = self.curves.iter().flat_map(|c| {
+            c.x.iter()
+                .zip(&c.mean)
+                .map(move |(x, y)| ((x - 1.0) / span_x, (y - lo + pad) / span_y))
+        });
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(super::layout::emptiest_corner(points, box_frac))
             .label_font(("sans-serif", 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
@@ -193,13 +233,50 @@ impl CurveFigure<'_> {
 /// black, water white, the goal yellow, the start marked.
 /// A chart figure's size: cells of about `across / max(side)` pixels (at least `min_cell`,
 /// at most 70), a title above and a legend below.
-fn chart_size(map: &GridMap, across: u32, min_cell: u32) -> (u32, u32) {
+/// `below_cells`: how far (in cells) a drawing reaches past the chart's south edge (the goal
+/// circle of a goal near it), which the legend must clear.
+fn chart_layout(
+    map: &GridMap,
+    across: u32,
+    min_cell: u32,
+    title: &str,
+    legend: &[&str],
+    below_cells: f64,
+) -> ChartLayout {
     let cell = (across / map.width().max(map.height()) as u32).clamp(min_cell, 70);
     let (dx, dy) = chart_margin(map);
-    (
-        cell * map.width() as u32 + 40 + dx as u32,
-        cell * map.height() as u32 + 130 + dy as u32,
-    )
+    let width = cell * map.width() as u32 + 40 + dx as u32;
+    // The title's lines at 17 px, 22 apart from y = 8; the chart below them (at 70 when
+    // they are at most three).
+    let title = super::layout::wrap(title, 17.0, width - 40);
+    let y0 = 70.max(8 + 22 * title.len() as i32 + 18);
+    let legend = super::layout::legend_rows(legend, 14.0, 20 + dx, width - 40 - dx as u32);
+    let rows = legend.iter().map(|l| l.1).max().unwrap_or(0) + 1;
+    let below = (below_cells.max(0.0) * cell as f64).ceil() as i32;
+    ChartLayout {
+        size: (
+            width,
+            cell * map.height() as u32 + 130 + dy as u32 + (y0 - 70) as u32 + 20 * (rows - 1) as u32 + below as u32,
+        ),
+        cell: cell as i32,
+        origin: (20 + dx, y0),
+        legend_y: y0 + map.height() as i32 * cell as i32 + 14 + dy + below,
+        title,
+        legend,
+    }
+}
+
+/// Where a chart figure's parts go ([`chart_layout`]).
+struct ChartLayout {
+    size: (u32, u32),
+    /// Pixels per cell.
+    cell: i32,
+    /// The chart's top-left pixel.
+    origin: (i32, i32),
+    title: Vec<String>,
+    /// The legend's first row; each item's `(x, row)`, rows 20 pixels apart.
+    legend_y: i32,
+    legend: Vec<(i32, i32)>,
 }
 
 /// The chart's left edge and the legend's extra drop: a georeferenced chart leaves room for
@@ -212,6 +289,12 @@ fn chart_margin(map: &GridMap) -> (i32, i32) {
 /// (relative to the chart's folder first), in the grid's metres. `None`, with a warning,
 /// when they cannot be read: the figure then shows the cells alone.
 pub fn coast_of(map: &GridMap) -> Option<geo::MultiPolygon<f64>> {
+    land_of(map).map(|l| l.projected(map.georef.as_ref().expect("land only on a georeferenced chart")))
+}
+
+/// The land polygons (lon/lat) a georeferenced chart was made from, found beside the chart
+/// or where its header says; `None`, with a warning, when they cannot be read.
+pub fn land_of(map: &GridMap) -> Option<crate::map::coast::Land> {
     let georef = map.georef.as_ref()?;
     let land = georef.land.as_ref()?;
     let beside = Path::new(&map.source).parent().map(|d| d.join(land));
@@ -219,7 +302,7 @@ pub fn coast_of(map: &GridMap) -> Option<geo::MultiPolygon<f64>> {
         .filter(|p| p.exists())
         .unwrap_or_else(|| Path::new(land).to_path_buf());
     match crate::map::coast::Land::load(&path) {
-        Ok(l) => Some(l.projected(georef)),
+        Ok(l) => Some(l),
         Err(e) => {
             eprintln!("warning: the figure shows the chart's cells only: {e}");
             None
@@ -351,8 +434,8 @@ fn draw_coast<DB: DrawingBackend>(
 }
 
 /// The title lines at the top of a chart figure.
-fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, x0: i32) -> Result<()> {
-    for (i, line) in title.lines().enumerate() {
+fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &[String], x0: i32) -> Result<()> {
+    for (i, line) in title.iter().enumerate() {
         root.draw(&Text::new(
             line.to_string(),
             (x0, 8 + 22 * i as i32),
@@ -362,6 +445,14 @@ fn draw_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, x0
     }
     Ok(())
 }
+
+/// The maze path figure's legend: label, colour, dashed.
+const PATH_LEGEND: [(&str, RGBColor, bool); 4] = [
+    ("learned path", RGBColor(213, 94, 0), false),
+    ("shortest path", RGBColor(0, 114, 178), true),
+    ("start", RGBColor(0, 158, 115), false),
+    ("goal", RGBColor(255, 215, 0), false),
+];
 
 pub struct PathFigure<'a> {
     pub title: String,
@@ -376,17 +467,20 @@ pub struct PathFigure<'a> {
 
 impl PathFigure<'_> {
     pub fn size(&self) -> (u32, u32) {
-        chart_size(self.map, 560, 8)
+        self.layout().size
+    }
+
+    fn layout(&self) -> ChartLayout {
+        chart_layout(self.map, 560, 8, &self.title, &PATH_LEGEND.map(|i| i.0), 0.0)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
-        let (width, _) = self.size();
-        let (dx, dy) = chart_margin(self.map);
-        let cell = ((width - 40 - dx as u32) / w as u32) as i32;
-        let (x0, y0) = (20 + dx, 70);
-        draw_title(&root, &self.title, 20)?;
+        let layout = self.layout();
+        let cell = layout.cell;
+        let (x0, y0) = layout.origin;
+        draw_title(&root, &layout.title, 20)?;
         let centre = |(r, c): Cell| (x0 + c as i32 * cell + cell / 2, y0 + r as i32 * cell + cell / 2);
         for r in 0..h {
             for c in 0..w {
@@ -445,15 +539,8 @@ impl PathFigure<'_> {
         ))
         .map_err(err)?;
         // Legend under the chart.
-        let ly = y0 + h * cell + 14 + dy;
-        let items: [(&str, RGBColor, bool); 4] = [
-            ("learned path", RGBColor(213, 94, 0), false),
-            ("shortest path", RGBColor(0, 114, 178), true),
-            ("start", RGBColor(0, 158, 115), false),
-            ("goal", RGBColor(255, 215, 0), false),
-        ];
-        let mut lx = x0;
-        for (label, colour, dashed) in items {
+        for ((label, colour, dashed), &(lx, row)) in PATH_LEGEND.into_iter().zip(&layout.legend) {
+            let ly = layout.legend_y + 20 * row;
             if dashed {
                 root.draw(&PathElement::new(
                     vec![(lx, ly + 8), (lx + 8, ly + 8)],
@@ -475,7 +562,6 @@ impl PathFigure<'_> {
                 ("sans-serif", 14).into_font().color(&BLACK),
             ))
             .map_err(err)?;
-            lx += 28 + 9 * label.len() as i32 + 18;
         }
         root.present().map_err(err)?;
         Ok(())
@@ -537,17 +623,39 @@ pub struct TrackFigure<'a> {
 
 impl TrackFigure<'_> {
     pub fn size(&self) -> (u32, u32) {
-        chart_size(self.map, 640, 6)
+        self.layout().size
+    }
+
+    fn legend(&self) -> Vec<(&'static str, RGBColor)> {
+        let mut items = vec![
+            ("track", RGBColor(213, 94, 0)),
+            ("any-angle shortest path", RGBColor(0, 114, 178)),
+        ];
+        if !self.path.track.least_time_path_m.is_empty() {
+            items.push(("least-time route", LEAST_TIME));
+        }
+        // The current's entry only when there is a current to see.
+        if self.current.max_speed() > 0.0 {
+            items.push(("current", RGBColor(100, 100, 200)));
+        }
+        items.extend([("start", RGBColor(0, 158, 115)), ("goal", RGBColor(230, 159, 0))]);
+        items
+    }
+
+    fn layout(&self) -> ChartLayout {
+        let labels: Vec<&str> = self.legend().iter().map(|i| i.0).collect();
+        // The goal circle may reach below the chart.
+        let below = (self.goal_radius_m - self.path.track.goal_m[0]) / self.cell_m;
+        chart_layout(self.map, 640, 6, &self.title, &labels, below)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
-        let (width, _) = self.size();
-        let (dx, dy) = chart_margin(self.map);
-        let cell = ((width - 40 - dx as u32) / w as u32) as i32;
-        let (x0, y0) = (20 + dx, 70);
-        draw_title(&root, &self.title, 20)?;
+        let layout = self.layout();
+        let cell = layout.cell;
+        let (x0, y0) = layout.origin;
+        draw_title(&root, &layout.title, 20)?;
         let px = cell as f64 / self.cell_m;
         let hm = h as f64 * self.cell_m;
         // (north, east) in metres to pixels.
@@ -632,21 +740,8 @@ impl TrackFigure<'_> {
             root.draw(&PathElement::new(vec![a, b], RGBColor(213, 94, 0).stroke_width(1)))
                 .map_err(err)?;
         }
-        let ly = y0 + h * cell + 14 + dy;
-        let mut items: Vec<(&str, RGBColor)> = vec![
-            ("track", RGBColor(213, 94, 0)),
-            ("any-angle shortest path", RGBColor(0, 114, 178)),
-        ];
-        if !fastest.is_empty() {
-            items.push(("least-time route", LEAST_TIME));
-        }
-        items.extend([
-            ("current", RGBColor(100, 100, 200)),
-            ("start", RGBColor(0, 158, 115)),
-            ("goal", RGBColor(230, 159, 0)),
-        ]);
-        let mut lx = x0;
-        for (label, colour) in items {
+        for ((label, colour), &(lx, row)) in self.legend().into_iter().zip(&layout.legend) {
+            let ly = layout.legend_y + 20 * row;
             root.draw(&Rectangle::new([(lx, ly + 2), (lx + 22, ly + 14)], colour.filled()))
                 .map_err(err)?;
             root.draw(&Text::new(
@@ -655,7 +750,6 @@ impl TrackFigure<'_> {
                 ("sans-serif", 14).into_font().color(&BLACK),
             ))
             .map_err(err)?;
-            lx += 28 + 8 * label.len() as i32 + 16;
         }
         root.present().map_err(err)?;
         Ok(())
@@ -707,7 +801,16 @@ impl ScatterFigure<'_> {
             if !y0.is_finite() {
                 (y0, y1) = (0.0, 1.0);
             }
-            let (px, py) = (((x1 - x0) * 0.05).max(1e-9), ((y1 - y0) * 0.05).max(1e-9));
+            // A constant axis (every trial at one objective) gets a span of its own, so that
+            // its ticks do not collapse onto one value.
+            let pad = |lo: f64, hi: f64| {
+                if hi - lo > 1e-9 * hi.abs().max(1.0) {
+                    (hi - lo) * 0.05
+                } else {
+                    0.5 * hi.abs().max(1.0)
+                }
+            };
+            let (px, py) = (pad(x0, x1), pad(y0, y1));
             let to_x = |x: f64| if *log_x { x.max(1e-300).log10() } else { x };
             let (lx0, lx1) = if *log_x {
                 (to_x(x0) - 0.1, to_x(x1) + 0.1)
