@@ -255,6 +255,7 @@ impl ExperimentArgs {
                 flags,
                 algo: None,
                 sets: self.sets.clone(),
+                ..Default::default()
             },
         ))
     }

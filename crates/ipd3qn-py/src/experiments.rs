@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use ipd3qn::agent::Algo;
-use ipd3qn::config::{ConfigSource, Overrides};
+use ipd3qn::config::{ConfigSource, Overrides, Spelling};
 use ipd3qn::env::{Connectivity, Encoding, EnvName};
 use ipd3qn::experiments as lib;
 use ipd3qn::experiments::compare::{CompareRequest, ExperimentRequest, parse_algos};
@@ -125,6 +125,7 @@ pub fn compare<'py>(
                 flags: env_flags(name, &map, episodes),
                 algo: None,
                 sets,
+                spelling: Spelling::KeywordArguments,
             },
             seeds,
             out,
@@ -170,6 +171,7 @@ pub fn usv_bench<'py>(
         flags: env_flags(Some(EnvName::Usv), &map, episodes),
         algo: Some(parse::<Algo>(algo)?),
         sets,
+        spelling: Spelling::KeywordArguments,
     };
     // The CLI command this call is, for USV-BENCH.md.
     let mut command = vec!["usv-bench".to_string()];

@@ -17,7 +17,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use ipd3qn::agent::Algo;
-use ipd3qn::config::{ConfigSource, Overrides, Plan};
+use ipd3qn::config::{ConfigSource, Overrides, Plan, Spelling};
 use ipd3qn::env::{self, Env, EnvConfig, EnvName, render, seeding::NumpyPcg64};
 use ipd3qn::nn::{self, QNetwork};
 use ipd3qn::output;
@@ -67,7 +67,16 @@ fn resolve(
     if let Some(episodes) = episodes {
         flags.push(("train.episodes".into(), toml::Value::Integer(episodes as i64)));
     }
-    Plan::resolve(&source, &Overrides { flags, algo, sets }).map_err(py_err)
+    Plan::resolve(
+        &source,
+        &Overrides {
+            flags,
+            algo,
+            sets,
+            spelling: Spelling::KeywordArguments,
+        },
+    )
+    .map_err(py_err)
 }
 
 fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {

@@ -52,6 +52,10 @@ def assert_same_files(ours: Path, theirs: Path) -> int:
     mine = sorted(p.relative_to(ours) for p in ours.rglob("*") if p.is_file())
     assert mine == files
     for rel in files:
+        # report.html is a view of the other files, wall times and the directory's name
+        # included; both must have it.
+        if rel.name == "report.html":
+            continue
         assert normalised(ours / rel, ours) == normalised(theirs / rel, theirs), rel
     return len(files)
 
@@ -119,7 +123,8 @@ def test_generalize_writes_the_clis_tables(cli, tmp_path):
     model = "models/maze-patch-8-16-ipd3qn.safetensors"
     table = ipd3qn.generalize(model=REPO / model, out=ours, random_maps=3)
     run_cli(cli, "generalize", "--model", str(REPO / model), "--random-maps", "3", "--out", str(theirs))
-    assert assert_same_files(ours, theirs) == 2
+    # generalize_pairs.csv, GENERALIZE.md and report.html.
+    assert assert_same_files(ours, theirs) == 3
     written = csv_columns(theirs / "generalize_pairs.csv")
     assert table["chart"] == written["chart"] == ["generated-0", "generated-1", "generated-2"]
     assert table["optimality"] == [float(x) for x in written["optimality"]]

@@ -195,3 +195,11 @@ def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_a_checkpoint(cli, 
     checkpoint = json.loads((out / "checkpoint.json").read_text())
     assert checkpoint["plan"]["train"]["episodes"] == 10**7
     assert not (out / "summary.json").exists()
+
+
+def test_a_bad_keyword_argument_is_named_as_python_spells_it():
+    # The CLI places this on `--episodes 0`; from Python it is the keyword argument.
+    with pytest.raises(ValueError, match=r"^episodes=0: the episode budget is 0"):
+        ipd3qn.train(env="maze", episodes=0)
+    with pytest.raises(ValueError, match=r"^episodes=0: "):
+        ipd3qn.compare(out="unused", env="maze", algos="dqn", seeds=1, episodes=0)

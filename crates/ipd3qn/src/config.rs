@@ -180,6 +180,17 @@ pub struct Overrides {
     pub algo: Option<Algo>,
     /// `--set key=value`, as written.
     pub sets: Vec<String>,
+    /// How the front end spells `flags` in an error placed on one: the CLI's `--episodes 0`,
+    /// or Python's keyword argument `episodes=0`.
+    pub spelling: Spelling,
+}
+
+/// How a front end spells the values it passes as [`Overrides::flags`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Spelling {
+    #[default]
+    Flags,
+    KeywordArguments,
 }
 
 /// `file:line:column` from a byte offset.
@@ -390,7 +401,7 @@ impl Plan {
         if plan.env.name == EnvName::Usv {
             plan.env.fill_usv_defaults();
         }
-        plan.validate(source, &overrides.flags, &sets)?;
+        plan.validate(source, (&overrides.flags, overrides.spelling), &sets)?;
         Ok(plan)
     }
 
@@ -407,6 +418,7 @@ impl Plan {
                 flags: vec![("env.name".into(), toml::Value::String(env.to_string()))],
                 algo: Some(algo),
                 sets: Vec::new(),
+                ..Default::default()
             },
         )
     }
@@ -448,7 +460,7 @@ impl Plan {
     fn validate(
         &self,
         source: &ConfigSource,
-        flags: &[(String, toml::Value)],
+        (flags, overrides_spelling): (&[(String, toml::Value)], Spelling),
         sets: &[(String, String, toml::Value)],
     ) -> Result<()> {
         // Each part checks itself; the first failure is placed: the last --set of its key,
@@ -469,9 +481,12 @@ impl Plan {
         let place = if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| *k == key || k.starts_with(&inside)) {
             format!("--set {raw}")
         } else if let Some((k, value)) = flags.iter().rev().find(|(k, _)| *k == key || k.starts_with(&inside)) {
-            match flag_name(k) {
-                Some(flag) => format!("{flag} {value}"),
-                None => format!("the flag giving {k} = {value}"),
+            match (overrides_spelling, flag_name(k)) {
+                (Spelling::KeywordArguments, Some(flag)) => {
+                    format!("{}={value}", flag.trim_start_matches("--").replace('-', "_"))
+                }
+                (Spelling::Flags, Some(flag)) => format!("{flag} {value}"),
+                (_, None) => format!("the value giving {k} = {value}"),
             }
         } else {
             match locate(&source.text, &key) {

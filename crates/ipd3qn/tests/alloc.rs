@@ -23,6 +23,7 @@ fn the_training_step_does_not_allocate() {
             flags: Vec::new(),
             algo: Some(Algo::Ipd3qn),
             sets,
+            ..Default::default()
         };
         Plan::resolve(&source, &overrides).unwrap()
     };
@@ -45,6 +46,7 @@ fn the_training_step_does_not_allocate() {
             flags: Vec::new(),
             algo: Some(Algo::Ipd3qn),
             sets,
+            ..Default::default()
         };
         Plan::resolve(&source, &overrides).unwrap()
     };

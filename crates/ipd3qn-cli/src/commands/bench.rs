@@ -86,6 +86,7 @@ fn plan_for(args: &BenchArgs, algo: Algo) -> anyhow::Result<Plan> {
             flags: env.overrides(),
             algo: Some(algo),
             sets: args.sets.clone(),
+            ..Default::default()
         },
     )?)
 }

@@ -216,6 +216,7 @@ fn training_plan(args: &PlanArgs, source: &ConfigSource, env_args: &EnvArgs) -> 
             flags,
             algo: Some(args.algo()),
             sets: args.sets.clone(),
+            ..Default::default()
         },
     )?)
 }

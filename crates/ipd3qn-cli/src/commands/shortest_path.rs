@@ -249,6 +249,7 @@ fn least_time(args: &ShortestPathArgs) -> anyhow::Result<ExitCode> {
             flags: env_args.overrides(),
             algo: None,
             sets: args.sets.clone(),
+            ..Default::default()
         },
     )?;
     crate::progress::warn_chart(&plan.env);

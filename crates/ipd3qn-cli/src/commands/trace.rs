@@ -69,6 +69,7 @@ pub fn run(args: TraceArgs) -> anyhow::Result<ExitCode> {
                 flags: args.env.overrides(),
                 algo: None,
                 sets: args.sets.clone(),
+                ..Default::default()
             },
         )?;
         plan.env

@@ -92,6 +92,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
                     flags,
                     algo: args.algo,
                     sets: args.sets.clone(),
+                    ..Default::default()
                 },
             )?;
             ipd3qn::train::refuse_shield(&plan)?;

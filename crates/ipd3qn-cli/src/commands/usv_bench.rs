@@ -88,6 +88,7 @@ pub fn run(args: UsvBenchArgs) -> anyhow::Result<ExitCode> {
         flags,
         algo: Some(args.algo),
         sets: args.sets.clone(),
+        ..Default::default()
     };
     let req = UsvBenchRequest {
         base: bench_plan(&source, &overrides, args.config.is_some())?,

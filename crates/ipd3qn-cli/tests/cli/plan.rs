@@ -53,9 +53,10 @@ fn plan_trains_plans_and_replans_from_the_saved_model() {
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(b.join("path.json")).unwrap()).unwrap();
     assert_eq!(again, path, "the saved model plans the same path");
-    // The figure has the chart's aspect: a 8x8 chart gives a square drawing area.
+    // The figure has the chart's aspect: a 8x8 chart gives a square drawing area, below a
+    // title wrapped to the width (22 pixels a line beyond three).
     let (w, h) = png_size(&b.join("path.png"));
-    assert_eq!(w - 40, h - 130);
+    assert!(h - 130 >= w - 40 && (h - 130 - (w - 40)) % 22 == 0, "{w} x {h}");
     assert!(std::fs::read_to_string(b.join("path.svg")).unwrap().contains("<svg"));
 
     // A model of another shape: a clear error, exit 2, nothing written.

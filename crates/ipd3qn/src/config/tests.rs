@@ -12,6 +12,7 @@ fn with(algo: Option<Algo>, sets: &[&str]) -> Overrides {
         flags: Vec::new(),
         algo,
         sets: sets.iter().map(|s| s.to_string()).collect(),
+        ..Default::default()
     }
 }
 
@@ -230,6 +231,7 @@ fn criteria_that_cannot_fail_or_cannot_be_met_are_errors() {
         flags: vec![("env.name".into(), toml::Value::String("mountaincar-v0".into()))],
         algo: None,
         sets: Vec::new(),
+        ..Default::default()
     };
     let err = Plan::resolve(&source(text), &v0).unwrap_err().to_string();
     assert!(
@@ -288,6 +290,7 @@ fn resolve_err(text: &str, flags: &[(&str, toml::Value)], sets: &[&str]) -> Stri
         flags: flags.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
         algo: None,
         sets: sets.iter().map(|s| s.to_string()).collect(),
+        ..Default::default()
     };
     Plan::resolve(&source(text), &overrides).unwrap_err().to_string()
 }
@@ -370,6 +373,7 @@ fn a_start_or_goal_flag_wins_over_the_files_random_pairs_and_not_over_a_set() {
         flags: vec![("env.start".into(), cell.clone())],
         algo: None,
         sets: Vec::new(),
+        ..Default::default()
     };
     let plan = Plan::resolve(&source(&text), &overrides).unwrap();
     assert_eq!(plan.env.random_start_goal, Some(false));

@@ -306,6 +306,7 @@ fn bench_runs(args: &PathBenchRequest, maps: &[PathBuf], ctl: Control) -> Result
                             flags,
                             algo: Some(algo),
                             sets: args.sets.clone(),
+                            ..Default::default()
                         },
                     )?;
                     super::compare::warn_chart(&plan.env, ctl);

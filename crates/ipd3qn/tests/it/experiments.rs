@@ -55,6 +55,7 @@ fn maze_compare(out: &Path) -> CompareRequest {
                 flags: vec![("train.episodes".into(), toml::Value::Integer(60))],
                 algo: None,
                 sets: Vec::new(),
+                ..Default::default()
             },
             seeds: 2,
             out: out.to_path_buf(),
@@ -120,6 +121,7 @@ fn usv_bench_with_a_model_gives_a_row_per_planner_and_pair() {
         ],
         algo: Some(Algo::Ipd3qn),
         sets: Vec::new(),
+        ..Default::default()
     };
     let req = UsvBenchRequest {
         base: bench_plan(&source, &overrides, false).unwrap(),

@@ -17,6 +17,7 @@ fn env_with(name: EnvName, sets: &[&str]) -> Box<dyn Env> {
             flags: vec![("env.name".into(), toml::Value::String(name.to_string()))],
             algo: Some(Algo::Dqn),
             sets: sets.iter().map(|s| s.to_string()).collect(),
+            ..Default::default()
         },
     )
     .unwrap();
