@@ -24,6 +24,7 @@
 pub mod current;
 pub mod current_file;
 pub mod sensors;
+pub mod traffic;
 pub mod vessel;
 
 use std::sync::Arc;

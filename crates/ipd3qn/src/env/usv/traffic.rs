@@ -1,0 +1,547 @@
+//! Other ships (issue #31): target ships on straight courses, the closest point of approach,
+//! the COLREGs encounter an own ship is in, and whether it complied.
+//!
+//! Frame and angles as the vessel env's: metres north and east, headings and courses from
+//! north, clockwise, in radians. A ship's velocity is `speed (cos course, sin course)`.
+//!
+//! **Encounters** (COLREGs Rules 13-15, by sectors as in Tam & Bucknall 2010), from the own
+//! ship's side, with `beta` the target's bearing relative to the own heading and `alpha` the
+//! own ship's bearing relative to the target's heading (both in `[0, 360)` degrees):
+//! - *overtaking* (Rule 13): the own ship comes up from more than 22.5 degrees abaft the
+//!   target's beam (`alpha` in `[112.5, 247.5]`): it keeps out of the way;
+//! - *being overtaken*: the target comes up from abaft the own beam (`beta` in
+//!   `[112.5, 247.5]`): the own ship stands on (Rule 17);
+//! - *head-on* (Rule 14): each sees the other ahead, within `head_on_deg` of its bow: both
+//!   alter to starboard;
+//! - *crossing* (Rule 15): the target on the own starboard side (`beta` in
+//!   `(head_on_deg, 112.5)`) makes the own ship give way; on its port side (`beta` in
+//!   `(247.5, 360 - head_on_deg)`), stand on (Rule 17).
+//!
+//! The Imazu problems (Imazu 1987) are built as Sawada et al. (J. Mar. Sci. Technol. 2021)
+//! give them and as TU Dresden's `tud_rl` (`MMG_Imazu.py`) implements them: the own ship
+//! heads north, every ship reaches one point at the same time, 25 minutes on, and the
+//! target's course is the case's. The ship being overtaken sails at 0.7/1.8 of the others'
+//! speed (`tud_rl` gives it 0.7 of 1.8 propeller revolutions per second).
+
+use serde::{Deserialize, Serialize};
+
+/// A ship's position and velocity at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShipState {
+    pub north: f64,
+    pub east: f64,
+    /// Course over ground, rad.
+    pub course: f64,
+    /// Speed over ground, m/s.
+    pub speed: f64,
+}
+
+impl ShipState {
+    pub fn velocity(&self) -> (f64, f64) {
+        (self.speed * self.course.cos(), self.speed * self.course.sin())
+    }
+
+    /// Where it is after `t` seconds on its course.
+    pub fn after(&self, t: f64) -> ShipState {
+        let (vn, ve) = self.velocity();
+        ShipState {
+            north: self.north + vn * t,
+            east: self.east + ve * t,
+            ..*self
+        }
+    }
+}
+
+/// The closest point of approach of two ships on constant velocities.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cpa {
+    /// The distance at the closest approach (DCPA), m.
+    pub distance_m: f64,
+    /// When it is, s from now (TCPA); negative when it has passed, 0 when the ships do not
+    /// move relative to each other.
+    pub time_s: f64,
+}
+
+/// The CPA of `target` from `own`: with `p` the target's position relative to the own ship
+/// and `v` its relative velocity, `TCPA = -p.v / |v|^2` and `DCPA = |p + v TCPA|`.
+pub fn cpa(own: &ShipState, target: &ShipState) -> Cpa {
+    let (pn, pe) = (target.north - own.north, target.east - own.east);
+    let ((an, ae), (bn, be)) = (own.velocity(), target.velocity());
+    let (vn, ve) = (bn - an, be - ae);
+    let v2 = vn * vn + ve * ve;
+    if v2 < 1e-12 {
+        return Cpa {
+            distance_m: pn.hypot(pe),
+            time_s: 0.0,
+        };
+    }
+    let t = -(pn * vn + pe * ve) / v2;
+    Cpa {
+        distance_m: (pn + vn * t).hypot(pe + ve * t),
+        time_s: t,
+    }
+}
+
+/// The bearing of `to` from `from`, relative to `heading`, degrees in `[0, 360)`.
+pub fn relative_bearing_deg(from: (f64, f64), heading: f64, to: (f64, f64)) -> f64 {
+    let absolute = (to.1 - from.1).atan2(to.0 - from.0);
+    (absolute - heading).to_degrees().rem_euclid(360.0)
+}
+
+/// The encounter an own ship is in, by COLREGs Rules 13-15.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Encounter {
+    HeadOn,
+    CrossingGiveWay,
+    CrossingStandOn,
+    Overtaking,
+    BeingOvertaken,
+}
+
+impl Encounter {
+    pub const ALL: [Encounter; 5] = [
+        Encounter::HeadOn,
+        Encounter::CrossingGiveWay,
+        Encounter::CrossingStandOn,
+        Encounter::Overtaking,
+        Encounter::BeingOvertaken,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Encounter::HeadOn => "head-on",
+            Encounter::CrossingGiveWay => "crossing give-way",
+            Encounter::CrossingStandOn => "crossing stand-on",
+            Encounter::Overtaking => "overtaking",
+            Encounter::BeingOvertaken => "being overtaken",
+        }
+    }
+
+    /// Whether the own ship must keep out of the way (Rules 14-16), else stand on (Rule 17).
+    pub fn gives_way(self) -> bool {
+        matches!(
+            self,
+            Encounter::HeadOn | Encounter::CrossingGiveWay | Encounter::Overtaking
+        )
+    }
+}
+
+/// The thresholds of the classification and of compliance (`[env.traffic.colregs]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct ColregRules {
+    /// Head-on: each ship within this many degrees of the other's bow (Rule 14's "ahead or
+    /// nearly ahead").
+    pub head_on_deg: f64,
+    /// A give-way ship's starboard alteration of course, at least this many degrees (Rule 8:
+    /// "large enough to be readily apparent"), ...
+    pub give_way_alteration_deg: f64,
+    /// ... reached before the range falls below this, m (Rules 8 and 16: "early").
+    pub give_way_range_m: f64,
+    /// In a head-on encounter a turn to port of more than this many degrees breaks Rule 14.
+    pub port_turn_tolerance_deg: f64,
+    /// A stand-on ship keeps its course within this many degrees (Rule 17(a)(i)) ...
+    pub stand_on_tolerance_deg: f64,
+    /// ... until the range falls below this, m, where Rule 17(a)(ii) and (b) let it act.
+    pub stand_on_range_m: f64,
+    /// An encounter begins when a target within this range, m, ...
+    pub encounter_range_m: f64,
+    /// ... will pass closer than this, m (risk of collision, Rule 7).
+    pub risk_dcpa_m: f64,
+}
+
+impl Default for ColregRules {
+    fn default() -> Self {
+        ColregRules {
+            head_on_deg: 6.0,
+            give_way_alteration_deg: 30.0,
+            give_way_range_m: 3704.0,
+            port_turn_tolerance_deg: 5.0,
+            stand_on_tolerance_deg: 10.0,
+            stand_on_range_m: 1852.0,
+            encounter_range_m: 11_112.0,
+            risk_dcpa_m: 926.0,
+        }
+    }
+}
+
+/// The encounter of `own` with `target` by the sectors above.
+pub fn classify(own: &ShipState, target: &ShipState, rules: &ColregRules) -> Encounter {
+    let (o, t) = ((own.north, own.east), (target.north, target.east));
+    let beta = relative_bearing_deg(o, own.course, t);
+    let alpha = relative_bearing_deg(t, target.course, o);
+    let abaft = |b: f64| (112.5..=247.5).contains(&b);
+    let ahead = |b: f64| b <= rules.head_on_deg || b >= 360.0 - rules.head_on_deg;
+    if abaft(alpha) {
+        Encounter::Overtaking
+    } else if abaft(beta) {
+        Encounter::BeingOvertaken
+    } else if ahead(beta) && ahead(alpha) {
+        Encounter::HeadOn
+    } else if beta < 180.0 {
+        Encounter::CrossingGiveWay
+    } else {
+        Encounter::CrossingStandOn
+    }
+}
+
+/// One instant of an encounter: both ships, as recorded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub time_s: f64,
+    pub own: ShipState,
+    /// The own ship's heading, rad (its course through the water; what the rules judge).
+    pub own_heading: f64,
+    pub target: ShipState,
+}
+
+/// Whether the own ship complied in one encounter, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Compliance {
+    pub encounter: Encounter,
+    pub complied: bool,
+    /// The closest the ships came, m.
+    pub min_range_m: f64,
+    pub reason: String,
+}
+
+/// The signed change of heading from `from` to `to`, degrees in `(-180, 180]`
+/// (positive: to starboard).
+fn turn_deg(from: f64, to: f64) -> f64 {
+    let d = (to - from).to_degrees().rem_euclid(360.0);
+    if d > 180.0 { d - 360.0 } else { d }
+}
+
+/// Judges an encounter classified at `samples[0]` over the samples that follow it.
+pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> Compliance {
+    let range = |s: &Sample| (s.target.north - s.own.north).hypot(s.target.east - s.own.east);
+    let min_range_m = samples.iter().map(range).fold(f64::INFINITY, f64::min);
+    let Some(first) = samples.first() else {
+        return Compliance {
+            encounter,
+            complied: true,
+            min_range_m,
+            reason: "no samples".into(),
+        };
+    };
+    let psi0 = first.own_heading;
+    // The samples until the closest approach: what the own ship did to avoid it.
+    let closest = samples
+        .iter()
+        .enumerate()
+        .min_by(|a, b| range(a.1).total_cmp(&range(b.1)))
+        .map_or(0, |(i, _)| i);
+    let before_cpa = &samples[..=closest];
+    let (complied, reason) = if encounter.gives_way() {
+        let early: Vec<&Sample> = before_cpa
+            .iter()
+            .filter(|s| range(s) >= rules.give_way_range_m)
+            .collect();
+        let starboard = early
+            .iter()
+            .map(|s| turn_deg(psi0, s.own_heading))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let port = before_cpa
+            .iter()
+            .map(|s| turn_deg(psi0, s.own_heading))
+            .fold(0.0, f64::min);
+        if encounter == Encounter::HeadOn && port < -rules.port_turn_tolerance_deg {
+            (
+                false,
+                format!("turned {:.0} deg to port in a head-on encounter (Rule 14)", -port),
+            )
+        } else if starboard >= rules.give_way_alteration_deg {
+            (
+                true,
+                format!(
+                    "altered {starboard:.0} deg to starboard before {:.0} m",
+                    rules.give_way_range_m
+                ),
+            )
+        } else {
+            let most = if starboard.is_finite() { starboard } else { 0.0 };
+            (
+                false,
+                format!(
+                    "altered at most {most:.0} deg to starboard before {:.0} m, short of {:.0} deg (Rules 8 and 16)",
+                    rules.give_way_range_m, rules.give_way_alteration_deg
+                ),
+            )
+        }
+    } else {
+        let held = before_cpa
+            .iter()
+            .filter(|s| range(s) >= rules.stand_on_range_m)
+            .map(|s| turn_deg(psi0, s.own_heading).abs())
+            .fold(0.0, f64::max);
+        if held <= rules.stand_on_tolerance_deg {
+            (
+                true,
+                format!(
+                    "kept its course within {held:.0} deg until {:.0} m",
+                    rules.stand_on_range_m
+                ),
+            )
+        } else {
+            (
+                false,
+                format!(
+                    "changed course by {held:.0} deg before {:.0} m (Rule 17)",
+                    rules.stand_on_range_m
+                ),
+            )
+        }
+    };
+    Compliance {
+        encounter,
+        complied,
+        min_range_m,
+        reason,
+    }
+}
+
+/// The overtaken ship's speed in the Imazu cases, as a fraction of the others'.
+pub const IMAZU_OVERTAKEN_SPEED: f64 = 0.7 / 1.8;
+
+/// Time from the start to the common point, s (25 minutes).
+pub const IMAZU_TIME_S: f64 = 25.0 * 60.0;
+
+/// The targets' courses (degrees) of Imazu case `n` (1 to 22), as `tud_rl` gives them; a
+/// course of 0 is the ship the own ship overtakes.
+pub fn imazu_courses(n: usize) -> Option<&'static [f64]> {
+    const CASES: [&[f64]; 22] = [
+        &[180.0],
+        &[270.0],
+        &[0.0],
+        &[45.0],
+        &[180.0, 270.0],
+        &[350.0, 315.0],
+        &[0.0, 315.0],
+        &[180.0, 270.0],
+        &[330.0, 270.0],
+        &[270.0, 15.0],
+        &[90.0, 330.0],
+        &[180.0, 315.0, 350.0],
+        &[180.0, 10.0, 45.0],
+        &[350.0, 315.0, 270.0],
+        &[0.0, 315.0, 270.0],
+        &[45.0, 90.0, 270.0],
+        &[0.0, 10.0, 315.0],
+        &[225.0, 345.0, 330.0],
+        &[15.0, 345.0, 225.0],
+        &[0.0, 345.0, 270.0],
+        &[345.0, 15.0, 270.0],
+        &[0.0, 315.0, 270.0],
+    ];
+    n.checked_sub(1).and_then(|i| CASES.get(i).copied())
+}
+
+/// Imazu case `n`: the own ship at `own` heading north at `speed`, and the targets' states
+/// at the start, each reaching the own ship's position of [`IMAZU_TIME_S`] on at that moment.
+pub fn imazu(n: usize, own: (f64, f64), speed: f64) -> Option<Vec<ShipState>> {
+    let courses = imazu_courses(n)?;
+    let meet = (own.0 + speed * IMAZU_TIME_S, own.1);
+    Some(
+        courses
+            .iter()
+            .map(|&deg| {
+                let course = deg.to_radians();
+                let v = if deg == 0.0 {
+                    speed * IMAZU_OVERTAKEN_SPEED
+                } else {
+                    speed
+                };
+                ShipState {
+                    north: meet.0 - v * course.cos() * IMAZU_TIME_S,
+                    east: meet.1 - v * course.sin() * IMAZU_TIME_S,
+                    course,
+                    speed: v,
+                }
+            })
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ship(north: f64, east: f64, course_deg: f64, speed: f64) -> ShipState {
+        ShipState {
+            north,
+            east,
+            course: course_deg.to_radians(),
+            speed,
+        }
+    }
+
+    /// Two ships on constant velocities against the closed form, worked by hand: own at the
+    /// origin north at 5 m/s, the target 1000 m north and 1000 m east heading west at 5 m/s.
+    /// Relative position (1000, 1000), relative velocity (-5, -5): they meet, TCPA 200 s.
+    /// Heading south-west at 10 m/s instead: relative velocity (-12.07, -7.07) m/s.
+    #[test]
+    fn cpa_and_tcpa_equal_their_closed_forms() {
+        let own = ship(0.0, 0.0, 0.0, 5.0);
+        let c = cpa(&own, &ship(1000.0, 1000.0, 270.0, 5.0));
+        assert!((c.time_s - 200.0).abs() < 1e-9 && c.distance_m < 1e-6, "{c:?}");
+        let target = ship(1000.0, 1000.0, 225.0, 10.0);
+        let (vn, ve) = (-10.0 * 0.5f64.sqrt() - 5.0, -10.0 * 0.5f64.sqrt());
+        let t = -(1000.0 * vn + 1000.0 * ve) / (vn * vn + ve * ve);
+        let d = (1000.0 + vn * t).hypot(1000.0 + ve * t);
+        let c = cpa(&own, &target);
+        assert!(
+            (c.time_s - t).abs() < 1e-9 && (c.distance_m - d).abs() < 1e-9,
+            "{c:?} against {t} {d}"
+        );
+        // The CPA is the minimum of the distance over time.
+        let at = |s: f64| {
+            let (a, b) = (own.after(s), target.after(s));
+            (a.north - b.north).hypot(a.east - b.east)
+        };
+        assert!(at(t) <= at(t - 1.0) && at(t) <= at(t + 1.0));
+        // Parallel at one speed: no relative motion, TCPA 0, DCPA the range.
+        let c = cpa(&own, &ship(0.0, 300.0, 0.0, 5.0));
+        assert_eq!((c.time_s, c.distance_m), (0.0, 300.0));
+        // Diverging: TCPA negative.
+        assert!(cpa(&own, &ship(-1000.0, 0.0, 180.0, 5.0)).time_s < 0.0);
+    }
+
+    /// Each Imazu case's encounters. The expected types are worked out by hand from the
+    /// geometry: with equal speeds V and a target course h, the target starts at
+    /// `V T (1 - cos h, -sin h)` from the own ship, at the relative bearing
+    /// `atan2(-sin h, 1 - cos h)`: 0 for h = 180 (head-on), 45 for 270, 67.5 for 315, 75 for
+    /// 330, 82.5 for 345, 85 for 350 and 22.5 for 225 (starboard: give way), and -45 for 90,
+    /// -67.5 for 45, -82.5 for 15 and -85 for 10 (port: stand on); h = 0 is the slower ship
+    /// dead ahead, which the own ship overtakes.
+    #[test]
+    fn the_imazu_cases_are_classified_as_their_geometry_says() {
+        use Encounter::{CrossingGiveWay as Gw, CrossingStandOn as So, HeadOn as Ho, Overtaking as Ot};
+        let expected: [&[Encounter]; 22] = [
+            &[Ho],
+            &[Gw],
+            &[Ot],
+            &[So],
+            &[Ho, Gw],
+            &[Gw, Gw],
+            &[Ot, Gw],
+            &[Ho, Gw],
+            &[Gw, Gw],
+            &[Gw, So],
+            &[So, Gw],
+            &[Ho, Gw, Gw],
+            &[Ho, So, So],
+            &[Gw, Gw, Gw],
+            &[Ot, Gw, Gw],
+            &[So, So, Gw],
+            &[Ot, So, Gw],
+            &[Gw, Gw, Gw],
+            &[So, Gw, Gw],
+            &[Ot, Gw, Gw],
+            &[Gw, So, Gw],
+            &[Ot, Gw, Gw],
+        ];
+        let rules = ColregRules::default();
+        let speed = 7.7;
+        let own = ship(0.0, 0.0, 0.0, speed);
+        for (n, want) in (1..=22).zip(expected) {
+            let targets = imazu(n, (0.0, 0.0), speed).unwrap();
+            let got: Vec<Encounter> = targets.iter().map(|t| classify(&own, t, &rules)).collect();
+            assert_eq!(got, want, "Imazu case {n}");
+            // Every target is on a collision course: it reaches the own ship's point at the
+            // common time.
+            for t in &targets {
+                let c = cpa(&own, t);
+                assert!(
+                    c.distance_m < 1e-6 && (c.time_s - IMAZU_TIME_S).abs() < 1e-6,
+                    "case {n}: {c:?}"
+                );
+            }
+        }
+        assert!(imazu(0, (0.0, 0.0), speed).is_none() && imazu(23, (0.0, 0.0), speed).is_none());
+    }
+
+    /// The samples of an own ship that sails north and changes heading by `turn(t)` degrees,
+    /// against a target on its course.
+    fn samples(target: ShipState, turn: impl Fn(f64) -> f64) -> Vec<Sample> {
+        let mut own = ship(0.0, 0.0, 0.0, 7.7);
+        (0..=150)
+            .map(|k| {
+                let t = 10.0 * k as f64;
+                own.course = turn(t).to_radians();
+                let s = Sample {
+                    time_s: t,
+                    own,
+                    own_heading: own.course,
+                    target: target.after(t),
+                };
+                // On to the next sample, 10 s later, on this heading.
+                own = own.after(10.0);
+                s
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_turn_to_port_in_a_head_on_encounter_does_not_comply() {
+        let rules = ColregRules::default();
+        let target = imazu(1, (0.0, 0.0), 7.7).unwrap()[0];
+        let own = ship(0.0, 0.0, 0.0, 7.7);
+        assert_eq!(classify(&own, &target, &rules), Encounter::HeadOn);
+        // Port 40 degrees from 300 s on.
+        let port = comply(
+            Encounter::HeadOn,
+            &samples(target, |t| if t >= 300.0 { -40.0 } else { 0.0 }),
+            &rules,
+        );
+        assert!(!port.complied && port.reason.contains("port"), "{port:?}");
+        // Starboard 40 degrees from 300 s on, while still 10 km off.
+        let starboard = comply(
+            Encounter::HeadOn,
+            &samples(target, |t| if t >= 300.0 { 40.0 } else { 0.0 }),
+            &rules,
+        );
+        assert!(starboard.complied, "{starboard:?}");
+        // Holding course: no alteration, not compliant, and the ships meet.
+        let held = comply(Encounter::HeadOn, &samples(target, |_| 0.0), &rules);
+        assert!(!held.complied && held.min_range_m < 100.0, "{held:?}");
+    }
+
+    #[test]
+    fn a_stand_on_ship_complies_by_keeping_its_course() {
+        let rules = ColregRules::default();
+        let target = imazu(4, (0.0, 0.0), 7.7).unwrap()[0];
+        assert_eq!(
+            classify(&ship(0.0, 0.0, 0.0, 7.7), &target, &rules),
+            Encounter::CrossingStandOn
+        );
+        assert!(comply(Encounter::CrossingStandOn, &samples(target, |_| 0.0), &rules).complied);
+        let turned = comply(
+            Encounter::CrossingStandOn,
+            &samples(target, |t| if t > 200.0 { 30.0 } else { 0.0 }),
+            &rules,
+        );
+        assert!(!turned.complied && turned.reason.contains("Rule 17"), "{turned:?}");
+    }
+
+    #[test]
+    fn being_overtaken_and_the_sectors_edges() {
+        let rules = ColregRules::default();
+        let own = ship(0.0, 0.0, 0.0, 3.0);
+        // A faster ship coming up from dead astern.
+        assert_eq!(
+            classify(&own, &ship(-2000.0, 0.0, 0.0, 8.0), &rules),
+            Encounter::BeingOvertaken
+        );
+        // A target 5 degrees off the bow on a reciprocal course is head-on; at 10 it is a
+        // crossing (starboard: give way).
+        let at = |deg: f64, course: f64| {
+            let b = deg.to_radians();
+            ship(5000.0 * b.cos(), 5000.0 * b.sin(), course, 7.7)
+        };
+        assert_eq!(classify(&own, &at(5.0, 185.0), &rules), Encounter::HeadOn);
+        assert_eq!(classify(&own, &at(10.0, 190.0), &rules), Encounter::CrossingGiveWay);
+        assert_eq!(classify(&own, &at(-10.0, 170.0), &rules), Encounter::CrossingStandOn);
+        assert_eq!(Encounter::ALL.iter().filter(|e| e.gives_way()).count(), 3);
+    }
+}
