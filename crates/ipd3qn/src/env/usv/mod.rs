@@ -21,6 +21,7 @@
 //! traversed cell by cell, so a collision or the goal is found wherever it happens along
 //! it, and no step tunnels through a reef's corner.
 
+pub mod ais;
 pub mod current;
 pub mod current_file;
 pub mod sensors;
