@@ -198,6 +198,28 @@ fn debug_text(text: &str) -> Vec<String> {
                 found.push(format!("{w:?} in: {line}"));
             }
         }
+        // An enum variant's Debug form: a CamelCase word (`OffChart`), but for the names of
+        // things that are spelled so (Gymnasium's envs, products).
+        const NAMES: [&str; 8] = [
+            "CartPole",
+            "MountainCar",
+            "PyTorch",
+            "GitHub",
+            "NetCDF",
+            "DejaVu",
+            "JavaScript",
+            "MovingAI",
+        ];
+        for word in line.split(|c: char| !c.is_ascii_alphanumeric()) {
+            let mut chars = word.chars();
+            let camel = chars.next().is_some_and(|c| c.is_ascii_uppercase())
+                && word.chars().skip(1).take_while(char::is_ascii_lowercase).count() > 0
+                && word.chars().skip(1).any(|c| c.is_ascii_uppercase())
+                && word.chars().all(|c| c.is_ascii_alphabetic());
+            if camel && !NAMES.contains(&word) {
+                found.push(format!("the CamelCase {word:?} in: {line}"));
+            }
+        }
         // A struct's Debug form: `Name { field: ...`.
         let struct_form = line.split(" { ").skip(1).any(|rest| {
             rest.split(':')
@@ -393,4 +415,5 @@ fn the_command_extraction_joins_lines_and_drops_comments() {
     assert!(!debug_text("end: goal, Current: CurrentConfig { speed: 0.0 }").is_empty());
     assert!(!debug_text("first optimal Some(390)").is_empty());
     assert!(debug_text("the goal is reached; None of the runs failed? no: none").len() == 1);
+    assert!(!debug_text("end OffChart").is_empty() && debug_text("CartPole-v1 and MountainCar").is_empty());
 }

@@ -604,6 +604,23 @@ fn draw_reference_routes<DB: DrawingBackend>(
     Ok(())
 }
 
+/// A track figure's legend: the least-time route's entry when there is one, and the
+/// current's only when there is a current to see.
+fn track_legend(least_time: bool, current_max_speed: f64) -> Vec<(&'static str, RGBColor)> {
+    let mut items = vec![
+        ("track", RGBColor(213, 94, 0)),
+        ("any-angle shortest path", RGBColor(0, 114, 178)),
+    ];
+    if least_time {
+        items.push(("least-time route", LEAST_TIME));
+    }
+    if current_max_speed > 0.0 {
+        items.push(("current", RGBColor(100, 100, 200)));
+    }
+    items.extend([("start", RGBColor(0, 158, 115)), ("goal", RGBColor(230, 159, 0))]);
+    items
+}
+
 /// The least-time route's colour (Okabe-Ito's reddish purple).
 const LEAST_TIME: RGBColor = RGBColor(204, 121, 167);
 
@@ -627,19 +644,7 @@ impl TrackFigure<'_> {
     }
 
     fn legend(&self) -> Vec<(&'static str, RGBColor)> {
-        let mut items = vec![
-            ("track", RGBColor(213, 94, 0)),
-            ("any-angle shortest path", RGBColor(0, 114, 178)),
-        ];
-        if !self.path.track.least_time_path_m.is_empty() {
-            items.push(("least-time route", LEAST_TIME));
-        }
-        // The current's entry only when there is a current to see.
-        if self.current.max_speed() > 0.0 {
-            items.push(("current", RGBColor(100, 100, 200)));
-        }
-        items.extend([("start", RGBColor(0, 158, 115)), ("goal", RGBColor(230, 159, 0))]);
-        items
+        track_legend(!self.path.track.least_time_path_m.is_empty(), self.current.max_speed())
     }
 
     fn layout(&self) -> ChartLayout {
@@ -858,5 +863,50 @@ impl ScatterFigure<'_> {
     pub fn write(&self, stem: &Path) -> Result<()> {
         let rows = self.panels.len().max(1).div_ceil(3) as u32;
         render(stem, (1200, 40 + 360 * rows), &|r| self.draw(r), &|r| self.draw(r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_current_has_a_legend_entry_only_when_there_is_a_current() {
+        let labels = |l: Vec<(&'static str, RGBColor)>| l.into_iter().map(|i| i.0).collect::<Vec<_>>();
+        assert!(!labels(track_legend(true, 0.0)).contains(&"current"));
+        assert!(labels(track_legend(true, 0.5)).contains(&"current"));
+        assert!(!labels(track_legend(false, 0.5)).contains(&"least-time route"));
+    }
+
+    /// A spread whose objective is the same in every trial keeps distinct y ticks (they
+    /// collapsed onto one value when the axis spanned 1e-9).
+    #[test]
+    fn a_constant_objective_keeps_distinct_ticks() {
+        let dir = std::env::temp_dir().join(format!("ipd3qn-spread-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let panels = [Panel {
+            x_desc: "agent.lr".into(),
+            log_x: true,
+            points: vec![(0, 0.001, 1001.0), (0, 0.01, 1001.0), (1, 0.1, 1001.0)],
+        }];
+        let series = ["dqn".to_string(), "ipd3qn".to_string()];
+        ScatterFigure {
+            title: "spread".into(),
+            y_label: "episode".into(),
+            panels: &panels,
+            series: &series,
+        }
+        .write(&dir.join("spread"))
+        .unwrap();
+        let svg = std::fs::read_to_string(dir.join("spread.svg")).unwrap();
+        // The y tick labels: right-aligned texts (`text-anchor="end"`).
+        let ticks: std::collections::BTreeSet<&str> = svg
+            .split("text-anchor=\"end\"")
+            .skip(1)
+            .filter_map(|t| t.split('>').nth(1)?.split('<').next())
+            .map(str::trim)
+            .collect();
+        assert!(ticks.len() >= 3, "{ticks:?}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
