@@ -234,3 +234,14 @@ def test_the_stated_python_floor_is_the_one_tested(repo):
     )
     readme = (repo / "README.md").read_text()
     assert f"Python {stated[0]}.{stated[1]}+" in readme
+
+
+def test_usv_takes_traffic():
+    # Issue #31: the Imazu head-on case adds the 3 nearest targets' 6 inputs each.
+    plain = gym.make("ipd3qn/USV-v0")
+    ships = gym.make("ipd3qn/USV-v0", traffic={"scenario": "imazu-1"})
+    assert ships.observation_space.shape[0] == plain.observation_space.shape[0] + 18
+    obs, _ = ships.reset(seed=0)
+    assert obs.shape == ships.observation_space.shape
+    with pytest.raises(ValueError, match="imazu-23"):
+        gym.make("ipd3qn/USV-v0", traffic={"scenario": "imazu-23"})

@@ -455,3 +455,45 @@ fn a_file_that_cannot_be_read_is_named_once_with_its_os_error_and_a_help() {
     let err = stderr(&o);
     assert_eq!(err.matches("(os error ").count(), 1, "{err}");
 }
+
+/// A bad traffic scenario (issue #31): exit 2, placed on the --set, saying which exist.
+#[test]
+fn a_bad_traffic_scenario_is_refused_with_exit_2() {
+    let o = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--set",
+        "env.traffic={scenario = \"imazu-23\"}",
+        "--actions",
+        "2",
+    ]);
+    assert_bad_input(
+        &o,
+        &[
+            "--set env.traffic={scenario = \"imazu-23\"}: env.traffic.scenario = \"imazu-23\" is not a scenario",
+            "\"imazu-1\" to \"imazu-22\"",
+        ],
+    );
+    let o = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--set",
+        "env.traffic={scenario = \"imazu-1\", reactive = true}",
+        "--actions",
+        "2",
+    ]);
+    assert_bad_input(&o, &["reactive"]);
+    // A good one runs, the targets in the observation.
+    let o = ipd3qn(&[
+        "trace",
+        "--env",
+        "usv",
+        "--set",
+        "env.traffic={scenario = \"imazu-1\"}",
+        "--actions",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

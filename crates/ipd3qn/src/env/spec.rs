@@ -245,6 +245,9 @@ pub struct EnvConfig {
     /// What the observation says of the current: "true" (default), "drift" or "none".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current_observation: Option<crate::env::usv::CurrentObservation>,
+    /// Other ships (`[env.traffic]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<crate::env::usv::traffic::TrafficConfig>,
     /// A safety shield on the planners' commands (`{ horizon_s = ... }`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<crate::planners::shield::Shield>,
@@ -300,6 +303,7 @@ impl EnvConfig {
             usv_rewards: None,
             current_observation: None,
             shield: None,
+            traffic: None,
         }
     }
 
@@ -509,6 +513,7 @@ impl EnvConfig {
             rewards: filled.usv_rewards.expect("filled"),
             current_observation: filled.current_observation.unwrap_or_default(),
             shield: filled.shield,
+            traffic: filled.traffic.clone(),
             current_grid,
         })
     }
@@ -596,6 +601,13 @@ impl EnvConfig {
                 help: how.to_string(),
             })
         };
+        if let Some(Err((what, help))) = self.traffic.as_ref().map(|t| t.check()) {
+            return Err(KeyFailure {
+                key: "env.traffic".into(),
+                what,
+                help,
+            });
+        }
         let cell_m = self.cell_m.expect("filled");
         if let Err(e) = self.current.as_ref().expect("filled").validate() {
             return bad(

@@ -177,6 +177,9 @@ pub struct UsvEnv {
     /// A safety shield on the planners' commands.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<crate::planners::shield::Shield>,
+    /// Other ships: target ships on courses or waypoints, or an Imazu problem.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<crate::env::usv::traffic::TrafficConfig>,
 }
 
 impl From<&EnvConfig> for EnvSpec {
@@ -232,6 +235,7 @@ impl From<&EnvConfig> for EnvSpec {
                 usv_rewards: c.usv_rewards,
                 current_observation: c.current_observation,
                 shield: c.shield,
+                traffic: c.traffic.clone(),
             }),
         }
     }
@@ -295,6 +299,7 @@ impl From<EnvSpec> for EnvConfig {
                 c.usv_rewards = e.usv_rewards;
                 c.current_observation = e.current_observation;
                 c.shield = e.shield;
+                c.traffic = e.traffic;
                 c
             }
         }
@@ -359,11 +364,12 @@ mod tests {
             "goal_radius_cells",
             "current_observation",
             "shield",
+            "traffic",
         ] {
             assert!(usv.iter().any(|u| u == k) && !maze.iter().any(|m| m == k), "{k}");
         }
         assert_eq!(maze.len(), 16);
-        assert_eq!(usv.len(), 24);
+        assert_eq!(usv.len(), 25);
     }
 
     #[test]

@@ -18,6 +18,8 @@ pub enum EndReason {
     Collision,
     /// The vessel: it sailed off the chart.
     LeftChart,
+    /// The vessel: a target ship came inside its safety domain.
+    TargetCollision,
     StepLimit,
     /// The maze: a cell was visited twice. Under a deterministic policy on a deterministic
     /// chart the vessel would go round forever.
@@ -32,6 +34,7 @@ impl EndReason {
             EndReason::Obstacle => "obstacle",
             EndReason::Collision => "collision",
             EndReason::LeftChart => "left_chart",
+            EndReason::TargetCollision => "target_collision",
             EndReason::StepLimit => "step_limit",
             EndReason::Loop => "loop",
         }

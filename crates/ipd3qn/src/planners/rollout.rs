@@ -189,6 +189,7 @@ pub fn rollout(
             Status::Goal => EndReason::Goal,
             Status::Collision => EndReason::Collision,
             Status::LeftChart => EndReason::LeftChart,
+            Status::TargetCollision => EndReason::TargetCollision,
             Status::Running => EndReason::StepLimit,
         },
         track: VesselTrack {
@@ -230,7 +231,7 @@ fn best_sequence(env: &TimeLimit<Usv>, depth: usize) -> (f64, usize) {
         let over = step.terminated || step.truncated;
         let s = match e.inner().status() {
             Status::Goal => 1e6 + depth as f64,
-            Status::Collision | Status::LeftChart => -1e6,
+            Status::Collision | Status::LeftChart | Status::TargetCollision => -1e6,
             Status::Running if depth == 1 || over => -e.inner().distance_to_goal_cells(),
             Status::Running => best_sequence(&e, depth - 1).0,
         };

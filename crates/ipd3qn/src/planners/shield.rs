@@ -57,7 +57,9 @@ impl Shield {
         let truncated = e.step(action).truncated;
         match e.inner().status() {
             Status::Goal => return Outcome::Safe,
-            Status::Collision | Status::LeftChart => return Outcome::Collides(e.inner().time_s()),
+            Status::Collision | Status::LeftChart | Status::TargetCollision => {
+                return Outcome::Collides(e.inner().time_s());
+            }
             Status::Running if truncated => return Outcome::Safe,
             Status::Running => {}
         }
@@ -80,7 +82,7 @@ impl Shield {
             for _ in 0..steps {
                 let truncated = f.step(recovery).truncated;
                 match f.inner().status() {
-                    Status::Collision | Status::LeftChart => {
+                    Status::Collision | Status::LeftChart | Status::TargetCollision => {
                         latest = latest.max(f.inner().time_s());
                         safe = false;
                         break;

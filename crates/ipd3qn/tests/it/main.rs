@@ -11,4 +11,5 @@ mod parity;
 mod parsers;
 mod planning;
 mod spaces;
+mod traffic;
 mod usv;

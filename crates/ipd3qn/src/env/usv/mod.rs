@@ -170,6 +170,7 @@ pub struct UsvParams {
     pub current_observation: CurrentObservation,
     /// `env.shield`: planners' commands pass through it ([`crate::planners::shield`]).
     pub shield: Option<crate::planners::shield::Shield>,
+    pub traffic: Option<traffic::TrafficConfig>,
     pub goal_radius_m: f64,
     pub random_start_goal: bool,
     pub min_distance_m: f64,
@@ -205,6 +206,8 @@ pub enum Status {
     Goal,
     Collision,
     LeftChart,
+    /// A target ship inside the own ship's safety domain (`[env.traffic]`).
+    TargetCollision,
 }
 
 /// The vessel env. Wrap it in [`super::TimeLimit`] for truncation.
@@ -239,7 +242,12 @@ pub struct Usv {
     beam_angles: Vec<f64>,
     /// The chart generator's state when it keeps a chart for several episodes.
     block: crate::planning::generator::ChartBlock,
+    /// The target ships (`[env.traffic]`), where they are now.
+    targets: Vec<traffic::Target>,
 }
+
+/// Inputs per observed target ([`Usv::encode_targets`]).
+pub const TARGET_INPUTS: usize = 6;
 
 /// Composite Simpson over 4 intervals: weights of the 5 points.
 const SIMPSON: [f64; 5] = [1.0, 4.0, 2.0, 4.0, 1.0];
@@ -305,6 +313,7 @@ impl Usv {
             beam_angles,
             p,
             block: Default::default(),
+            targets: Vec::new(),
         };
         env.current = env.fixed_current();
         env.place(start, None);
@@ -312,7 +321,107 @@ impl Usv {
     }
 
     fn dim(p: &UsvParams) -> usize {
-        p.sensors.beams + 7 + p.guidance.inputs()
+        p.sensors.beams + 7 + p.guidance.inputs() + p.traffic.as_ref().map_or(0, |t| TARGET_INPUTS * t.observed)
+    }
+
+    /// The target ships now.
+    pub fn targets(&self) -> &[traffic::Target] {
+        &self.targets
+    }
+
+    /// The own ship's state for the encounter geometry: its position and its velocity over
+    /// ground (the way through the water plus the current).
+    pub fn own_state(&self) -> traffic::ShipState {
+        let (s, c) = self.yaw.psi.sin_cos();
+        let (cn, ce) = self.current.at(self.north, self.east);
+        let (vn, ve) = (self.p.vessel.speed * c + cn, self.p.vessel.speed * s + ce);
+        traffic::ShipState {
+            north: self.north,
+            east: self.east,
+            course: ve.atan2(vn),
+            speed: vn.hypot(ve),
+        }
+    }
+
+    /// The safety domain's radius, m.
+    fn domain_m(&self) -> f64 {
+        self.p
+            .traffic
+            .as_ref()
+            .map_or(0.0, |t| t.domain_lengths * self.p.vessel.length_m)
+    }
+
+    /// When in this substep (a fraction of it) a target first enters the safety domain, the
+    /// own ship sailing the chord to `(n1, e1)` and each target its course, both straight and
+    /// steady over the substep: the earliest root in `[0, h]` of `|p0 + w s| = R`, with `p0`
+    /// the relative position and `w` the relative velocity.
+    fn target_contact(&self, n1: f64, e1: f64, h: f64) -> Option<f64> {
+        let r = self.domain_m();
+        let (von, voe) = ((n1 - self.north) / h, (e1 - self.east) / h);
+        self.targets
+            .iter()
+            .filter_map(|t| {
+                let (tvn, tve) = t.state.velocity();
+                let (pn, pe) = (t.state.north - self.north, t.state.east - self.east);
+                let (wn, we) = (tvn - von, tve - voe);
+                let c = pn * pn + pe * pe - r * r;
+                if c <= 0.0 {
+                    return Some(0.0);
+                }
+                let a = wn * wn + we * we;
+                let b = 2.0 * (pn * wn + pe * we);
+                let disc = b * b - 4.0 * a * c;
+                if a <= 0.0 || disc < 0.0 {
+                    return None;
+                }
+                let s = (-b - disc.sqrt()) / (2.0 * a);
+                (0.0..=h).contains(&s).then_some(s / h)
+            })
+            .min_by(f64::total_cmp)
+    }
+
+    /// The targets' part of the observation, from `at`: the nearest `observed` within the
+    /// sensors' range, nearest first, each as its position and velocity relative to the own
+    /// ship in the body frame (surge ahead, sway to starboard; over the range and over U),
+    /// its DCPA over the range and its TCPA over the time to cross the range at U (clipped
+    /// to [-1, 1]); zeros for the places no target fills.
+    fn encode_targets(&mut self, at: usize) {
+        let Some(t) = &self.p.traffic else { return };
+        let observed = t.observed;
+        let range = self.p.sensors.range_m.unwrap_or(4.0 * self.p.cell_m);
+        let own = self.own_state();
+        let (s, c) = self.yaw.psi.sin_cos();
+        let u = self.p.vessel.speed;
+        let mut seen: Vec<(f64, [f32; TARGET_INPUTS])> = self
+            .targets
+            .iter()
+            .filter_map(|t| {
+                let (dn, de) = (t.state.north - own.north, t.state.east - own.east);
+                let d = dn.hypot(de);
+                if d > range {
+                    return None;
+                }
+                let ((tvn, tve), (ovn, ove)) = (t.state.velocity(), own.velocity());
+                let (vn, ve) = (tvn - ovn, tve - ove);
+                let cpa = traffic::cpa(&own, &t.state);
+                let dcpa = if cpa.time_s > 0.0 { cpa.distance_m } else { d };
+                let features = [
+                    (dn * c + de * s) / range,
+                    (-dn * s + de * c) / range,
+                    (vn * c + ve * s) / u,
+                    (-vn * s + ve * c) / u,
+                    dcpa / range,
+                    (cpa.time_s / (range / u)).clamp(-1.0, 1.0),
+                ];
+                Some((d, features.map(|f| f as f32)))
+            })
+            .collect();
+        seen.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let out = &mut self.observation[at..at + TARGET_INPUTS * observed];
+        out.fill(0.0);
+        for (k, (_, f)) in seen.iter().take(observed).enumerate() {
+            out[k * TARGET_INPUTS..(k + 1) * TARGET_INPUTS].copy_from_slice(f);
+        }
     }
 
     /// The centre of a cell, m `(north, east)`.
@@ -478,6 +587,11 @@ impl Usv {
         self.drift = (0.0, 0.0);
         self.episode_return = 0.0;
         self.end = Status::Running;
+        self.targets = self
+            .p
+            .traffic
+            .as_ref()
+            .map_or_else(Vec::new, |t| t.targets((n, e), psi, self.p.vessel.speed));
         let (x, y) = self.to_cells(n, e);
         self.distance_cells = self.geodesic_distance(x, y);
         self.encode();
@@ -597,6 +711,8 @@ impl Usv {
                 self.observation[i + 10] = g.cos() as f32;
             }
         }
+        let at = i + 7 + self.p.guidance.inputs();
+        self.encode_targets(at);
     }
 
     /// One substep of `h` seconds under `command`: the new yaw and position, and what the
@@ -637,7 +753,15 @@ impl Usv {
             .sum::<f64>()
             * h
             / 12.0;
-        let (end, frac) = self.yaw_and_move(command, h, end_yaw, n1, e1);
+        let contact = if self.targets.is_empty() {
+            None
+        } else {
+            self.target_contact(n1, e1, h)
+        };
+        let (end, frac) = self.yaw_and_move(command, h, end_yaw, n1, e1, contact);
+        for t in &mut self.targets {
+            t.advance(h * frac);
+        }
         // An event partway through the substep ends the episode at that moment, there.
         self.own_m.0 += own_n * frac;
         self.own_m.1 += own_e * frac;
@@ -649,7 +773,16 @@ impl Usv {
     /// Moves along the chord to `(n1, e1)` and checks it; on an event the vessel stops where
     /// it happened (the yaw advanced to that fraction of the substep). Returns the end and the
     /// fraction of the substep sailed.
-    fn yaw_and_move(&mut self, command: f64, h: f64, end_yaw: Yaw, n1: f64, e1: f64) -> (Status, f64) {
+    /// `contact`: the fraction of the substep at which a target enters the safety domain.
+    fn yaw_and_move(
+        &mut self,
+        command: f64,
+        h: f64,
+        end_yaw: Yaw,
+        n1: f64,
+        e1: f64,
+        contact: Option<f64>,
+    ) -> (Status, f64) {
         let v = self.p.vessel;
         let (x0, y0) = self.to_cells(self.north, self.east);
         let (x1, y1) = self.to_cells(n1, e1);
@@ -692,7 +825,14 @@ impl Usv {
             }
             (None, None) => (len, Status::Running),
         };
-        let frac = if len > 0.0 { t_stop / len } else { 1.0 };
+        let mut frac = if len > 0.0 { t_stop / len } else { 1.0 };
+        let mut end = end;
+        // A target first, unless the goal or the shore come at or before it.
+        if let Some(f) = contact
+            && (end == Status::Running || f < frac)
+        {
+            (frac, end) = (f, Status::TargetCollision);
+        }
         if end == Status::Running {
             self.yaw = end_yaw;
             self.north = n1;
@@ -719,7 +859,7 @@ impl Env for Usv {
     /// so do the yaw rate over K delta_max and the rudder over delta_max: under Nomoto's
     /// `T r' + r = K delta` (`vessel.rs`) with |delta| <= delta_max, a yaw rate that starts
     /// within K delta_max (as every reset does) stays within it. The current over U is
-    /// unbounded: a current may outrun the vessel.
+    /// unbounded: a current may outrun the vessel. So is a target's relative velocity.
     fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
         let n = self.observation.len();
         let beams = self.beam_angles.len();
@@ -729,6 +869,15 @@ impl Env for Usv {
         for i in [beams + 5, beams + 6] {
             low[i] = f32::NEG_INFINITY;
             high[i] = f32::INFINITY;
+        }
+        // A target's relative velocity over U is unbounded too (a target may be faster).
+        let targets = self.p.traffic.as_ref().map_or(0, |t| t.observed);
+        let at = n - TARGET_INPUTS * targets;
+        for k in 0..targets {
+            for i in [at + k * TARGET_INPUTS + 2, at + k * TARGET_INPUTS + 3] {
+                low[i] = f32::NEG_INFINITY;
+                high[i] = f32::INFINITY;
+            }
         }
         (low, high)
     }
@@ -825,7 +974,7 @@ impl Env for Usv {
                 self.distance_cells = 0.0;
                 true
             }
-            Status::Collision | Status::LeftChart => {
+            Status::Collision | Status::LeftChart | Status::TargetCollision => {
                 reward += r.collision;
                 true
             }

@@ -127,7 +127,8 @@ impl Encounter {
     }
 }
 
-/// The thresholds of the classification and of compliance (`[env.traffic.colregs]`).
+/// The thresholds of the classification and of compliance (the encounter metrics' defaults;
+/// they become `[env.traffic.colregs]` keys once the episodes report encounters).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ColregRules {
@@ -337,11 +338,12 @@ pub fn imazu_courses(n: usize) -> Option<&'static [f64]> {
     n.checked_sub(1).and_then(|i| CASES.get(i).copied())
 }
 
-/// Imazu case `n`: the own ship at `own` heading north at `speed`, and the targets' states
-/// at the start, each reaching the own ship's position of [`IMAZU_TIME_S`] on at that moment.
-pub fn imazu(n: usize, own: (f64, f64), speed: f64) -> Option<Vec<ShipState>> {
+/// Imazu case `n`: the own ship at `own` heading north at `own_speed`, and the targets'
+/// states at the start, at `speed` (the overtaken one slower), each reaching the own ship's
+/// position of [`IMAZU_TIME_S`] on at that moment.
+pub fn imazu(n: usize, own: (f64, f64), own_speed: f64, speed: f64) -> Option<Vec<ShipState>> {
     let courses = imazu_courses(n)?;
-    let meet = (own.0 + speed * IMAZU_TIME_S, own.1);
+    let meet = (own.0 + own_speed * IMAZU_TIME_S, own.1);
     Some(
         courses
             .iter()
@@ -361,6 +363,197 @@ pub fn imazu(n: usize, own: (f64, f64), speed: f64) -> Option<Vec<ShipState>> {
             })
             .collect(),
     )
+}
+
+/// `[env.traffic]`: the target ships of every episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrafficConfig {
+    /// Target ships given one by one (`[[env.traffic.ship]]`).
+    #[serde(default, rename = "ship", skip_serializing_if = "Vec::is_empty")]
+    pub ships: Vec<TargetShipConfig>,
+    /// One of the 22 Imazu problems, `"imazu-1"` to `"imazu-22"`, placed about the own
+    /// ship's start and heading: every ship reaches the point 25 minutes ahead of the own
+    /// ship at the same moment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<String>,
+    /// The targets' speed in a scenario, m/s (default: the own ship's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_speed_mps: Option<f64>,
+    /// The own ship's safety domain: a circle of this many own-ship lengths. A target
+    /// inside it is a collision (the episode ends, with the collision reward).
+    #[serde(default = "default_domain_lengths")]
+    pub domain_lengths: f64,
+    /// How many targets the observation gives: the nearest within the sensors' range.
+    #[serde(default = "default_observed")]
+    pub observed: usize,
+}
+
+fn default_domain_lengths() -> f64 {
+    1.0
+}
+
+fn default_observed() -> usize {
+    3
+}
+
+/// `[[env.traffic.ship]]`: a target ship on a constant course, or along waypoints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TargetShipConfig {
+    /// Where it starts, `[north, east]` m in the chart's frame.
+    pub start: [f64; 2],
+    /// Speed over ground, m/s.
+    pub speed_mps: f64,
+    /// Its course, degrees from north (not beside `waypoints`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub course_deg: Option<f64>,
+    /// `[[north, east], ...]` m: it sails from `start` to each in turn, then on along the last
+    /// leg.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub waypoints: Vec<[f64; 2]>,
+}
+
+/// A target ship under way: where it is and where it goes next.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    pub state: ShipState,
+    waypoints: Vec<[f64; 2]>,
+}
+
+impl Target {
+    pub fn new(state: ShipState, waypoints: Vec<[f64; 2]>) -> Target {
+        let mut t = Target { state, waypoints };
+        t.aim();
+        t
+    }
+
+    /// Points the course at the next waypoint.
+    fn aim(&mut self) {
+        if let Some(&[n, e]) = self.waypoints.first() {
+            self.state.course = (e - self.state.east).atan2(n - self.state.north);
+        }
+    }
+
+    /// Sails `dt` seconds: along its course, turning at each waypoint it reaches.
+    pub fn advance(&mut self, mut dt: f64) {
+        while dt > 0.0 {
+            let Some(&[n, e]) = self.waypoints.first() else {
+                self.state = self.state.after(dt);
+                return;
+            };
+            let left = (n - self.state.north).hypot(e - self.state.east);
+            let time_to = left / self.state.speed.max(1e-9);
+            if time_to > dt {
+                self.state = self.state.after(dt);
+                return;
+            }
+            self.state.north = n;
+            self.state.east = e;
+            dt -= time_to;
+            let course = self.state.course;
+            self.waypoints.remove(0);
+            self.aim();
+            if self.waypoints.is_empty() {
+                // On along the last leg.
+                self.state.course = course;
+            }
+        }
+    }
+}
+
+impl TrafficConfig {
+    /// Checks the values; a failure names the key.
+    pub fn check(&self) -> std::result::Result<(), (String, String)> {
+        if let Some(s) = &self.scenario
+            && imazu_case(s).is_none()
+        {
+            return Err((
+                format!("env.traffic.scenario = {s:?} is not a scenario"),
+                "give \"imazu-1\" to \"imazu-22\" (the Imazu problems), or [[env.traffic.ship]] tables".into(),
+            ));
+        }
+        if !(self.domain_lengths.is_finite() && self.domain_lengths > 0.0) {
+            return Err((
+                format!("env.traffic.domain_lengths = {} must be positive", self.domain_lengths),
+                "the safety domain's radius in own-ship lengths, e.g. 1.0".into(),
+            ));
+        }
+        for (i, ship) in self.ships.iter().enumerate() {
+            let at = format!("env.traffic.ship[{i}]");
+            if !(ship.speed_mps.is_finite() && ship.speed_mps >= 0.0) {
+                return Err((
+                    format!("{at}.speed_mps = {} must be at least 0", ship.speed_mps),
+                    "a speed in m/s".into(),
+                ));
+            }
+            if ship.course_deg.is_some() != ship.waypoints.is_empty() {
+                return Err((
+                    format!("{at} needs exactly one of course_deg and waypoints"),
+                    "give course_deg = 90.0, or waypoints = [[n, e], ...]".into(),
+                ));
+            }
+            if !ship
+                .start
+                .iter()
+                .chain(ship.waypoints.iter().flatten())
+                .all(|v| v.is_finite())
+            {
+                return Err((
+                    format!("{at}: a position is not finite"),
+                    "positions are [north, east] metres".into(),
+                ));
+            }
+        }
+        if let Some(v) = self.scenario_speed_mps
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err((
+                format!("env.traffic.scenario_speed_mps = {v} must be positive"),
+                "a speed in m/s".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The episode's targets, for an own ship starting at `own` with heading `psi` and speed
+    /// `speed`.
+    pub fn targets(&self, own: (f64, f64), psi: f64, speed: f64) -> Vec<Target> {
+        let mut out: Vec<Target> = self
+            .ships
+            .iter()
+            .map(|s| {
+                let state = ShipState {
+                    north: s.start[0],
+                    east: s.start[1],
+                    course: s.course_deg.unwrap_or(0.0).to_radians(),
+                    speed: s.speed_mps,
+                };
+                Target::new(state, s.waypoints.clone())
+            })
+            .collect();
+        if let Some(n) = self.scenario.as_deref().and_then(imazu_case) {
+            // The case north-up about the origin, turned to the own heading and moved to the
+            // own start.
+            let (sin, cos) = psi.sin_cos();
+            for t in imazu(n, (0.0, 0.0), speed, self.scenario_speed_mps.unwrap_or(speed)).expect("checked") {
+                let state = ShipState {
+                    north: own.0 + t.north * cos - t.east * sin,
+                    east: own.1 + t.north * sin + t.east * cos,
+                    course: t.course + psi,
+                    speed: t.speed,
+                };
+                out.push(Target::new(state, Vec::new()));
+            }
+        }
+        out
+    }
+}
+
+/// `"imazu-N"` as N, 1 to 22.
+pub fn imazu_case(name: &str) -> Option<usize> {
+    let n: usize = name.strip_prefix("imazu-")?.parse().ok()?;
+    imazu_courses(n).map(|_| n)
 }
 
 #[cfg(test)]
@@ -445,7 +638,7 @@ mod tests {
         let speed = 7.7;
         let own = ship(0.0, 0.0, 0.0, speed);
         for (n, want) in (1..=22).zip(expected) {
-            let targets = imazu(n, (0.0, 0.0), speed).unwrap();
+            let targets = imazu(n, (0.0, 0.0), speed, speed).unwrap();
             let got: Vec<Encounter> = targets.iter().map(|t| classify(&own, t, &rules)).collect();
             assert_eq!(got, want, "Imazu case {n}");
             // Every target is on a collision course: it reaches the own ship's point at the
@@ -458,7 +651,7 @@ mod tests {
                 );
             }
         }
-        assert!(imazu(0, (0.0, 0.0), speed).is_none() && imazu(23, (0.0, 0.0), speed).is_none());
+        assert!(imazu(0, (0.0, 0.0), speed, speed).is_none() && imazu(23, (0.0, 0.0), speed, speed).is_none());
     }
 
     /// The samples of an own ship that sails north and changes heading by `turn(t)` degrees,
@@ -485,7 +678,7 @@ mod tests {
     #[test]
     fn a_turn_to_port_in_a_head_on_encounter_does_not_comply() {
         let rules = ColregRules::default();
-        let target = imazu(1, (0.0, 0.0), 7.7).unwrap()[0];
+        let target = imazu(1, (0.0, 0.0), 7.7, 7.7).unwrap()[0];
         let own = ship(0.0, 0.0, 0.0, 7.7);
         assert_eq!(classify(&own, &target, &rules), Encounter::HeadOn);
         // Port 40 degrees from 300 s on.
@@ -510,7 +703,7 @@ mod tests {
     #[test]
     fn a_stand_on_ship_complies_by_keeping_its_course() {
         let rules = ColregRules::default();
-        let target = imazu(4, (0.0, 0.0), 7.7).unwrap()[0];
+        let target = imazu(4, (0.0, 0.0), 7.7, 7.7).unwrap()[0];
         assert_eq!(
             classify(&ship(0.0, 0.0, 0.0, 7.7), &target, &rules),
             Encounter::CrossingStandOn
