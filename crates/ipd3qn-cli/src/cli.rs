@@ -210,7 +210,7 @@ mod help_tests {
              `the_books_command_reference_is_generated_from_the_flags`; do not edit. -->\n\n{body}"
         );
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/book/reference/commands.md");
-        if std::env::var_os("IPD3QN_BLESS").is_some() {
+        if std::env::var("IPD3QN_BLESS").is_ok_and(|v| v == "1") {
             std::fs::write(&path, &generated).unwrap();
         }
         let on_disk = std::fs::read_to_string(&path).unwrap_or_default();

@@ -223,7 +223,7 @@ fn the_sample_writes_the_same_files_as_before_the_redesign() {
     }
     let manifest: String = hashes.iter().map(|(k, h)| format!("{h:016x}  {k}\n")).collect();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/manifest.txt");
-    if std::env::var_os("IPD3QN_BLESS").is_some() {
+    if std::env::var("IPD3QN_BLESS").is_ok_and(|v| v == "1") {
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         std::fs::write(&path, &manifest).unwrap();
     }

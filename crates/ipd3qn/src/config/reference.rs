@@ -226,7 +226,7 @@ mod tests {
     fn the_books_config_reference_is_generated() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/book/reference/config-keys.md");
         let generated = super::config_reference();
-        if std::env::var_os("IPD3QN_BLESS").is_some() {
+        if std::env::var("IPD3QN_BLESS").is_ok_and(|v| v == "1") {
             std::fs::write(&path, &generated).unwrap();
         }
         let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
