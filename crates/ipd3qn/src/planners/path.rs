@@ -114,4 +114,8 @@ pub struct VesselTrack {
     pub least_time_path_m: Vec<[f64; 2]>,
     pub start_m: [f64; 2],
     pub goal_m: [f64; 2],
+    /// The target ships met (`[env.traffic]`): their tracks, the closest approach, and each
+    /// encounter's COLREGs type and compliance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub traffic: Option<crate::env::usv::traffic::TrafficReport>,
 }

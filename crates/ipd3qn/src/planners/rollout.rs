@@ -2,6 +2,7 @@
 //! against the any-angle shortest path. The learned planner and the LOS planner both write
 //! this `path.json`, so they compare in one table.
 
+use crate::env::usv::traffic::{Sample, report};
 use rand::{Rng, SeedableRng};
 
 use super::los::{Los, LosGains};
@@ -147,6 +148,19 @@ pub fn rollout(
     let start = env.inner().position_m();
     let goal = env.inner().goal_m();
     let mut trajectory = vec![point(env.inner())];
+    // One sample per decision of every target, for the traffic report.
+    let sample = |u: &Usv, samples: &mut Vec<Vec<Sample>>| {
+        for (list, t) in samples.iter_mut().zip(u.targets()) {
+            list.push(Sample {
+                time_s: u.time_s(),
+                own: u.own_state(),
+                own_heading: u.yaw().psi,
+                target: t.state,
+            });
+        }
+    };
+    let mut samples = vec![Vec::new(); env.inner().targets().len()];
+    sample(env.inner(), &mut samples);
     let mut observation = env.observation().to_vec();
     // The search plans on a shadow env of its own, which a vetoed command would leave
     // behind; it looks ahead itself.
@@ -165,6 +179,7 @@ pub fn rollout(
         let (terminated, truncated) = (step.terminated, step.truncated);
         observation.copy_from_slice(step.observation);
         trajectory.push(point(env.inner()));
+        sample(env.inner(), &mut samples);
         if terminated {
             break env.inner().status();
         }
@@ -207,6 +222,12 @@ pub fn rollout(
             least_time_path_m: least_time.map_or_else(Vec::new, |l| l.path_m),
             start_m: [start.0, start.1],
             goal_m: [goal.0, goal.1],
+            traffic: u
+                .params()
+                .traffic
+                .as_ref()
+                .filter(|_| !samples.is_empty())
+                .map(|t| report(&samples, &t.colregs)),
         },
     }
 }

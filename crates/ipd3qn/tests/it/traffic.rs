@@ -157,3 +157,42 @@ fn bad_traffic_is_refused_with_the_key_and_how() {
         assert!(w.starts_with(what) && !h.is_empty(), "{w}");
     }
 }
+
+/// The path's traffic report (`path.json`): Imazu 1 sailed straight is a head-on encounter
+/// that did not comply, ending in the domain; a hard starboard turn first complies.
+#[test]
+fn a_planned_path_reports_its_encounters() {
+    use ipd3qn::env::TimeLimit;
+    use ipd3qn::env::usv::traffic::Encounter;
+    use ipd3qn::planners::rollout::{Reference, rollout};
+    let run = |policy: &mut dyn FnMut(&Usv, &[f32]) -> usize| {
+        let u = env(30, traffic("scenario = \"imazu-1\""), 40_000.0);
+        let reference = Reference::of(&u, false);
+        let mut e = TimeLimit::new(u, 200);
+        rollout(&mut e, "test", &reference, policy)
+    };
+    let straight = run(&mut |_, _| 2);
+    assert_eq!(straight.end_reason.name(), "target_collision");
+    let t = straight.track.traffic.as_ref().expect("a traffic report");
+    let r = ipd3qn::env::usv::vessel::Vessel::mariner().length_m;
+    assert_eq!(t.targets.len(), 1);
+    assert!((t.min_range_m - r).abs() < 1.0, "{}", t.min_range_m);
+    let enc = t.targets[0].encounter.as_ref().expect("an encounter");
+    assert_eq!(enc.kind, Encounter::HeadOn);
+    assert!(!enc.complied, "{enc:?}");
+    assert_eq!(t.targets[0].track_m.len(), straight.track.trajectory.len());
+    // Straight into the encounter (it begins within 6 NM, from 778 s on, at 2U closing from
+    // 2U T), then hard to starboard for 10 decisions (160 s) from 880 s, 9.5 km off, then
+    // straight.
+    let mut k = 0;
+    let turned = run(&mut |_, _| {
+        k += 1;
+        if (56..=65).contains(&k) { 4 } else { 2 }
+    });
+    let enc = turned.track.traffic.as_ref().unwrap().targets[0]
+        .encounter
+        .clone()
+        .unwrap();
+    assert!(enc.complied && enc.reason.contains("starboard"), "{enc:?}");
+    assert_ne!(turned.end_reason.name(), "target_collision");
+}

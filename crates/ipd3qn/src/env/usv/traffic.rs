@@ -127,8 +127,7 @@ impl Encounter {
     }
 }
 
-/// The thresholds of the classification and of compliance (the encounter metrics' defaults;
-/// they become `[env.traffic.colregs]` keys once the episodes report encounters).
+/// The thresholds of the classification and of compliance (`[env.traffic.colregs]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ColregRules {
@@ -218,15 +217,21 @@ fn turn_deg(from: f64, to: f64) -> f64 {
 pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> Compliance {
     let range = |s: &Sample| (s.target.north - s.own.north).hypot(s.target.east - s.own.east);
     let min_range_m = samples.iter().map(range).fold(f64::INFINITY, f64::min);
-    let Some(first) = samples.first() else {
+    if samples.is_empty() {
         return Compliance {
             encounter,
             complied: true,
             min_range_m,
             reason: "no samples".into(),
         };
-    };
-    let psi0 = first.own_heading;
+    }
+    // The heading's change since the first sample, unwrapped (summed decision by decision, so
+    // that a starboard turn past 180 degrees is not read as one to port).
+    let mut turned = vec![0.0];
+    for w in samples.windows(2) {
+        let last = turned[turned.len() - 1];
+        turned.push(last + turn_deg(w[0].own_heading, w[1].own_heading));
+    }
     // The samples until the closest approach: what the own ship did to avoid it.
     let closest = samples
         .iter()
@@ -235,18 +240,13 @@ pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> 
         .map_or(0, |(i, _)| i);
     let before_cpa = &samples[..=closest];
     let (complied, reason) = if encounter.gives_way() {
-        let early: Vec<&Sample> = before_cpa
+        let starboard = before_cpa
             .iter()
-            .filter(|s| range(s) >= rules.give_way_range_m)
-            .collect();
-        let starboard = early
-            .iter()
-            .map(|s| turn_deg(psi0, s.own_heading))
+            .zip(&turned)
+            .filter(|(s, _)| range(s) >= rules.give_way_range_m)
+            .map(|(_, t)| *t)
             .fold(f64::NEG_INFINITY, f64::max);
-        let port = before_cpa
-            .iter()
-            .map(|s| turn_deg(psi0, s.own_heading))
-            .fold(0.0, f64::min);
+        let port = turned[..=closest].iter().copied().fold(0.0, f64::min);
         if encounter == Encounter::HeadOn && port < -rules.port_turn_tolerance_deg {
             (
                 false,
@@ -273,8 +273,9 @@ pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> 
     } else {
         let held = before_cpa
             .iter()
-            .filter(|s| range(s) >= rules.stand_on_range_m)
-            .map(|s| turn_deg(psi0, s.own_heading).abs())
+            .zip(&turned)
+            .filter(|(s, _)| range(s) >= rules.stand_on_range_m)
+            .map(|(_, t)| t.abs())
             .fold(0.0, f64::max);
         if held <= rules.stand_on_tolerance_deg {
             (
@@ -299,6 +300,74 @@ pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> 
         complied,
         min_range_m,
         reason,
+    }
+}
+
+/// What a planned path met: each target's track and its encounter (`path.json`'s `traffic`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrafficReport {
+    /// The closest any target came, m.
+    pub min_range_m: f64,
+    pub targets: Vec<TargetReport>,
+}
+
+/// One target over a planned path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetReport {
+    /// `[north, east]` m, one point per decision.
+    pub track_m: Vec<[f64; 2]>,
+    /// The closest it came, m.
+    pub min_range_m: f64,
+    /// The encounter, when one began: the first decision at which the target was within
+    /// `encounter_range_m` and would pass closer than `risk_dcpa_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encounter: Option<EncounterReport>,
+}
+
+/// An encounter, classified when it began and judged over the rest of the path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EncounterReport {
+    pub kind: Encounter,
+    pub begins_s: f64,
+    pub complied: bool,
+    pub reason: String,
+}
+
+/// The report of `samples` (one list per target, one sample per decision).
+pub fn report(samples: &[Vec<Sample>], rules: &ColregRules) -> TrafficReport {
+    let range = |s: &Sample| (s.target.north - s.own.north).hypot(s.target.east - s.own.east);
+    let targets: Vec<TargetReport> = samples
+        .iter()
+        .map(|list| {
+            let min_range_m = list.iter().map(range).fold(f64::INFINITY, f64::min);
+            let heading = |s: &Sample| ShipState {
+                course: s.own_heading,
+                ..s.own
+            };
+            let begins = list.iter().position(|s| {
+                let c = cpa(&s.own, &s.target);
+                range(s) <= rules.encounter_range_m && c.time_s > 0.0 && c.distance_m < rules.risk_dcpa_m
+            });
+            let encounter = begins.map(|k| {
+                let kind = classify(&heading(&list[k]), &list[k].target, rules);
+                let judged = comply(kind, &list[k..], rules);
+                EncounterReport {
+                    kind,
+                    begins_s: list[k].time_s,
+                    complied: judged.complied,
+                    reason: judged.reason,
+                }
+            });
+            TargetReport {
+                track_m: list.iter().map(|s| [s.target.north, s.target.east]).collect(),
+                min_range_m,
+                encounter,
+            }
+        })
+        .collect();
+    TrafficReport {
+        min_range_m: targets.iter().map(|t| t.min_range_m).fold(f64::INFINITY, f64::min),
+        targets,
     }
 }
 
@@ -387,6 +456,10 @@ pub struct TrafficConfig {
     /// How many targets the observation gives: the nearest within the sensors' range.
     #[serde(default = "default_observed")]
     pub observed: usize,
+    /// The COLREGs thresholds of the encounters a planned path reports (`path.json`'s
+    /// `traffic`).
+    #[serde(default)]
+    pub colregs: ColregRules,
 }
 
 fn default_domain_lengths() -> f64 {
