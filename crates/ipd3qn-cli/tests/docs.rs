@@ -211,10 +211,11 @@ fn debug_text(text: &str) -> Vec<String> {
             "MovingAI",
         ];
         for word in line.split(|c: char| !c.is_ascii_alphanumeric()) {
-            let mut chars = word.chars();
-            let camel = chars.next().is_some_and(|c| c.is_ascii_uppercase())
-                && word.chars().skip(1).take_while(char::is_ascii_lowercase).count() > 0
-                && word.chars().skip(1).any(|c| c.is_ascii_uppercase())
+            // An upper-case letter, lower-case ones, then another upper-case letter.
+            let rest = word.get(1..).unwrap_or("");
+            let camel = word.starts_with(|c: char| c.is_ascii_uppercase())
+                && rest.starts_with(|c: char| c.is_ascii_lowercase())
+                && rest.contains(|c: char| c.is_ascii_uppercase())
                 && word.chars().all(|c| c.is_ascii_alphabetic());
             if camel && !NAMES.contains(&word) {
                 found.push(format!("the CamelCase {word:?} in: {line}"));

@@ -44,7 +44,7 @@ impl RouteLine {
 /// The GeoJSON text of `lines`, one Feature each, in order (the route first, then the
 /// reference shortest path).
 pub fn routes_geojson(lines: &[RouteLine]) -> String {
-    let features = lines
+    let features: Vec<Feature> = lines
         .iter()
         .map(|line| {
             // A LineString needs two positions: a route that never moved repeats its start.
@@ -61,6 +61,12 @@ pub fn routes_geojson(lines: &[RouteLine]) -> String {
             }
         })
         .collect();
+    feature_collection_text(features)
+}
+
+/// A FeatureCollection of `features` as GeoJSON text, with a final newline (`path.geojson`,
+/// `chart.geojson`).
+pub fn feature_collection_text(features: Vec<Feature>) -> String {
     let collection = FeatureCollection {
         bbox: None,
         features,

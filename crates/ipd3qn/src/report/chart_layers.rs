@@ -2,7 +2,7 @@
 //! the chart's bounding box, the land polygons it was made from, and the current as arrows.
 //! `plan` writes it beside `path.geojson` on a georeferenced chart, and `report` draws both.
 
-use geojson::{Feature, FeatureCollection, Geometry, JsonObject, JsonValue};
+use geojson::{Feature, Geometry, JsonObject, JsonValue};
 
 use crate::env::GridMap;
 use crate::env::usv::current::CurrentField;
@@ -52,14 +52,7 @@ pub fn chart_geojson(
     if let Some(field) = current {
         features.extend(current_arrows(map, field, cell_m));
     }
-    let collection = FeatureCollection {
-        bbox: None,
-        features,
-        foreign_members: None,
-    };
-    let mut text = geojson::GeoJson::from(collection).to_string();
-    text.push('\n');
-    Some(text)
+    Some(crate::map::route::feature_collection_text(features))
 }
 
 /// The current as arrows on a lattice over the water: each a LineString from the lattice

@@ -317,7 +317,13 @@ fn maps_of(dir: &Path, files: &[PathBuf]) -> Result<Vec<Value>> {
             serde_json::from_str(&text)
                 .map_err(|e| crate::Error::invalid(format!("{}: not GeoJSON: {e}", p.display()), "run the plan again"))
         };
-        let (route, chart) = (read(rel)?, read(&chart_rel)?);
+        let route = read(rel)?;
+        let chart: Value = serde_json::from_str(&chart_text).map_err(|e| {
+            crate::Error::invalid(
+                format!("{}: not GeoJSON: {e}", chart_rel.display()),
+                "run the plan again",
+            )
+        })?;
         let features = route["features"].as_array().cloned().unwrap_or_default();
         let role = |f: &Value| f["properties"]["role"].as_str().unwrap_or_default().to_string();
         let references: Vec<Value> = features.iter().filter(|f| role(f) != "route").cloned().collect();

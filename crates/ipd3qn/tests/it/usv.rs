@@ -11,7 +11,7 @@ use rand::SeedableRng;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// An all-water chart of `n` x `n` cells with S at the south-west and G at the north-east.
-fn open_chart(n: usize) -> GridMap {
+pub(crate) fn open_chart(n: usize) -> GridMap {
     let mut rows = vec![".".repeat(n); n];
     rows[n - 1].replace_range(0..1, "S");
     rows[0].replace_range(n - 1..n, "G");
