@@ -6,21 +6,16 @@ use std::sync::Arc;
 
 use ipd3qn::env::usv::traffic::{TrafficConfig, imazu_courses};
 use ipd3qn::env::usv::{Status, TARGET_INPUTS, Usv};
-use ipd3qn::env::{Env, EnvConfig, EnvName, GridMap};
+use ipd3qn::env::{Env, EnvConfig, EnvName};
 
-/// An all-water chart of `n` x `n` cells of 1 km, S at the south-west, G at the north-east.
-fn open_chart(n: usize) -> GridMap {
-    let mut rows = vec![".".repeat(n); n];
-    rows[n - 1].replace_range(0..1, "S");
-    rows[0].replace_range(n - 1..n, "G");
-    let refs: Vec<&str> = rows.iter().map(|s| s.as_str()).collect();
-    GridMap::from_rows(&refs).unwrap()
-}
+use super::usv::open_chart;
 
 fn traffic(text: &str) -> TrafficConfig {
     toml::from_str(text).unwrap()
 }
 
+/// The vessel on an all-water chart of `n` x `n` cells of 1 km (S at the south-west, G at the
+/// north-east) with `traffic`, its beams reaching `range_m`.
 fn env(n: usize, traffic: TrafficConfig, range_m: f64) -> Usv {
     let map = open_chart(n);
     let mut c = EnvConfig::new(EnvName::Usv);
@@ -36,9 +31,9 @@ fn env(n: usize, traffic: TrafficConfig, range_m: f64) -> Usv {
     Usv::new(Arc::new(map), s, g, params).unwrap()
 }
 
-/// Imazu 1 with the own ship holding its course: the head-on target closes at 2U and enters
-/// the safety domain (one own-ship length, R) at `T - R / 2U`, T = 25 minutes, exactly as the
-/// straight-line closed form says.
+/// Imazu 1 with the own ship holding its course: the head-on target (as long as the own ship,
+/// L) closes at 2U and its hull touches the safety domain (one own-ship length) at
+/// `T - (L + L/2) / 2U`, T = 25 minutes, exactly as the straight-line closed form says.
 #[test]
 fn a_head_on_target_collides_when_the_closed_form_says() {
     let mut e = env(30, traffic("scenario = \"imazu-1\""), 40_000.0);
@@ -60,8 +55,8 @@ fn a_head_on_target_collides_when_the_closed_form_says() {
         }
     }
     assert_eq!(e.status(), Status::TargetCollision);
-    let r = 1.0 * ipd3qn::env::usv::vessel::Vessel::mariner().length_m;
-    let expected = 1500.0 - r / (2.0 * u);
+    let l = ipd3qn::env::usv::vessel::Vessel::mariner().length_m;
+    let expected = 1500.0 - 1.5 * l / (2.0 * u);
     assert!(
         (e.time_s() - expected).abs() < 1e-6,
         "{} against {expected}",
@@ -121,7 +116,8 @@ fn a_ship_follows_its_waypoints() {
     let t = traffic(
         "[[ship]]\nstart = [5000.0, 5000.0]\nspeed_mps = 10.0\nwaypoints = [[5000.0, 6000.0], [6000.0, 6000.0]]\n",
     );
-    let mut ship = t.targets((0.0, 0.0), 0.0, 7.7).remove(0);
+    let mut ship = t.targets((0.0, 0.0), 0.0, 7.7, 160.0).remove(0);
+    assert_eq!(ship.length_m, 100.0, "the default length");
     // East 1000 m (100 s), then north 1000 m (100 s), then on north.
     ship.advance(150.0);
     assert!(
@@ -174,9 +170,9 @@ fn a_planned_path_reports_its_encounters() {
     let straight = run(&mut |_, _| 2);
     assert_eq!(straight.end_reason.name(), "target_collision");
     let t = straight.track.traffic.as_ref().expect("a traffic report");
-    let r = ipd3qn::env::usv::vessel::Vessel::mariner().length_m;
+    let l = ipd3qn::env::usv::vessel::Vessel::mariner().length_m;
     assert_eq!(t.targets.len(), 1);
-    assert!((t.min_range_m - r).abs() < 1.0, "{}", t.min_range_m);
+    assert!((t.min_range_m - 1.5 * l).abs() < 1.0, "{}", t.min_range_m);
     let enc = t.targets[0].encounter.as_ref().expect("an encounter");
     assert_eq!(enc.kind, Encounter::HeadOn);
     assert!(!enc.complied, "{enc:?}");

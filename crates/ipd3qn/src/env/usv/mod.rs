@@ -244,6 +244,8 @@ pub struct Usv {
     block: crate::planning::generator::ChartBlock,
     /// The target ships (`[env.traffic]`), where they are now.
     targets: Vec<traffic::Target>,
+    /// The targets in range and their inputs, a buffer kept so that a step allocates nothing.
+    seen: Vec<(f64, [f32; TARGET_INPUTS])>,
 }
 
 /// Inputs per observed target ([`Usv::encode_targets`]).
@@ -314,6 +316,7 @@ impl Usv {
             p,
             block: Default::default(),
             targets: Vec::new(),
+            seen: Vec::new(),
         };
         env.current = env.fixed_current();
         env.place(start, None);
@@ -351,16 +354,17 @@ impl Usv {
             .map_or(0.0, |t| t.domain_lengths * self.p.vessel.length_m)
     }
 
-    /// When in this substep (a fraction of it) a target first enters the safety domain, the
+    /// When in this substep (a fraction of it) a target's hull (a circle of half its length)
+    /// first touches the safety domain (so `R` is the domain's radius plus that), the
     /// own ship sailing the chord to `(n1, e1)` and each target its course, both straight and
     /// steady over the substep: the earliest root in `[0, h]` of `|p0 + w s| = R`, with `p0`
     /// the relative position and `w` the relative velocity.
     fn target_contact(&self, n1: f64, e1: f64, h: f64) -> Option<f64> {
-        let r = self.domain_m();
         let (von, voe) = ((n1 - self.north) / h, (e1 - self.east) / h);
         self.targets
             .iter()
             .filter_map(|t| {
+                let r = self.domain_m() + 0.5 * t.length_m;
                 let (tvn, tve) = t.state.velocity();
                 let (pn, pe) = (t.state.north - self.north, t.state.east - self.east);
                 let (wn, we) = (tvn - von, tve - voe);
@@ -392,36 +396,36 @@ impl Usv {
         let own = self.own_state();
         let (s, c) = self.yaw.psi.sin_cos();
         let u = self.p.vessel.speed;
-        let mut seen: Vec<(f64, [f32; TARGET_INPUTS])> = self
-            .targets
-            .iter()
-            .filter_map(|t| {
-                let (dn, de) = (t.state.north - own.north, t.state.east - own.east);
-                let d = dn.hypot(de);
-                if d > range {
-                    return None;
-                }
-                let ((tvn, tve), (ovn, ove)) = (t.state.velocity(), own.velocity());
-                let (vn, ve) = (tvn - ovn, tve - ove);
-                let cpa = traffic::cpa(&own, &t.state);
-                let dcpa = if cpa.time_s > 0.0 { cpa.distance_m } else { d };
-                let features = [
-                    (dn * c + de * s) / range,
-                    (-dn * s + de * c) / range,
-                    (vn * c + ve * s) / u,
-                    (-vn * s + ve * c) / u,
-                    dcpa / range,
-                    (cpa.time_s / (range / u)).clamp(-1.0, 1.0),
-                ];
-                Some((d, features.map(|f| f as f32)))
-            })
-            .collect();
-        seen.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut seen = std::mem::take(&mut self.seen);
+        seen.clear();
+        seen.extend(self.targets.iter().filter_map(|t| {
+            let (dn, de) = (t.state.north - own.north, t.state.east - own.east);
+            let d = dn.hypot(de);
+            if d > range {
+                return None;
+            }
+            let ((tvn, tve), (ovn, ove)) = (t.state.velocity(), own.velocity());
+            let (vn, ve) = (tvn - ovn, tve - ove);
+            let cpa = traffic::cpa(&own, &t.state);
+            let dcpa = if cpa.time_s > 0.0 { cpa.distance_m } else { d };
+            let features = [
+                (dn * c + de * s) / range,
+                (-dn * s + de * c) / range,
+                (vn * c + ve * s) / u,
+                (-vn * s + ve * c) / u,
+                dcpa / range,
+                (cpa.time_s / (range / u)).clamp(-1.0, 1.0),
+            ];
+            Some((d, features.map(|f| f as f32)))
+        }));
+        // Unstable: it sorts in place, without the buffer a stable sort allocates.
+        seen.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let out = &mut self.observation[at..at + TARGET_INPUTS * observed];
         out.fill(0.0);
         for (k, (_, f)) in seen.iter().take(observed).enumerate() {
             out[k * TARGET_INPUTS..(k + 1) * TARGET_INPUTS].copy_from_slice(f);
         }
+        self.seen = seen;
     }
 
     /// The centre of a cell, m `(north, east)`.
@@ -587,11 +591,9 @@ impl Usv {
         self.drift = (0.0, 0.0);
         self.episode_return = 0.0;
         self.end = Status::Running;
-        self.targets = self
-            .p
-            .traffic
-            .as_ref()
-            .map_or_else(Vec::new, |t| t.targets((n, e), psi, self.p.vessel.speed));
+        self.targets = self.p.traffic.as_ref().map_or_else(Vec::new, |t| {
+            t.targets((n, e), psi, self.p.vessel.speed, self.p.vessel.length_m)
+        });
         let (x, y) = self.to_cells(n, e);
         self.distance_cells = self.geodesic_distance(x, y);
         self.encode();

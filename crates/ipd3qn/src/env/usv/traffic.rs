@@ -449,8 +449,9 @@ pub struct TrafficConfig {
     /// The targets' speed in a scenario, m/s (default: the own ship's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scenario_speed_mps: Option<f64>,
-    /// The own ship's safety domain: a circle of this many own-ship lengths. A target
-    /// inside it is a collision (the episode ends, with the collision reward).
+    /// The own ship's safety domain: a circle of this many own-ship lengths. A target's hull
+    /// (a circle of half its length) touching it is a collision (the episode ends, with the
+    /// collision reward).
     #[serde(default = "default_domain_lengths")]
     pub domain_lengths: f64,
     /// How many targets the observation gives: the nearest within the sensors' range.
@@ -485,18 +486,31 @@ pub struct TargetShipConfig {
     /// leg.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waypoints: Vec<[f64; 2]>,
+    /// Its length, m: a collision is its hull (a circle of half this) touching the own
+    /// ship's safety domain.
+    #[serde(default = "default_length")]
+    pub length_m: f64,
+}
+
+fn default_length() -> f64 {
+    100.0
 }
 
 /// A target ship under way: where it is and where it goes next.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
     pub state: ShipState,
+    pub length_m: f64,
     waypoints: Vec<[f64; 2]>,
 }
 
 impl Target {
-    pub fn new(state: ShipState, waypoints: Vec<[f64; 2]>) -> Target {
-        let mut t = Target { state, waypoints };
+    pub fn new(state: ShipState, length_m: f64, waypoints: Vec<[f64; 2]>) -> Target {
+        let mut t = Target {
+            state,
+            length_m,
+            waypoints,
+        };
         t.aim();
         t
     }
@@ -554,6 +568,12 @@ impl TrafficConfig {
         }
         for (i, ship) in self.ships.iter().enumerate() {
             let at = format!("env.traffic.ship[{i}]");
+            if !(ship.length_m.is_finite() && ship.length_m > 0.0) {
+                return Err((
+                    format!("{at}.length_m = {} must be positive", ship.length_m),
+                    "a length in m".into(),
+                ));
+            }
             if !(ship.speed_mps.is_finite() && ship.speed_mps >= 0.0) {
                 return Err((
                     format!("{at}.speed_mps = {} must be at least 0", ship.speed_mps),
@@ -589,9 +609,9 @@ impl TrafficConfig {
         Ok(())
     }
 
-    /// The episode's targets, for an own ship starting at `own` with heading `psi` and speed
-    /// `speed`.
-    pub fn targets(&self, own: (f64, f64), psi: f64, speed: f64) -> Vec<Target> {
+    /// The episode's targets, for an own ship of `own_length_m` starting at `own` with heading
+    /// `psi` and speed `speed`.
+    pub fn targets(&self, own: (f64, f64), psi: f64, speed: f64, own_length_m: f64) -> Vec<Target> {
         let mut out: Vec<Target> = self
             .ships
             .iter()
@@ -602,7 +622,7 @@ impl TrafficConfig {
                     course: s.course_deg.unwrap_or(0.0).to_radians(),
                     speed: s.speed_mps,
                 };
-                Target::new(state, s.waypoints.clone())
+                Target::new(state, s.length_m, s.waypoints.clone())
             })
             .collect();
         if let Some(n) = self.scenario.as_deref().and_then(imazu_case) {
@@ -616,7 +636,8 @@ impl TrafficConfig {
                     course: t.course + psi,
                     speed: t.speed,
                 };
-                out.push(Target::new(state, Vec::new()));
+                // As in tud_rl, every ship of a case is the own ship's size.
+                out.push(Target::new(state, own_length_m, Vec::new()));
             }
         }
         out
