@@ -145,6 +145,10 @@ fn bad_traffic_is_refused_with_the_key_and_how() {
             "env.traffic.domain_lengths = 0 must be positive",
         ),
         (
+            "[[ship]]\nstart = [0.0, 0.0]\nspeed_mps = 5.0\ncourse_deg = 0.0\nlength_m = -1.0",
+            "env.traffic.ship[0].length_m = -1 must be positive",
+        ),
+        (
             "[[ship]]\nstart = [0.0, 0.0]\nspeed_mps = 5.0",
             "env.traffic.ship[0] needs exactly one of course_deg and waypoints",
         ),
