@@ -484,6 +484,30 @@ impl EnvConfig {
             None => None,
         };
         let grid_speed = current_grid.as_ref().map_or(0.0, |g| g.max_speed);
+        let ais_tracks = match filled.traffic.as_ref().and_then(|t| t.ais.as_ref()) {
+            Some(_) if filled.chart_generator.is_some() => {
+                return bad(
+                    "env.traffic.ais is recorded on one chart, but env.chart_generator draws a new chart every episode"
+                        .into(),
+                    "drop one of them",
+                );
+            }
+            Some(path) => {
+                let Some(georef) = &map.georef else {
+                    return bad(
+                        format!(
+                            "env.traffic.ais = {:?} is in lon/lat, but {} is not georeferenced",
+                            path.display(),
+                            map.source
+                        ),
+                        "give a chart made by `ipd3qn chart` from GeoJSON (one with `; bbox` lines)",
+                    );
+                };
+                let tracks = crate::env::usv::ais::load(path, georef)?;
+                Some(Arc::new(tracks.into_iter().map(Arc::new).collect()))
+            }
+            None => None,
+        };
         if let Some(s) = &filled.shield
             && !(s.horizon_s.is_finite() && s.horizon_s > 0.0)
         {
@@ -514,6 +538,7 @@ impl EnvConfig {
             current_observation: filled.current_observation.unwrap_or_default(),
             shield: filled.shield,
             traffic: filled.traffic.clone(),
+            ais_tracks,
             current_grid,
         })
     }

@@ -177,7 +177,8 @@ pub struct UsvEnv {
     /// A safety shield on the planners' commands.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<crate::planners::shield::Shield>,
-    /// Other ships: target ships on courses or waypoints, or an Imazu problem.
+    /// Other ships: target ships on courses or waypoints, an Imazu problem, random crossing
+    /// ships or an AIS record.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub traffic: Option<crate::env::usv::traffic::TrafficConfig>,
 }

@@ -150,7 +150,7 @@ pub fn rollout(
     let mut trajectory = vec![point(env.inner())];
     // One sample per decision of every target, for the traffic report.
     let sample = |u: &Usv, samples: &mut Vec<Vec<Sample>>| {
-        for (list, t) in samples.iter_mut().zip(u.targets()) {
+        for (list, t) in samples.iter_mut().zip(u.targets()).filter(|(_, t)| t.present()) {
             list.push(Sample {
                 time_s: u.time_s(),
                 own: u.own_state(),

@@ -152,6 +152,18 @@ fn bad_traffic_is_refused_with_the_key_and_how() {
             "[[ship]]\nstart = [0.0, 0.0]\nspeed_mps = 5.0",
             "env.traffic.ship[0] needs exactly one of course_deg and waypoints",
         ),
+        (
+            "random = { ships = [3, 1], speed_mps = [3.0, 8.0] }",
+            "env.traffic.random.ships = [3, 1] has its minimum above its maximum",
+        ),
+        (
+            "random = { ships = [1, 3], speed_mps = [0.0, 8.0] }",
+            "env.traffic.random.speed_mps = [0, 8] is not a range of positive speeds",
+        ),
+        (
+            "ais_start_s = 10.0",
+            "env.traffic.ais_start_s = 10 is read only with env.traffic.ais",
+        ),
     ] {
         let (w, h) = traffic(text).check().unwrap_err();
         assert!(w.starts_with(what) && !h.is_empty(), "{w}");
@@ -195,4 +207,137 @@ fn a_planned_path_reports_its_encounters() {
         .unwrap();
     assert!(enc.complied && enc.reason.contains("starboard"), "{enc:?}");
     assert_ne!(turned.end_reason.name(), "target_collision");
+}
+
+/// `random`: the episode's rng draws the ships, each on a collision course with the own ship
+/// where its free-water route (here the straight diagonal of an open chart) is between a
+/// quarter and three quarters done; the same seed draws the same ships.
+#[test]
+fn random_ships_cross_the_route_within_the_episode() {
+    use rand::SeedableRng;
+    let t = traffic("random = { ships = [2, 4], speed_mps = [3.0, 9.0] }");
+    let mut e = env(30, t, 40_000.0);
+    let draw = |e: &mut Usv, seed: u64| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        e.reset(&mut rng);
+        e.targets().to_vec()
+    };
+    let first = draw(&mut e, 7);
+    assert!((2..=4).contains(&first.len()), "{}", first.len());
+    assert_eq!(first, draw(&mut e, 7), "the same seed, the same ships");
+    let counts: Vec<usize> = (0..20).map(|s| draw(&mut e, s).len()).collect();
+    assert!(counts.contains(&2) && counts.contains(&4), "{counts:?}");
+    // The route: S at the centre of the south-west cell to G at the north-east one.
+    let route_m = 29.0 * 1000.0 * 2f64.sqrt();
+    let u = ipd3qn::env::usv::vessel::Vessel::mariner().speed;
+    for seed in 0..20 {
+        let targets = draw(&mut e, seed);
+        // The own ship on its way through the water (no current): heading to the goal at U.
+        let mut own = e.own_state();
+        own.speed = u;
+        for t in &targets {
+            assert!((3.0..=9.0).contains(&t.state.speed));
+            let c = ipd3qn::env::usv::traffic::cpa(&own, &t.state);
+            let when = c.time_s * u / route_m;
+            assert!(c.distance_m < 1e-6, "seed {seed}: DCPA {}", c.distance_m);
+            assert!(
+                (0.25 - 1e-9..=0.75 + 1e-9).contains(&when),
+                "seed {seed}: at {when} of the route"
+            );
+        }
+    }
+}
+
+/// `reactive = true`: in Imazu 4 the target comes from the own ship's port bow, so the own
+/// ship is on the target's starboard side and the target gives way: it alters 30 degrees to
+/// starboard at once (the encounter has begun: 8.8 km off, on a collision course), the own
+/// ship holding its course passes clear, and the target resumes its course once past. Not
+/// reactive, the two collide.
+#[test]
+fn a_reactive_target_gives_way_and_resumes_its_course() {
+    let run = |reactive: bool| {
+        let text = format!("scenario = \"imazu-4\"\nreactive = {reactive}");
+        let mut e = env(40, traffic(&text), 40_000.0);
+        let course0 = e.targets()[0].state.course;
+        let mut courses = Vec::new();
+        while e.status() == Status::Running && courses.len() < 250 {
+            let _ = e.step(2);
+            courses.push((e.targets()[0].state.course - course0).to_degrees());
+        }
+        (e.status(), courses)
+    };
+    let (held, _) = run(false);
+    assert_eq!(held, Status::TargetCollision);
+    let (end, courses) = run(true);
+    assert_ne!(end, Status::TargetCollision);
+    assert!((courses[0] - 30.0).abs() < 1e-9, "{:?}", &courses[..3]);
+    let resumed = courses.iter().position(|c| c.abs() < 1e-9).expect("resumes its course");
+    assert!(
+        resumed > 10 && courses[resumed..].iter().all(|c| c.abs() < 1e-9),
+        "{courses:?}"
+    );
+}
+
+/// `ais`: the recorded ships on a georeferenced chart, from `ais_start_s`, where the CSV's
+/// interpolation puts them at the env's time; a ship is seen only within its reports.
+#[test]
+fn ais_ships_sail_their_record_in_the_env() {
+    let mut map = open_chart(30);
+    map.georef = Some(ipd3qn::map::GeoRef::new([10.0, 60.0, 10.54, 60.27], 1000.0).unwrap());
+    let (rows, cols) = map.georef.as_ref().unwrap().size();
+    let map = {
+        let mut rows_text = vec![".".repeat(cols); rows];
+        rows_text[rows - 1].replace_range(0..1, "S");
+        rows_text[0].replace_range(cols - 1..cols, "G");
+        let refs: Vec<&str> = rows_text.iter().map(|s| s.as_str()).collect();
+        let mut m = ipd3qn::env::GridMap::from_rows(&refs).unwrap();
+        m.georef = map.georef.clone();
+        m
+    };
+    let dir = std::env::temp_dir().join(format!("ipd3qn-ais-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("ais.csv");
+    std::fs::write(
+        &csv,
+        "mmsi,time_s,lon,lat,sog_kn,cog_deg\n\
+         257000001,1000,10.1,60.1,10,90\n\
+         257000001,2000,10.3,60.1,10,90\n\
+         257000002,1500,10.2,60.2,10,180\n\
+         257000002,2500,10.2,60.15,10,180\n",
+    )
+    .unwrap();
+    let mut c = EnvConfig::new(EnvName::Usv);
+    c.cell_m = Some(1000.0);
+    c.decision_s = Some(16.0);
+    c.traffic = Some(traffic(&format!(
+        "ais = {:?}\nais_start_s = 1200.0",
+        csv.display().to_string()
+    )));
+    let (s, g) = (map.start.unwrap(), map.goal.unwrap());
+    let params = c.usv_params(&map).unwrap();
+    let tracks = ipd3qn::env::usv::ais::load(&csv, map.georef.as_ref().unwrap()).unwrap();
+    let mut e = Usv::new(Arc::new(map), s, g, params).unwrap();
+    assert_eq!(e.targets().len(), 2);
+    assert!(e.targets()[0].present() && !e.targets()[1].present());
+    for _ in 0..25 {
+        let _ = e.step(2);
+        if e.status() != Status::Running {
+            break;
+        }
+        let at = 1200.0 + e.time_s();
+        for (t, track) in e.targets().iter().zip(&tracks) {
+            match track.at(at) {
+                Some(want) => {
+                    assert!(t.present());
+                    assert!((t.state.north - want.north).abs() < 1e-6 && (t.state.east - want.east).abs() < 1e-6);
+                }
+                None => assert!(!t.present(), "at {at}"),
+            }
+        }
+    }
+    assert!(e.targets()[1].present(), "ship 2 appears at 1500 s");
+    // On a chart without a georeference the file is refused.
+    let err = c.usv_params(&open_chart(30)).unwrap_err().to_string();
+    assert!(err.contains("not georeferenced") && err.contains("help:"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

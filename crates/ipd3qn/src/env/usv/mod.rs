@@ -171,6 +171,8 @@ pub struct UsvParams {
     /// `env.shield`: planners' commands pass through it ([`crate::planners::shield`]).
     pub shield: Option<crate::planners::shield::Shield>,
     pub traffic: Option<traffic::TrafficConfig>,
+    /// `env.traffic.ais` on this chart, shared by every episode.
+    pub ais_tracks: Option<Arc<Vec<Arc<ais::AisTrack>>>>,
     pub goal_radius_m: f64,
     pub random_start_goal: bool,
     pub min_distance_m: f64,
@@ -319,7 +321,7 @@ impl Usv {
             seen: Vec::new(),
         };
         env.current = env.fixed_current();
-        env.place(start, None);
+        env.place(start, None, None);
         Ok(env)
     }
 
@@ -363,6 +365,7 @@ impl Usv {
         let (von, voe) = ((n1 - self.north) / h, (e1 - self.east) / h);
         self.targets
             .iter()
+            .filter(|t| t.present())
             .filter_map(|t| {
                 let r = self.domain_m() + 0.5 * t.length_m;
                 let (tvn, tve) = t.state.velocity();
@@ -398,7 +401,7 @@ impl Usv {
         let u = self.p.vessel.speed;
         let mut seen = std::mem::take(&mut self.seen);
         seen.clear();
-        seen.extend(self.targets.iter().filter_map(|t| {
+        seen.extend(self.targets.iter().filter(|t| t.present()).filter_map(|t| {
             let (dn, de) = (t.state.north - own.north, t.state.east - own.east);
             let d = dn.hypot(de);
             if d > range {
@@ -575,8 +578,28 @@ impl Usv {
         carrot.unwrap_or_else(|| centre(self.goal_of_field))
     }
 
-    /// Puts the vessel at a cell's centre, heading toward the goal (or `psi`).
-    fn place(&mut self, cell: Cell, psi: Option<f64>) {
+    /// The free-water route from `cell`'s centre to the goal, `(north, east)` m: the distance
+    /// field's steepest descent, cell centre to cell centre.
+    fn route_m(&self, cell: Cell) -> Vec<(f64, f64)> {
+        let mut out = vec![Self::centre_m(&self.map, self.p.cell_m, cell)];
+        let mut at = cell;
+        while at != self.goal_of_field {
+            let next = Connectivity::Eight
+                .neighbours(&self.map, at)
+                .map(|(n, _)| n)
+                .min_by(|&a, &b| self.field.at(a).total_cmp(&self.field.at(b)));
+            match next.filter(|&n| self.field.at(n) < self.field.at(at)) {
+                Some(n) => at = n,
+                None => break,
+            }
+            out.push(Self::centre_m(&self.map, self.p.cell_m, at));
+        }
+        out
+    }
+
+    /// Puts the vessel at a cell's centre, heading toward the goal (or `psi`). `rng` draws
+    /// the episode's random traffic (none without it).
+    fn place(&mut self, cell: Cell, psi: Option<f64>, rng: Option<&mut dyn RngCore>) {
         let (n, e) = Self::centre_m(&self.map, self.p.cell_m, cell);
         self.north = n;
         self.east = e;
@@ -594,6 +617,23 @@ impl Usv {
         self.targets = self.p.traffic.as_ref().map_or_else(Vec::new, |t| {
             t.targets((n, e), psi, self.p.vessel.speed, self.p.vessel.length_m)
         });
+        if let (Some(t), Some(tracks)) = (&self.p.traffic, &self.p.ais_tracks) {
+            let first = tracks
+                .iter()
+                .filter_map(|k| k.reports.first())
+                .map(|r| r.time_s)
+                .fold(f64::INFINITY, f64::min);
+            let start = t.ais_start_s.unwrap_or(first);
+            self.targets.extend(
+                tracks
+                    .iter()
+                    .map(|k| traffic::Target::recorded(k.clone(), start, traffic::AIS_LENGTH_M)),
+            );
+        }
+        if let (Some(random), Some(rng)) = (self.p.traffic.as_ref().and_then(|t| t.random.as_ref()), rng) {
+            let route = self.route_m(cell);
+            self.targets.extend(random.draw(rng, &route, self.p.vessel.speed));
+        }
         let (x, y) = self.to_cells(n, e);
         self.distance_cells = self.geodesic_distance(x, y);
         self.encode();
@@ -633,7 +673,8 @@ impl Usv {
     pub fn reset_to(&mut self, start: Cell, goal: Cell, rng: Option<&mut dyn RngCore>) -> Result<&[f32]> {
         self.map.check_free(start, "start")?;
         self.map.check_free(goal, "goal")?;
-        match rng {
+        let mut rng = rng;
+        match rng.as_deref_mut() {
             Some(rng) => self.draw_current(rng),
             None => self.current = self.fixed_current(),
         }
@@ -647,7 +688,7 @@ impl Usv {
                 "give a reachable pair",
             ));
         }
-        self.place(start, None);
+        self.place(start, None, rng);
         Ok(&self.observation)
     }
 
@@ -900,7 +941,7 @@ impl Env for Usv {
             self.goal_of_field = goal;
             self.set_goal(goal);
             let psi = rng.random::<f64>() * std::f64::consts::TAU;
-            self.place(start, Some(psi));
+            self.place(start, Some(psi), Some(rng));
             return &self.observation;
         }
         self.draw_current(rng);
@@ -919,7 +960,7 @@ impl Env for Usv {
                     let s = Self::centre_m(&self.map, self.p.cell_m, start);
                     if self.field.at(start).is_finite() && (s.0 - g.0).hypot(s.1 - g.1) >= self.p.min_distance_m {
                         let psi = rng.random::<f64>() * std::f64::consts::TAU;
-                        self.place(start, Some(psi));
+                        self.place(start, Some(psi), Some(rng));
                         placed = true;
                         break 'draw;
                     }
@@ -932,11 +973,11 @@ impl Env for Usv {
                     .max_by(|&a, &b| self.field.distance[a].total_cmp(&self.field.distance[b]))
                     .map_or(self.goal_of_field, |i| (i / w, i % w));
                 let psi = rng.random::<f64>() * std::f64::consts::TAU;
-                self.place(far, Some(psi));
+                self.place(far, Some(psi), Some(rng));
             }
         } else {
             self.set_goal(self.chart_goal);
-            self.place(self.start_cell, None);
+            self.place(self.start_cell, None, Some(rng));
         }
         &self.observation
     }
@@ -952,6 +993,12 @@ impl Env for Usv {
         let mut end = Status::Running;
         let (n0, e0, t0) = (self.north, self.east, self.time_s);
         self.own_m = (0.0, 0.0);
+        if let Some(t) = self.p.traffic.as_ref().filter(|t| t.reactive) {
+            let own = self.own_state();
+            for target in &mut self.targets {
+                target.react(&own, &t.colregs);
+            }
+        }
         for _ in 0..self.p.substeps {
             end = self.substep(command, h);
             if end != Status::Running {

@@ -25,6 +25,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::ais::AisTrack;
+
 /// A ship's position and velocity at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShipState {
@@ -458,9 +460,93 @@ pub struct TrafficConfig {
     #[serde(default = "default_observed")]
     pub observed: usize,
     /// The COLREGs thresholds of the encounters a planned path reports (`path.json`'s
-    /// `traffic`).
+    /// `traffic`), and of the reactive targets' give-way rule.
     #[serde(default)]
     pub colregs: ColregRules,
+    /// Ships drawn every episode from its rng, each on a course that crosses the own ship's
+    /// free-water route to the goal when the own ship gets there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random: Option<RandomTraffic>,
+    /// An AIS-like CSV (`mmsi,time_s,lon,lat,sog_kn,cog_deg`, WGS84) on a georeferenced
+    /// chart: each ship moves between its reports linearly in time, and is on the chart only
+    /// within them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ais: Option<std::path::PathBuf>,
+    /// With `ais`: the file's `time_s` at which the episode starts (default: its earliest
+    /// report).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ais_start_s: Option<f64>,
+    /// Whether targets give way by a simple rule: a target that must keep out of the own
+    /// ship's way (it sees a head-on, a crossing with the own ship on its starboard side, or
+    /// it is overtaking), once that encounter begins (`colregs.encounter_range_m`,
+    /// `colregs.risk_dcpa_m`), alters `colregs.give_way_alteration_deg` to starboard and
+    /// resumes its course or its waypoints when the own ship has passed (TCPA below 0).
+    /// AIS ships sail as recorded. Default false: targets hold their course, as in the Imazu
+    /// tests.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub reactive: bool,
+}
+
+/// `env.traffic.random`: how many ships, how fast.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RandomTraffic {
+    /// `[min, max]`: how many ships an episode has, uniform, both included.
+    pub ships: [usize; 2],
+    /// `[lo, hi]` m/s: each ship's speed, uniform.
+    pub speed_mps: [f64; 2],
+    /// Each ship's length, m.
+    #[serde(default = "default_length")]
+    pub length_m: f64,
+}
+
+impl RandomTraffic {
+    /// The episode's ships, drawn from `rng` about `route`: the own ship's way to the goal,
+    /// `(north, east)` m from its start, sailed at `speed`. Each ship (count, then for each
+    /// one where along the route, course, speed, in that order) picks a point between a
+    /// quarter and three quarters of the route's length, a course uniform over the compass
+    /// and a speed in `speed_mps`, and starts where that course and speed bring it to the
+    /// point when the own ship, at its speed through the water, gets there: a collision
+    /// course unless someone alters.
+    pub fn draw(&self, rng: &mut dyn rand::RngCore, route: &[(f64, f64)], speed: f64) -> Vec<Target> {
+        use rand::Rng;
+        let [lo, hi] = self.ships;
+        let count = rng.random_range(lo..=hi);
+        let legs: Vec<f64> = route
+            .windows(2)
+            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+            .collect();
+        let total: f64 = legs.iter().sum();
+        (0..count)
+            .map(|_| {
+                let along = total * rng.random_range(0.25..=0.75);
+                let course = rng.random::<f64>() * std::f64::consts::TAU;
+                let [vlo, vhi] = self.speed_mps;
+                let v = if vhi > vlo { rng.random_range(vlo..=vhi) } else { vlo };
+                let point = point_along(route, &legs, along);
+                let t = along / speed.max(1e-9);
+                let state = ShipState {
+                    north: point.0 - v * course.cos() * t,
+                    east: point.1 - v * course.sin() * t,
+                    course,
+                    speed: v,
+                };
+                Target::new(state, self.length_m, Vec::new())
+            })
+            .collect()
+    }
+}
+
+/// The point `along` metres down the polyline `route` (`legs` its legs' lengths).
+fn point_along(route: &[(f64, f64)], legs: &[f64], mut along: f64) -> (f64, f64) {
+    for (w, &len) in route.windows(2).zip(legs) {
+        if along <= len && len > 0.0 {
+            let f = along / len;
+            return (w[0].0 + f * (w[1].0 - w[0].0), w[0].1 + f * (w[1].1 - w[0].1));
+        }
+        along -= len;
+    }
+    route.last().copied().unwrap_or((0.0, 0.0))
 }
 
 fn default_domain_lengths() -> f64 {
@@ -496,12 +582,21 @@ fn default_length() -> f64 {
     100.0
 }
 
+/// The length of an AIS ship, m (the CSV has no length column): the default target's.
+pub const AIS_LENGTH_M: f64 = 100.0;
+
 /// A target ship under way: where it is and where it goes next.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
     pub state: ShipState,
     pub length_m: f64,
     waypoints: Vec<[f64; 2]>,
+    /// An AIS ship's recorded track and the file's time now.
+    ais: Option<(std::sync::Arc<AisTrack>, f64)>,
+    /// Whether it is on the chart now (an AIS ship is only within its reports).
+    present: bool,
+    /// With `reactive`: the course it held before it gave way, while it is giving way.
+    gave_way_from: Option<f64>,
 }
 
 impl Target {
@@ -510,9 +605,65 @@ impl Target {
             state,
             length_m,
             waypoints,
+            ais: None,
+            present: true,
+            gave_way_from: None,
         };
         t.aim();
         t
+    }
+
+    /// An AIS ship of `length_m` along `track`, from the file's `time_s`.
+    pub fn recorded(track: std::sync::Arc<AisTrack>, time_s: f64, length_m: f64) -> Target {
+        let state = track.at(time_s);
+        Target {
+            state: state.unwrap_or(ShipState {
+                north: 0.0,
+                east: 0.0,
+                course: 0.0,
+                speed: 0.0,
+            }),
+            length_m,
+            waypoints: Vec::new(),
+            present: state.is_some(),
+            ais: Some((track, time_s)),
+            gave_way_from: None,
+        }
+    }
+
+    /// Whether it is on the chart now.
+    pub fn present(&self) -> bool {
+        self.present
+    }
+
+    /// Whether it is giving way now (`reactive`).
+    pub fn giving_way(&self) -> bool {
+        self.gave_way_from.is_some()
+    }
+
+    /// The simple give-way rule of `reactive` (see [`TrafficConfig::reactive`]), judged once
+    /// a decision against the own ship `own`.
+    pub fn react(&mut self, own: &ShipState, rules: &ColregRules) {
+        if self.ais.is_some() || !self.present {
+            return;
+        }
+        let c = cpa(&self.state, own);
+        match self.gave_way_from {
+            None => {
+                let range = (own.north - self.state.north).hypot(own.east - self.state.east);
+                let risk = range <= rules.encounter_range_m && c.time_s > 0.0 && c.distance_m < rules.risk_dcpa_m;
+                if risk && classify(&self.state, own, rules).gives_way() {
+                    self.gave_way_from = Some(self.state.course);
+                    self.state.course += rules.give_way_alteration_deg.to_radians();
+                }
+            }
+            Some(course) if c.time_s < 0.0 => {
+                self.gave_way_from = None;
+                self.state.course = course;
+                self.aim();
+            }
+            Some(_) => {}
+        }
     }
 
     /// Points the course at the next waypoint.
@@ -522,8 +673,21 @@ impl Target {
         }
     }
 
-    /// Sails `dt` seconds: along its course, turning at each waypoint it reaches.
+    /// Sails `dt` seconds: along its course, turning at each waypoint it reaches (an AIS ship
+    /// along its record; one giving way holds its altered course).
     pub fn advance(&mut self, mut dt: f64) {
+        if let Some((track, time_s)) = &mut self.ais {
+            *time_s += dt;
+            match track.at(*time_s) {
+                Some(s) => (self.state, self.present) = (s, true),
+                None => self.present = false,
+            }
+            return;
+        }
+        if self.gave_way_from.is_some() {
+            self.state = self.state.after(dt);
+            return;
+        }
         while dt > 0.0 {
             let Some(&[n, e]) = self.waypoints.first() else {
                 self.state = self.state.after(dt);
@@ -595,6 +759,41 @@ impl TrafficConfig {
                 return Err((
                     format!("{at}: a position is not finite"),
                     "positions are [north, east] metres".into(),
+                ));
+            }
+        }
+        if let Some(r) = &self.random {
+            let ([n0, n1], [v0, v1]) = (r.ships, r.speed_mps);
+            if n0 > n1 {
+                return Err((
+                    format!("env.traffic.random.ships = [{n0}, {n1}] has its minimum above its maximum"),
+                    "give [min, max], e.g. ships = [1, 3]".into(),
+                ));
+            }
+            if !(v0.is_finite() && v1.is_finite() && 0.0 < v0 && v0 <= v1) {
+                return Err((
+                    format!("env.traffic.random.speed_mps = [{v0}, {v1}] is not a range of positive speeds"),
+                    "give [lo, hi] m/s with 0 < lo <= hi, e.g. speed_mps = [3.0, 8.0]".into(),
+                ));
+            }
+            if !(r.length_m.is_finite() && r.length_m > 0.0) {
+                return Err((
+                    format!("env.traffic.random.length_m = {} must be positive", r.length_m),
+                    "a length in m".into(),
+                ));
+            }
+        }
+        if let Some(t) = self.ais_start_s {
+            if self.ais.is_none() {
+                return Err((
+                    format!("env.traffic.ais_start_s = {t} is read only with env.traffic.ais"),
+                    "give env.traffic.ais = \"tracks.csv\", or remove ais_start_s".into(),
+                ));
+            }
+            if !t.is_finite() {
+                return Err((
+                    format!("env.traffic.ais_start_s = {t} is not a time"),
+                    "a time in the file's time_s, s".into(),
                 ));
             }
         }
