@@ -51,6 +51,9 @@ pub enum Command {
     /// The vessel planners on held-out start/goal pairs: IPD3QN against LOS guidance (and
     /// the 3-decision search).
     UsvBench(usv_bench::UsvBenchArgs),
+    /// The vessel planners among other ships: the 22 Imazu problems and random encounters
+    /// on the coast charts, LOS and velocity obstacles (and trained models).
+    TrafficBench(traffic_bench::TrafficBenchArgs),
     /// A trained maze model on charts it never saw (files and generated), against A*.
     Generalize(generalize::GeneralizeArgs),
     /// Equal-budget tuning: the same sampled points and seeds for every algorithm, the best
@@ -79,6 +82,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(args) => bench::run(args),
         Command::PathBench(args) => path_bench::run(args),
         Command::UsvBench(args) => usv_bench::run(args),
+        Command::TrafficBench(args) => traffic_bench::run(args),
         Command::Generalize(args) => generalize::run(args),
         Command::Merge(args) => merge::run(args, &rerun_recorded),
         Command::Tune(args) => tune::run(args),
@@ -113,6 +117,7 @@ fn out_of(command: &[String]) -> anyhow::Result<PathBuf> {
         Command::Reproduce(a) => a.out,
         Command::PathBench(a) => a.out,
         Command::UsvBench(a) => a.out,
+        Command::TrafficBench(a) => a.out,
         Command::Generalize(a) => a.out,
         Command::Tune(a) => a.common.out,
         _ => anyhow::bail!("`{}` cannot be sharded", command.first().map_or("", String::as_str)),
@@ -128,6 +133,10 @@ fn rerun_recorded(args: &[String], list: &RunList, root: &Path) -> anyhow::Resul
         Command::UsvBench(mut a) => {
             a.recorded_command = Some(args.to_vec());
             usv_bench::run(a)?;
+        }
+        Command::TrafficBench(mut a) => {
+            a.recorded_command = Some(args.to_vec());
+            traffic_bench::run(a)?;
         }
         Command::Generalize(a) => generalize::merge(&a, list, root)?,
         // The search is done: the final phase and TUNING.md.

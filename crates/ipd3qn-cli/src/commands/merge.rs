@@ -53,7 +53,7 @@ pub fn run(args: MergeArgs, rerun: &Rerun) -> anyhow::Result<ExitCode> {
             "{}",
             ipd3qn::experiments::path_bench::write_tables(&args.dir, &list)?.markdown
         ),
-        "usv-bench" | "generalize" | "tune" => {
+        "usv-bench" | "traffic-bench" | "generalize" | "tune" => {
             // The bench's own last steps, with the command its shards recorded.
             let root = std::path::absolute(&args.dir)?;
             let command = list.command.as_ref().ok_or_else(|| {

@@ -14,6 +14,7 @@ pub mod shortest_path;
 pub mod slurm;
 pub mod sweep;
 pub mod trace;
+pub mod traffic_bench;
 pub mod train;
 pub mod tune;
 pub mod usv_bench;

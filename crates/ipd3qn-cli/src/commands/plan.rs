@@ -29,6 +29,10 @@ pub enum Planner {
     /// LOS guidance, with the same controller and gains, along the least-time route in the
     /// current.
     LeastTime,
+    /// Velocity obstacles with the COLREG constraints of Kuwata et al. (2014) among the
+    /// target ships of [env.traffic], tracking the any-angle route with LOS when none
+    /// threatens.
+    Vo,
 }
 
 #[derive(Debug, Args)]
@@ -36,7 +40,7 @@ pub struct PlanArgs {
     /// maze (the paper's grid) or usv (a vessel with Nomoto steering on the chart).
     #[arg(long, default_value = "maze", value_parser = crate::flags::parse_env_name)]
     pub env: EnvName,
-    /// With --env usv: learned (default), los, least-time or search.
+    /// With --env usv: learned (default), los, least-time, search or vo.
     #[arg(long, value_enum, default_value = "learned")]
     pub planner: Planner,
     #[command(flatten)]
@@ -283,6 +287,7 @@ impl From<Planner> for VesselPlanner {
             Planner::Los => VesselPlanner::Los,
             Planner::Search => VesselPlanner::Search,
             Planner::LeastTime => VesselPlanner::LeastTime,
+            Planner::Vo => VesselPlanner::Vo,
         }
     }
 }

@@ -14,6 +14,7 @@ mod shortest_path;
 mod slurm;
 mod sweep;
 mod trace;
+mod traffic_bench;
 mod train;
 mod tune;
 mod usv_bench;

@@ -480,11 +480,11 @@ fn a_bad_traffic_scenario_is_refused_with_exit_2() {
         "--env",
         "usv",
         "--set",
-        "env.traffic={scenario = \"imazu-1\", reactive = true}",
+        "env.traffic={scenario = \"imazu-1\", reactiv = true}",
         "--actions",
         "2",
     ]);
-    assert_bad_input(&o, &["reactive"]);
+    assert_bad_input(&o, &["reactiv"]);
     // A good one runs, the targets in the observation.
     let o = ipd3qn(&[
         "trace",

@@ -16,6 +16,7 @@ pub mod plan;
 pub mod reproduce;
 pub mod runs;
 pub mod shard;
+pub mod traffic_bench;
 pub mod tune;
 pub mod usv_bench;
 pub mod verdict;

@@ -223,6 +223,9 @@ pub enum VesselPlanner {
     Search,
     /// LOS guidance along the least-time route in the current (same controller and gains).
     LeastTime,
+    /// Velocity obstacles with COLREG constraints among the target ships, tracking the
+    /// any-angle route with LOS when none threatens.
+    Vo,
 }
 
 impl VesselPlanner {
@@ -232,6 +235,7 @@ impl VesselPlanner {
             VesselPlanner::Los => "los",
             VesselPlanner::Search => "search",
             VesselPlanner::LeastTime => "least-time",
+            VesselPlanner::Vo => "vo",
         }
     }
 }
@@ -362,6 +366,15 @@ pub fn plan_vessel(req: &VesselPlanRequest, ctl: Control) -> Result<VesselPath> 
             })?;
             (p, format!("LOS along the least-time route ({gains_text})"))
         }
+        (VesselPlanner::Vo, _) => {
+            let p = rollout::plan_vo(&mut env, &reference, gains).ok_or_else(|| {
+                crate::error_msg!("no free-water path from the start to the goal\n  help: move the start or goal")
+            })?;
+            (
+                p,
+                format!("velocity obstacles with COLREG constraints, LOS along the route ({gains_text})"),
+            )
+        }
         (VesselPlanner::Search, _) => (
             rollout::plan_search(&mut env, &reference, 3),
             "search over 3 decisions of rudder commands".to_string(),
@@ -416,6 +429,7 @@ fn write_track(req: &VesselPlanRequest, env: &TimeLimit<Usv>, path: &VesselPath,
             (VesselPlanner::Los, _) => "LOS guidance".into(),
             (VesselPlanner::Search, _) => "search over 3 decisions".into(),
             (VesselPlanner::LeastTime, _) => "LOS guidance along the least-time route".into(),
+            (VesselPlanner::Vo, _) => "velocity obstacles with COLREG constraints".into(),
         };
         let route = RouteLine::through_ned(georef, path.track.trajectory.iter().map(|p| [p.north, p.east]))
             .with("role", "route")

@@ -156,7 +156,7 @@ fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &
 
 /// Starts the env on a pair; the pair's own generator draws the current's random part, so
 /// every planner meets the same water on the same pair.
-fn start_on(
+pub(crate) fn start_on(
     env: &mut TimeLimit<Usv>,
     pair: usize,
     (s, g): (Cell, Cell),
@@ -274,7 +274,7 @@ pub fn usv_bench(args: &UsvBenchRequest, ctl: Control) -> Result<Option<UsvBench
 type Pair = (Cell, Cell);
 
 /// A trained network, its parameters, and its training's wall time (0 when loaded).
-type Model = (QNetwork, Vec<f32>, f64);
+pub(crate) type Model = (QNetwork, Vec<f32>, f64);
 
 /// The test pairs, and the validation pairs drawn apart from them.
 fn draw_pairs(args: &UsvBenchRequest, map: &crate::map::GridMap) -> Result<(Vec<Pair>, Vec<Pair>)> {
@@ -320,11 +320,17 @@ fn models(
                 .collect::<Result<Vec<_>>>()
         })?
     } else {
-        let (dim, actions) = (
-            crate::env::Env::observation_dim(probe),
-            crate::env::Env::num_actions(probe),
-        );
-        args.models
+        load_models(&args.models, probe)?
+    })
+}
+
+/// Trained models from their files, each checked against the env's shape.
+pub(crate) fn load_models(paths: &[PathBuf], probe: &TimeLimit<Usv>) -> Result<Vec<Model>> {
+    let (dim, actions) = (
+        crate::env::Env::observation_dim(probe),
+        crate::env::Env::num_actions(probe),
+    );
+    paths
             .iter()
             .map(|m| -> Result<(QNetwork, Vec<f32>, f64)> {
                 let bytes = std::fs::read(m).with_context(|| format!("{}: cannot read the model", m.display()))?;
@@ -339,8 +345,7 @@ fn models(
                 }
                 Ok((net, params, 0.0))
             })
-            .collect::<Result<Vec<_>>>()?
-    })
+            .collect::<Result<Vec<_>>>()
 }
 
 /// LOS's gains tuned on the validation pairs, and how they did there.

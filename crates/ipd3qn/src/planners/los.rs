@@ -53,7 +53,8 @@ pub struct Los {
     pub leg: usize,
 }
 
-fn wrap(a: f64) -> f64 {
+/// An angle wrapped to `(-pi, pi]`.
+pub fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     let mut x = a % t;
     if x > std::f64::consts::PI {
@@ -99,8 +100,13 @@ impl Los {
     /// The index of the discrete rudder command for the vessel's state.
     pub fn act(&mut self, env: &Usv) -> usize {
         let (north, east) = env.position_m();
-        let yaw = env.yaw();
         let psi_d = self.desired_heading(north, east);
+        self.rudder_toward(env, psi_d)
+    }
+
+    /// The discrete rudder command the PD heading controller gives toward `psi_d`.
+    pub fn rudder_toward(&self, env: &Usv, psi_d: f64) -> usize {
+        let yaw = env.yaw();
         let p = env.params();
         let wanted = (-self.gains.kp * wrap(yaw.psi - psi_d) - self.gains.kd * yaw.r)
             .clamp(-p.vessel.rudder_max, p.vessel.rudder_max);

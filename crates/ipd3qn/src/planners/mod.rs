@@ -8,6 +8,8 @@
 //! - [`rollout`]: a vessel's planned track (`path.json`) from any policy: learned, LOS or the
 //!   3-decision search.
 //! - [`shield`]: vetoes a command that no recovery can keep off land, for any planner.
+//! - [`vo`]: velocity obstacles with COLREG constraints among other ships, tracking the
+//!   any-angle route with LOS.
 //!
 //! They drive envs ([`crate::env`]); the envs never call them.
 
@@ -16,3 +18,4 @@ pub mod maze;
 pub mod path;
 pub mod rollout;
 pub mod shield;
+pub mod vo;

@@ -271,17 +271,31 @@ pub fn plan_learned(env: &mut TimeLimit<Usv>, reference: &Reference, net: &QNetw
     })
 }
 
-/// LOS guidance from the env's current state along the path with clearance (or the exact
-/// path where no path keeps the clearance); `None` when the goal cannot be reached at all.
-pub fn plan_los(env: &mut TimeLimit<Usv>, reference: &Reference, gains: LosGains) -> Option<VesselPath> {
-    let u = env.inner();
+/// The any-angle route LOS tracks, `(north, east)` m: the path with `gains.clearance_m`,
+/// or the exact path where none keeps it; `None` when the goal cannot be reached.
+fn route_waypoints(u: &Usv, gains: LosGains) -> Option<Vec<(f64, f64)>> {
     let frame = Frame::of(u);
     let (s, g) = (frame.to_cells(u.position_m()), frame.to_cells(u.goal_m()));
     let path = any_angle::path_with_clearance(u.map(), s, g, gains.clearance_m / frame.cell_m)
         .or_else(|| any_angle::shortest_path_points(u.map(), s, g))?;
-    let waypoints = path.waypoints.iter().map(|&w| frame.to_m(w).into()).collect();
-    let mut planner = Los::new(gains, waypoints);
+    Some(path.waypoints.iter().map(|&w| frame.to_m(w).into()).collect())
+}
+
+/// LOS guidance from the env's current state along the path with clearance (or the exact
+/// path where no path keeps the clearance); `None` when the goal cannot be reached at all.
+pub fn plan_los(env: &mut TimeLimit<Usv>, reference: &Reference, gains: LosGains) -> Option<VesselPath> {
+    let mut planner = Los::new(gains, route_waypoints(env.inner(), gains)?);
     Some(rollout(env, "los", reference, &mut |u, _| planner.act(u)))
+}
+
+/// Velocity obstacles with COLREG constraints ([`super::vo`]) from the env's current state,
+/// tracking the same route as [`plan_los`] with the same gains; `None` as it.
+pub fn plan_vo(env: &mut TimeLimit<Usv>, reference: &Reference, gains: LosGains) -> Option<VesselPath> {
+    let u = env.inner();
+    let waypoints = route_waypoints(u, gains)?;
+    let rules = u.params().traffic.as_ref().map(|t| t.colregs).unwrap_or_default();
+    let mut planner = super::vo::Vo::new(Los::new(gains, waypoints), super::vo::VoParams::default_for(u), rules);
+    Some(rollout(env, "vo", reference, &mut |u, _| planner.act(u)))
 }
 
 /// How much time a vertex of the least-time route may save and still be dropped from the

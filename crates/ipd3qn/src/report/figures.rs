@@ -36,7 +36,7 @@ pub fn colour(k: usize) -> RGBColor {
 }
 
 /// Renders `draw` to `stem.png` and `stem.svg`.
-fn render(
+pub(crate) fn render(
     stem: &Path,
     size: (u32, u32),
     draw: &dyn Fn(DrawingArea<SVGBackend, Shift>) -> Result<()>,

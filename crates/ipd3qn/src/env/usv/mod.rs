@@ -387,15 +387,17 @@ impl Usv {
             .min_by(f64::total_cmp)
     }
 
-    /// The targets' part of the observation, from `at`: the nearest `observed` within the
-    /// sensors' range, nearest first, each as its position and velocity relative to the own
+    /// The targets' part of the observation, from `at`: the nearest `observed` within
+    /// `range_m`, nearest first, each as its position and velocity relative to the own
     /// ship in the body frame (surge ahead, sway to starboard; over the range and over U),
     /// its DCPA over the range and its TCPA over the time to cross the range at U (clipped
     /// to [-1, 1]); zeros for the places no target fills.
     fn encode_targets(&mut self, at: usize) {
         let Some(t) = &self.p.traffic else { return };
         let observed = t.observed;
-        let range = self.p.sensors.range_m.unwrap_or(4.0 * self.p.cell_m);
+        let range = t
+            .range_m
+            .unwrap_or_else(|| self.p.sensors.range_m.unwrap_or(4.0 * self.p.cell_m));
         let own = self.own_state();
         let (s, c) = self.yaw.psi.sin_cos();
         let u = self.p.vessel.speed;
@@ -440,7 +442,8 @@ impl Usv {
     }
 
     /// Metres to cell coordinates `(x east, y south)` (see [`sensors`]).
-    fn to_cells(&self, north: f64, east: f64) -> (f64, f64) {
+    /// A point `(north, east)` m as `(x, y)` in cells (x east, y down from the north edge).
+    pub fn to_cells(&self, north: f64, east: f64) -> (f64, f64) {
         (east / self.p.cell_m, self.map.height() as f64 - north / self.p.cell_m)
     }
 

@@ -242,10 +242,18 @@ pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> 
         .map_or(0, |(i, _)| i);
     let before_cpa = &samples[..=closest];
     let (complied, reason) = if encounter.gives_way() {
+        // An encounter that begins inside give_way_range_m (a target that starts close, or
+        // closes slowly from abeam) cannot be met "before" it: then the alteration counts
+        // anywhere before the CPA.
+        let early = if range(&samples[0]) >= rules.give_way_range_m {
+            rules.give_way_range_m
+        } else {
+            0.0
+        };
         let starboard = before_cpa
             .iter()
             .zip(&turned)
-            .filter(|(s, _)| range(s) >= rules.give_way_range_m)
+            .filter(|(s, _)| range(s) >= early)
             .map(|(_, t)| *t)
             .fold(f64::NEG_INFINITY, f64::max);
         let port = turned[..=closest].iter().copied().fold(0.0, f64::min);
@@ -257,10 +265,17 @@ pub fn comply(encounter: Encounter, samples: &[Sample], rules: &ColregRules) -> 
         } else if starboard >= rules.give_way_alteration_deg {
             (
                 true,
-                format!(
-                    "altered {starboard:.0} deg to starboard before {:.0} m",
-                    rules.give_way_range_m
-                ),
+                if early > 0.0 {
+                    format!(
+                        "altered {starboard:.0} deg to starboard before {:.0} m",
+                        rules.give_way_range_m
+                    )
+                } else {
+                    format!(
+                        "altered {starboard:.0} deg to starboard before the CPA (the encounter began inside {:.0} m)",
+                        rules.give_way_range_m
+                    )
+                },
             )
         } else {
             let most = if starboard.is_finite() { starboard } else { 0.0 };
@@ -456,9 +471,13 @@ pub struct TrafficConfig {
     /// collision reward).
     #[serde(default = "default_domain_lengths")]
     pub domain_lengths: f64,
-    /// How many targets the observation gives: the nearest within the sensors' range.
+    /// How many targets the observation gives: the nearest within `range_m`.
     #[serde(default = "default_observed")]
     pub observed: usize,
+    /// How far the own ship sees targets, m (AIS and radar reach farther than the beams that
+    /// find land; default: the sensors' range). Their positions and DCPA are observed over it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_m: Option<f64>,
     /// The COLREGs thresholds of the encounters a planned path reports (`path.json`'s
     /// `traffic`), and of the reactive targets' give-way rule.
     #[serde(default)]
@@ -762,6 +781,14 @@ impl TrafficConfig {
                 ));
             }
         }
+        if let Some(r) = self.range_m
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err((
+                format!("env.traffic.range_m = {r} must be positive"),
+                "how far targets are seen, m, e.g. 12000.0 (beyond colregs.encounter_range_m)".into(),
+            ));
+        }
         if let Some(r) = &self.random {
             let ([n0, n1], [v0, v1]) = (r.ships, r.speed_mps);
             if n0 > n1 {
@@ -991,6 +1018,28 @@ mod tests {
         // Holding course: no alteration, not compliant, and the ships meet.
         let held = comply(Encounter::HeadOn, &samples(target, |_| 0.0), &rules);
         assert!(!held.complied && held.min_range_m < 100.0, "{held:?}");
+    }
+
+    /// Imazu 6's first target (course 350) starts 2 km off the own starboard beam, inside the
+    /// 2 NM by which a give-way alteration is due: then the alteration counts until the CPA.
+    #[test]
+    fn a_give_way_encounter_that_begins_close_is_judged_until_the_cpa() {
+        let rules = ColregRules::default();
+        let target = imazu(6, (0.0, 0.0), 7.7, 7.7).unwrap()[0];
+        let own = ship(0.0, 0.0, 0.0, 7.7);
+        assert!(target.north.hypot(target.east) < rules.give_way_range_m);
+        assert_eq!(classify(&own, &target, &rules), Encounter::CrossingGiveWay);
+        let turned = comply(
+            Encounter::CrossingGiveWay,
+            &samples(target, |t| if t >= 100.0 { 35.0 } else { 0.0 }),
+            &rules,
+        );
+        assert!(
+            turned.complied && turned.reason.contains("before the CPA"),
+            "{turned:?}"
+        );
+        let held = comply(Encounter::CrossingGiveWay, &samples(target, |_| 0.0), &rules);
+        assert!(!held.complied, "{held:?}");
     }
 
     #[test]

@@ -1,0 +1,177 @@
+//! The figure of one encounter (`traffic-bench`'s Imazu cases): every planner's own-ship
+//! track and the target ships' tracks, in kilometres east and north of the own start, with
+//! each track's end marked (a cross where it ended in a collision).
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::figures::{colour, render};
+use super::layout;
+use crate::planners::path::{EndReason, VesselPath};
+use crate::{Error, Result};
+
+/// The figure's data: one path per planner (the targets' tracks from the first).
+pub struct EncounterFigure<'a> {
+    pub title: String,
+    pub paths: &'a [VesselPath],
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> Error {
+    Error::msg(format!("drawing failed: {e:?}"))
+}
+
+const TARGET: RGBColor = RGBColor(120, 120, 120);
+const WIDTH: u32 = 640;
+
+impl EncounterFigure<'_> {
+    fn title_lines(&self) -> Vec<String> {
+        layout::wrap(&self.title, 17.0, WIDTH - 40)
+    }
+
+    pub fn size(&self) -> (u32, u32) {
+        (WIDTH, 600 + 22 * self.title_lines().len() as u32)
+    }
+
+    /// The extent of every point, in km, made square about its centre.
+    fn extent(&self) -> ((f64, f64), (f64, f64)) {
+        let origin = self.origin();
+        let mut pts: Vec<(f64, f64)> = Vec::new();
+        for p in self.paths {
+            pts.extend(p.track.trajectory.iter().map(|t| (t.east, t.north)));
+            pts.push((p.track.goal_m[1], p.track.goal_m[0]));
+            if let Some(t) = &p.track.traffic {
+                for target in &t.targets {
+                    pts.extend(target.track_m.iter().map(|&[n, e]| (e, n)));
+                }
+            }
+        }
+        let km = |v: f64, o: f64| (v - o) / 1000.0;
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for (e, n) in pts {
+            let (x, y) = (km(e, origin.1), km(n, origin.0));
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+        let half = 0.5 * (x1 - x0).max(y1 - y0).max(1.0) + 0.5;
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        ((cx - half, cx + half), (cy - half, cy + half))
+    }
+
+    /// The own ship's start, `(north, east)` m.
+    fn origin(&self) -> (f64, f64) {
+        self.paths
+            .first()
+            .map_or((0.0, 0.0), |p| (p.track.start_m[0], p.track.start_m[1]))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let title = self.title_lines();
+        for (i, line) in title.iter().enumerate() {
+            root.draw(&Text::new(
+                line.clone(),
+                (20, 8 + 22 * i as i32),
+                ("sans-serif", 17).into_font().color(&BLACK),
+            ))
+            .map_err(err)?;
+        }
+        let (_, below) = root.split_vertically(12 + 22 * title.len() as u32);
+        let ((x0, x1), (y0, y1)) = self.extent();
+        let mut chart = ChartBuilder::on(&below)
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("east, km")
+            .y_desc("north, km")
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        let o = self.origin();
+        let km = |n: f64, e: f64| ((e - o.1) / 1000.0, (n - o.0) / 1000.0);
+        if let Some(traffic) = self.paths.first().and_then(|p| p.track.traffic.as_ref()) {
+            for (i, t) in traffic.targets.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = t.track_m.iter().map(|&[n, e]| km(n, e)).collect();
+                let series = chart
+                    .draw_series(DashedLineSeries::new(pts.clone(), 6, 4, TARGET.stroke_width(2)))
+                    .map_err(err)?;
+                if i == 0 {
+                    series
+                        .label("target ships")
+                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], TARGET.stroke_width(2)));
+                }
+                if let Some(&first) = pts.first() {
+                    chart
+                        .draw_series(std::iter::once(TriangleMarker::new(first, 6, TARGET.filled())))
+                        .map_err(err)?;
+                }
+            }
+        }
+        for (k, p) in self.paths.iter().enumerate() {
+            let c = colour(k);
+            let pts: Vec<(f64, f64)> = p.track.trajectory.iter().map(|t| km(t.north, t.east)).collect();
+            let min_cpa = p.track.traffic.as_ref().map_or(f64::NAN, |t| t.min_range_m);
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
+                .map_err(err)?
+                .label(format!(
+                    "{}: {}, min CPA {:.0} m",
+                    p.planner,
+                    p.end_reason.name(),
+                    min_cpa
+                ))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+            if let Some(&end) = pts.last() {
+                let collided = matches!(
+                    p.end_reason,
+                    EndReason::TargetCollision | EndReason::Collision | EndReason::LeftChart
+                );
+                if collided {
+                    chart
+                        .draw_series(std::iter::once(Cross::new(end, 8, c.stroke_width(3))))
+                        .map_err(err)?;
+                } else {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(end, 4, c.filled())))
+                        .map_err(err)?;
+                }
+            }
+        }
+        if let Some(p) = self.paths.first() {
+            let g = km(p.track.goal_m[0], p.track.goal_m[1]);
+            chart
+                .draw_series(std::iter::once(Circle::new(g, 6, RGBColor(230, 159, 0).filled())))
+                .map_err(err)?
+                .label("goal")
+                .legend(|(x, y)| Circle::new((x + 9, y), 5, RGBColor(230, 159, 0).filled()));
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (0.0, 0.0),
+                    6,
+                    RGBColor(0, 158, 115).filled(),
+                )))
+                .map_err(err)?
+                .label("own start")
+                .legend(|(x, y)| Circle::new((x + 9, y), 5, RGBColor(0, 158, 115).filled()));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+        Ok(())
+    }
+
+    /// Writes `stem.svg` and `stem.png`.
+    pub fn write(&self, stem: &Path) -> Result<()> {
+        render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
+    }
+}
