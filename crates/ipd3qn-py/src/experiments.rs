@@ -232,6 +232,93 @@ pub fn usv_bench<'py>(
     row_columns(py, &result.rows)
 }
 
+/// `ipd3qn traffic-bench`: returns `rows.csv` as a dict of columns.
+#[pyfunction]
+#[pyo3(signature = (out, config=None, sets=Vec::new(), models=Vec::new(), encounters=10, charts=Vec::new(), seed=0, jobs=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn traffic_bench<'py>(
+    py: Python<'py>,
+    out: PathBuf,
+    config: Option<PathBuf>,
+    sets: Vec<String>,
+    models: Vec<PathBuf>,
+    encounters: usize,
+    charts: Vec<PathBuf>,
+    seed: u64,
+    jobs: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use ipd3qn::experiments::traffic_bench::{self as bench, TrafficBenchRequest};
+    // The config as the CLI chooses it: the file, else the first model's plan, else the
+    // embedded configs/usv-traffic.toml.
+    let source = match (&config, models.first()) {
+        (Some(path), _) => ConfigSource::load(Some(path), None).map_err(py_err)?,
+        (None, Some(model)) => match lib::plan::model_plan(model).map_err(py_err)? {
+            Some(plan) => ConfigSource {
+                text: plan.to_toml(),
+                name: format!("{} (its training plan)", model.display()),
+            },
+            None => {
+                return Err(value_error(format!(
+                    "{}: the model carries no training plan; give config= with the env it was trained in",
+                    model.display()
+                )));
+            }
+        },
+        (None, None) => {
+            let (text, name) = bench::DEFAULT_CONFIG;
+            ConfigSource {
+                text: text.into(),
+                name: name.into(),
+            }
+        }
+    };
+    let overrides = Overrides {
+        sets,
+        spelling: Spelling::KeywordArguments,
+        ..Default::default()
+    };
+    // The CLI command this call is, for TRAFFIC-BENCH.md.
+    let mut command = vec!["traffic-bench".to_string()];
+    if let Some(c) = &config {
+        command.extend(["--config".into(), c.display().to_string()]);
+    }
+    for set in &overrides.sets {
+        command.extend(["--set".into(), set.clone()]);
+    }
+    if !models.is_empty() {
+        let list: Vec<String> = models.iter().map(|m| m.display().to_string()).collect();
+        command.extend(["--model".into(), list.join(",")]);
+    }
+    if encounters != 10 {
+        command.extend(["--encounters".into(), encounters.to_string()]);
+    }
+    for c in &charts {
+        command.extend(["--chart".into(), c.display().to_string()]);
+    }
+    if seed != 0 {
+        command.extend(["--seed".into(), seed.to_string()]);
+    }
+    command.extend(["--out".into(), out.display().to_string()]);
+    let req = TrafficBenchRequest {
+        base: ipd3qn::config::Plan::resolve(&source, &overrides).map_err(py_err)?,
+        models,
+        encounters,
+        charts: if charts.is_empty() {
+            bench::default_charts()
+        } else {
+            charts
+        },
+        seed,
+        jobs,
+        out,
+        shard: None,
+        invocation: None,
+        command,
+    };
+    let result = run_detached(py, |ctl| bench::traffic_bench(&req, ctl))?.expect("no shard, so tables");
+    row_columns(py, &result.rows)
+}
+
 /// `ipd3qn generalize`: returns `generalize_pairs.csv` as a dict of columns.
 #[pyfunction]
 #[pyo3(signature = (model, out, maps=Vec::new(), pairs=20, random_maps=0, random_size=16, reef_fraction=0.25, style="scattered", pair_seed=1_000_000))]

@@ -459,6 +459,7 @@ fn _ipd3qn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::compare, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::usv_bench, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::traffic_bench, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::generalize, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::path_bench, m)?)?;
     Ok(())

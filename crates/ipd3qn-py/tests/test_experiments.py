@@ -222,3 +222,19 @@ def test_ctrl_c_stops_an_experiment_keeping_its_runs_and_the_rerun_finishes_it(u
     ipd3qn.compare(out=out, **args)
     assert (out / "comparison.csv").read_bytes() == (theirs / "comparison.csv").read_bytes()
     assert not list(out.rglob("checkpoint.json"))
+
+
+def test_traffic_bench_writes_the_clis_tables(cli, tmp_path):
+    ours, theirs = tmp_path / "python", tmp_path / "cli"
+    chart = str(REPO / "maps/coast/zhoushan-1000m.txt")
+    table = ipd3qn.traffic_bench(out=ours, encounters=1, charts=[chart], jobs=2)
+    run_cli(cli, "traffic-bench", "--encounters", "1", "--chart", chart, "--jobs", "2", "--out", str(theirs))
+    for name in ["rows.csv", "encounters.csv"]:
+        assert normalised(ours / name, ours) == normalised(theirs / name, theirs), name
+    # TRAFFIC-BENCH.md names the CLI command the call is, without --jobs.
+    md = lambda d: normalised(d / "TRAFFIC-BENCH.md", d).replace(b" --jobs 2", b"")  # noqa: E731
+    assert md(ours) == md(theirs)
+    written = csv_columns(theirs / "rows.csv")
+    assert table["case"] == written["case"]
+    assert set(table["planner"]) == {"los", "vo"}
+    assert [as_cell(v) for v in table["reached_goal"]] == written["reached_goal"]

@@ -6,8 +6,8 @@ Unmanned Surface Vehicles" (IPD3QN), with a Rust core.
   ``ipd3qn/CartPolePaper-v0``, ``ipd3qn/MountainCarPaper-v0`` and Gymnasium's own
   ``ipd3qn/CartPole-v1``, ``ipd3qn/CartPole-v0``, ``ipd3qn/MountainCar-v0``.
 - ``ipd3qn.train(...)`` runs the Rust trainer, as ``ipd3qn train`` does.
-- ``ipd3qn.compare``, ``ipd3qn.usv_bench``, ``ipd3qn.generalize`` and
-  ``ipd3qn.path_bench`` run the library's experiments, writing the CLI's files and
+- ``ipd3qn.compare``, ``ipd3qn.usv_bench``, ``ipd3qn.traffic_bench``,
+  ``ipd3qn.generalize`` and ``ipd3qn.path_bench`` run the library's experiments, writing the CLI's files and
   returning their table as a dict of columns.
 - ``ipd3qn.Agent.load(path)`` loads a saved ``model.safetensors``.
 """
@@ -24,9 +24,10 @@ from ._ipd3qn import compare as _compare
 from ._ipd3qn import generalize as _generalize
 from ._ipd3qn import path_bench as _path_bench
 from ._ipd3qn import train as _train
+from ._ipd3qn import traffic_bench as _traffic_bench
 from ._ipd3qn import usv_bench as _usv_bench
 
-__all__ = ["Agent", "compare", "envs", "generalize", "path_bench", "train", "usv_bench", "__version__"]
+__all__ = ["Agent", "compare", "envs", "generalize", "path_bench", "traffic_bench", "train", "usv_bench", "__version__"]
 
 PathLike = str | os.PathLike[str]
 
@@ -167,6 +168,35 @@ def usv_bench(
         models=_paths(models) + _paths(model),
         jobs=jobs,
         start_heading=start_heading,
+    )
+
+
+def traffic_bench(
+    out: PathLike,
+    config: PathLike | None = None,
+    set: Mapping[str, Any] | None = None,  # noqa: A002 - the CLI's --set
+    models: list[PathLike] | None = None,
+    model: PathLike | list[PathLike] | None = None,
+    encounters: int = 10,
+    charts: list[PathLike] | None = None,
+    seed: int = 0,
+    jobs: int | None = None,
+) -> dict[str, list[Any]]:
+    """The vessel planners among other ships, as ``ipd3qn traffic-bench`` runs them: the
+    22 Imazu problems and ``encounters`` random encounters per coast chart (``charts``,
+    default the four in ``maps/coast/``), LOS, VO with COLREG constraints and each model in
+    ``models`` (or ``model``, the CLI's ``--model``). Writes ``rows.csv``,
+    ``encounters.csv``, ``TRAFFIC-BENCH.md`` and the Imazu figures in ``out``; returns
+    ``rows.csv`` as a dict of columns."""
+    return _traffic_bench(
+        out=os.fspath(out),
+        config=_path(config),
+        sets=to_sets(set or {}),
+        models=_paths(models) + _paths(model),
+        encounters=encounters,
+        charts=_paths(charts),
+        seed=seed,
+        jobs=jobs,
     )
 
 

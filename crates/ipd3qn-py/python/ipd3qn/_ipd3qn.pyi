@@ -77,6 +77,16 @@ def usv_bench(
     jobs: int | None = None,
     start_heading: str = "path",
 ) -> dict[str, list[Any]]: ...
+def traffic_bench(
+    out: str,
+    config: str | None = None,
+    sets: list[str] = ...,
+    models: list[str] = ...,
+    encounters: int = 10,
+    charts: list[str] = ...,
+    seed: int = 0,
+    jobs: int | None = None,
+) -> dict[str, list[Any]]: ...
 def generalize(
     model: str,
     out: str,

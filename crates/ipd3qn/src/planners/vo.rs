@@ -56,14 +56,16 @@ pub struct VoParams {
 
 impl VoParams {
     /// Defaults for the env's vessel: a 20-minute horizon (an Imazu encounter begins about
-    /// 15 minutes out), 5-degree headings, and open water of 1.5 `U T` ahead (the Mariner's
-    /// turning lag, 830 m, and half again).
+    /// 15 minutes out), 5-degree headings, and open water of 2.5 `U T` ahead (the Mariner's
+    /// turning lag is `U T`, 830 m). The 2.5 was chosen on validation encounters (the coast
+    /// charts' pairs of `traffic-bench --seed 1`, never the bench's seed 0): 33 of 40 reached
+    /// at 2.5 against 30 at 1.5 and 32 at 3.5.
     pub fn default_for(u: &Usv) -> Self {
         let v = u.params().vessel;
         VoParams {
             horizon_s: 1200.0,
             step_deg: 5.0,
-            land_m: 1.5 * v.speed * v.t,
+            land_m: 2.5 * v.speed * v.t,
         }
     }
 }

@@ -341,3 +341,57 @@ fn ais_ships_sail_their_record_in_the_env() {
     assert!(err.contains("not georeferenced") && err.contains("help:"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `usv_rewards.colregs`: in Imazu 1 (head-on), once the encounter has begun, a turn to
+/// port (passing the target starboard to starboard) is penalised each decision and a turn to
+/// starboard is not; `near_target` charges a target within `risk_dcpa_m` by its closeness.
+/// With both at 0 (the default) the rewards are those without traffic shaping.
+#[test]
+fn the_colregs_reward_penalises_the_wrong_side_of_a_head_on_encounter() {
+    let shaped = |colregs: f64, near: f64| {
+        let mut map_env = env(30, traffic("scenario = \"imazu-1\""), 40_000.0);
+        let mut p = map_env.params().clone();
+        p.rewards.colregs = colregs;
+        p.rewards.near_target = near;
+        let (s, g) = (map_env.map().start.unwrap(), map_env.map().goal.unwrap());
+        map_env = Usv::new(Arc::new(map_env.map().clone()), s, g, p).unwrap();
+        map_env
+    };
+    // Straight on for 56 decisions (the encounter begins at 778 s), then hard over for 5.
+    let run = |e: &mut Usv, turn: usize| -> Vec<f64> {
+        (0..61).map(|k| e.step(if k < 56 { 2 } else { turn }).reward).collect()
+    };
+    let (mut plain, mut penalised) = (shaped(0.0, 0.0), shaped(-1.0, 0.0));
+    let (a, b) = (run(&mut plain, 0), run(&mut penalised, 0));
+    let differences: Vec<f64> = a.iter().zip(&b).map(|(x, y)| y - x).collect();
+    assert!(
+        differences[..48].iter().all(|&d| d == 0.0),
+        "no penalty before the encounter"
+    );
+    assert!(differences[58..].iter().all(|&d| d == -1.0), "port: {differences:?}");
+    let (mut plain, mut penalised) = (shaped(0.0, 0.0), shaped(-1.0, 0.0));
+    let (a, b) = (run(&mut plain, 4), run(&mut penalised, 4));
+    assert!(
+        a.iter().zip(&b).skip(58).all(|(x, y)| x == y),
+        "starboard passes port to port"
+    );
+    // The closeness charge: a target at range d within risk_dcpa_m costs near (1 - d / R).
+    let mut near = shaped(0.0, -1.0);
+    let mut plain = shaped(0.0, 0.0);
+    let rules = ipd3qn::env::usv::traffic::ColregRules::default();
+    for _ in 0..200 {
+        let (x, y) = (plain.step(2).reward, near.step(2).reward);
+        if near.status() != Status::Running {
+            break;
+        }
+        let own = near.own_state();
+        let t = near.targets()[0].state;
+        let d = (t.north - own.north).hypot(t.east - own.east);
+        let want = if d < rules.risk_dcpa_m {
+            -(1.0 - d / rules.risk_dcpa_m)
+        } else {
+            0.0
+        };
+        assert!((y - x - want).abs() < 1e-9, "at {d} m: {} against {want}", y - x);
+    }
+}

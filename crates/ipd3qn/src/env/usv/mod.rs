@@ -142,6 +142,26 @@ pub struct UsvRewards {
     pub progress: f64,
     /// Per decision (the time penalty; negative).
     pub step: f64,
+    /// Per decision and target, with `[env.traffic]`, while an encounter lasts (from when it
+    /// begins as `path.json`'s report begins it, classified from the own heading, until its
+    /// TCPA turns negative): in a head-on or crossing give-way encounter, when the own ship's
+    /// way relative to the target passes it on the wrong side (to port of the line of sight:
+    /// the VO planner's COLREG constraint), or, head-on, it has turned more than
+    /// `colregs.port_turn_tolerance_deg` to port since the encounter began; in a stand-on
+    /// encounter beyond `colregs.stand_on_range_m`, when its heading has left the one it had
+    /// by more than `colregs.stand_on_tolerance_deg`. Negative; 0 (the default) leaves the
+    /// reward as it was.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub colregs: f64,
+    /// Per decision and target, with `[env.traffic]`: times `1 - range / colregs.risk_dcpa_m`
+    /// for a target nearer than `colregs.risk_dcpa_m` (a closeness penalty; negative; 0, the
+    /// default, leaves the reward as it was).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub near_target: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for UsvRewards {
@@ -151,6 +171,8 @@ impl Default for UsvRewards {
             collision: -100.0,
             progress: 1.0,
             step: -0.1,
+            colregs: 0.0,
+            near_target: 0.0,
         }
     }
 }
@@ -248,6 +270,9 @@ pub struct Usv {
     targets: Vec<traffic::Target>,
     /// The targets in range and their inputs, a buffer kept so that a step allocates nothing.
     seen: Vec<(f64, [f32; TARGET_INPUTS])>,
+    /// Each target's encounter, once begun, and the own heading then (for
+    /// `usv_rewards.colregs`).
+    engaged: Vec<Option<(traffic::Encounter, f64)>>,
 }
 
 /// Inputs per observed target ([`Usv::encode_targets`]).
@@ -319,6 +344,7 @@ impl Usv {
             block: Default::default(),
             targets: Vec::new(),
             seen: Vec::new(),
+            engaged: Vec::new(),
         };
         env.current = env.fixed_current();
         env.place(start, None, None);
@@ -385,6 +411,57 @@ impl Usv {
                 (0.0..=h).contains(&s).then_some(s / h)
             })
             .min_by(f64::total_cmp)
+    }
+
+    /// The shaping terms of `usv_rewards.colregs` and `usv_rewards.near_target` after a
+    /// decision, engaging and releasing each target's encounter as the traffic report does.
+    fn traffic_reward(&mut self) -> f64 {
+        let (Some(t), r) = (&self.p.traffic, self.p.rewards) else {
+            return 0.0;
+        };
+        let rules = &t.colregs;
+        let own = self.own_state();
+        let psi = self.yaw.psi;
+        let heading = traffic::ShipState { course: psi, ..own };
+        self.engaged.resize(self.targets.len(), None);
+        let mut reward = 0.0;
+        for (target, slot) in self.targets.iter().zip(self.engaged.iter_mut()) {
+            if !target.present() {
+                continue;
+            }
+            let s = target.state;
+            let (pn, pe) = (s.north - own.north, s.east - own.east);
+            let range = pn.hypot(pe);
+            if range < rules.risk_dcpa_m {
+                reward += r.near_target * (1.0 - range / rules.risk_dcpa_m);
+            }
+            let c = traffic::cpa(&own, &s);
+            match slot {
+                Some(_) if c.time_s < 0.0 => *slot = None,
+                None if range <= rules.encounter_range_m && c.time_s > 0.0 && c.distance_m < rules.risk_dcpa_m => {
+                    *slot = Some((traffic::classify(&heading, &s, rules), psi));
+                }
+                _ => {}
+            }
+            let Some((kind, psi0)) = *slot else { continue };
+            // The heading's change since the encounter began, degrees (positive: starboard).
+            let turned = (psi - psi0).to_degrees();
+            let (ovn, ove) = own.velocity();
+            let (tvn, tve) = s.velocity();
+            let wrong_side = pn * (ove - tve) - pe * (ovn - tvn) < 0.0;
+            let breaks = match kind {
+                traffic::Encounter::HeadOn => wrong_side || turned < -rules.port_turn_tolerance_deg,
+                traffic::Encounter::CrossingGiveWay => wrong_side,
+                traffic::Encounter::Overtaking => false,
+                traffic::Encounter::CrossingStandOn | traffic::Encounter::BeingOvertaken => {
+                    range > rules.stand_on_range_m && turned.abs() > rules.stand_on_tolerance_deg
+                }
+            };
+            if breaks {
+                reward += r.colregs;
+            }
+        }
+        reward
     }
 
     /// The targets' part of the observation, from `at`: the nearest `observed` within
@@ -633,6 +710,7 @@ impl Usv {
                     .map(|k| traffic::Target::recorded(k.clone(), start, traffic::AIS_LENGTH_M)),
             );
         }
+        self.engaged.clear();
         if let (Some(random), Some(rng)) = (self.p.traffic.as_ref().and_then(|t| t.random.as_ref()), rng) {
             let route = self.route_m(cell);
             self.targets.extend(random.draw(rng, &route, self.p.vessel.speed));
@@ -1020,6 +1098,9 @@ impl Env for Usv {
         let r = self.p.rewards;
         let (x, y) = self.to_cells(self.north, self.east);
         let mut reward = r.step;
+        if (r.colregs != 0.0 || r.near_target != 0.0) && !self.targets.is_empty() {
+            reward += self.traffic_reward();
+        }
         let terminated = match end {
             Status::Goal => {
                 reward += r.progress * self.distance_cells + r.goal;
