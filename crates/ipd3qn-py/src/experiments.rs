@@ -234,7 +234,7 @@ pub fn usv_bench<'py>(
 
 /// `ipd3qn traffic-bench`: returns `rows.csv` as a dict of columns.
 #[pyfunction]
-#[pyo3(signature = (out, config=None, sets=Vec::new(), models=Vec::new(), encounters=10, charts=Vec::new(), seed=0, jobs=None))]
+#[pyo3(signature = (out, config=None, sets=Vec::new(), models=Vec::new(), encounters=10, charts=Vec::new(), seed=0, gif=false, jobs=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn traffic_bench<'py>(
     py: Python<'py>,
@@ -245,6 +245,7 @@ pub fn traffic_bench<'py>(
     encounters: usize,
     charts: Vec<PathBuf>,
     seed: u64,
+    gif: bool,
     jobs: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use ipd3qn::experiments::traffic_bench::{self as bench, TrafficBenchRequest};
@@ -297,6 +298,9 @@ pub fn traffic_bench<'py>(
     }
     if seed != 0 {
         command.extend(["--seed".into(), seed.to_string()]);
+    }
+    if gif {
+        command.push("--gif".into());
     }
     command.extend(["--out".into(), out.display().to_string()]);
     let req = TrafficBenchRequest {

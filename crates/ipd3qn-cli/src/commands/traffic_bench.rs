@@ -37,6 +37,10 @@ pub struct TrafficBenchArgs {
     /// The seed of the pairs, and of each case's current and ships.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Also write an animated encounter.gif of each Imazu case (40 frames; about 1 MB and a
+    /// second or two of drawing each).
+    #[arg(long)]
+    pub gif: bool,
     /// Worker threads (default: all cores). The results do not depend on it.
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -84,6 +88,7 @@ pub fn run(args: TrafficBenchArgs) -> anyhow::Result<ExitCode> {
             args.charts
         },
         seed: args.seed,
+        gif: args.gif,
         jobs: args.jobs,
         out: args.out,
         shard: args.shard,

@@ -180,13 +180,15 @@ def traffic_bench(
     encounters: int = 10,
     charts: list[PathLike] | None = None,
     seed: int = 0,
+    gif: bool = False,
     jobs: int | None = None,
 ) -> dict[str, list[Any]]:
     """The vessel planners among other ships, as ``ipd3qn traffic-bench`` runs them: the
     22 Imazu problems and ``encounters`` random encounters per coast chart (``charts``,
     default the four in ``maps/coast/``), LOS, VO with COLREG constraints and each model in
     ``models`` (or ``model``, the CLI's ``--model``). Writes ``rows.csv``,
-    ``encounters.csv``, ``TRAFFIC-BENCH.md`` and the Imazu figures in ``out``; returns
+    ``encounters.csv``, ``TRAFFIC-BENCH.md`` and the Imazu figures (with ``gif``, animated
+    too) in ``out``; returns
     ``rows.csv`` as a dict of columns."""
     return _traffic_bench(
         out=os.fspath(out),
@@ -196,6 +198,7 @@ def traffic_bench(
         encounters=encounters,
         charts=_paths(charts),
         seed=seed,
+        gif=gif,
         jobs=jobs,
     )
 

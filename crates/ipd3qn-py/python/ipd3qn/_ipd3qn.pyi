@@ -85,6 +85,7 @@ def traffic_bench(
     encounters: int = 10,
     charts: list[str] = ...,
     seed: int = 0,
+    gif: bool = False,
     jobs: int | None = None,
 ) -> dict[str, list[Any]]: ...
 def generalize(

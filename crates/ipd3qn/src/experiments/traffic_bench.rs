@@ -14,7 +14,7 @@
 //! ([`crate::planners::vo`]), each trained model, and with `env.shield` each of them again
 //! shielded. A case is one run of the shard machinery: `cases/NAME/` holds its `plan.toml`,
 //! `rows.json` (the run is done when it exists, and an interrupted bench skips it) and, for
-//! an Imazu case, `encounter.{png,svg}`.
+//! an Imazu case, `encounter.{png,svg}` (and with `gif`, `encounter.gif`).
 
 use std::path::{Path, PathBuf};
 
@@ -63,6 +63,9 @@ pub struct TrafficBenchRequest {
     pub charts: Vec<PathBuf>,
     /// The seed the pairs and each case's current and ships are drawn from.
     pub seed: u64,
+    /// Also an animated `encounter.gif` of each Imazu case (40 frames; about 1 MB and a
+    /// second or two each).
+    pub gif: bool,
     /// Worker threads (all cores when `None`); the results do not depend on it.
     pub jobs: Option<usize>,
     pub out: PathBuf,
@@ -295,7 +298,7 @@ pub fn traffic_bench(args: &TrafficBenchRequest, ctl: Control) -> Result<Option<
         .collect();
     let results: Vec<CaseResult> = pool.install(|| {
         mine.par_iter()
-            .map(|case| run_case(case, &models, args.seed, ctl))
+            .map(|case| run_case(case, &models, args.seed, args.gif, ctl))
             .collect::<Result<Vec<_>>>()
     })?;
     if let Some(shard) = args.shard {
@@ -332,7 +335,7 @@ fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
 }
 
 /// Every planner on one case (or its `rows.json`, when a run before finished it).
-fn run_case(case: &Case, models: &[Model], seed: u64, ctl: Control) -> Result<CaseResult> {
+fn run_case(case: &Case, models: &[Model], seed: u64, gif: bool, ctl: Control) -> Result<CaseResult> {
     let done = case.spec.dir.join("rows.json");
     if let Ok(text) = std::fs::read_to_string(&done)
         && let Ok(r) = serde_json::from_str::<CaseResult>(&text)
@@ -376,15 +379,18 @@ fn run_case(case: &Case, models: &[Model], seed: u64, ctl: Control) -> Result<Ca
         let courses = imazu_courses(case.spec.seed as usize + 1).unwrap_or_default();
         let courses: Vec<String> = courses.iter().map(|c| format!("{c:.0}")).collect();
         let only: Vec<VesselPath> = paths.iter().map(|(_, p)| p.clone()).collect();
-        crate::report::encounter::EncounterFigure {
+        let figure = crate::report::encounter::EncounterFigure {
             title: format!(
                 "{}: targets on courses {} deg, the own ship heading north",
                 case.name.replace("imazu-", "Imazu "),
                 courses.join(", ")
             ),
             paths: &only,
+        };
+        figure.write(&case.spec.dir.join("encounter"))?;
+        if gif {
+            figure.write_gif(&case.spec.dir.join("encounter"), 40)?;
         }
-        .write(&case.spec.dir.join("encounter"))?;
     }
     atomic_write(&done, &serde_json::to_vec_pretty(&result).expect("rows serialize"))?;
     ctl.progress.note(&format!("{}: {} planners", case.name, paths.len()));

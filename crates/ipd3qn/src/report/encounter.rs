@@ -65,8 +65,11 @@ impl EncounterFigure<'_> {
             .map_or((0.0, 0.0), |p| (p.track.start_m[0], p.track.start_m[1]))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
+    /// The whole figure, or (`upto`) its frame at decision `upto`: every track up to it, and
+    /// each ship where it is then.
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, upto: Option<usize>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
+        let cut = |n: usize| upto.map_or(n, |k| (k + 1).min(n));
         let title = self.title_lines();
         for (i, line) in title.iter().enumerate() {
             root.draw(&Text::new(
@@ -95,7 +98,10 @@ impl EncounterFigure<'_> {
         let km = |n: f64, e: f64| ((e - o.1) / 1000.0, (n - o.0) / 1000.0);
         if let Some(traffic) = self.paths.first().and_then(|p| p.track.traffic.as_ref()) {
             for (i, t) in traffic.targets.iter().enumerate() {
-                let pts: Vec<(f64, f64)> = t.track_m.iter().map(|&[n, e]| km(n, e)).collect();
+                let pts: Vec<(f64, f64)> = t.track_m[..cut(t.track_m.len())]
+                    .iter()
+                    .map(|&[n, e]| km(n, e))
+                    .collect();
                 let series = chart
                     .draw_series(DashedLineSeries::new(pts.clone(), 6, 4, TARGET.stroke_width(2)))
                     .map_err(err)?;
@@ -104,16 +110,18 @@ impl EncounterFigure<'_> {
                         .label("target ships")
                         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], TARGET.stroke_width(2)));
                 }
-                if let Some(&first) = pts.first() {
-                    chart
-                        .draw_series(std::iter::once(TriangleMarker::new(first, 6, TARGET.filled())))
-                        .map_err(err)?;
-                }
+                // Where it started, and in a frame where it is now.
+                let marks = pts.first().into_iter().chain(upto.and_then(|_| pts.last()));
+                chart
+                    .draw_series(marks.map(|&p| TriangleMarker::new(p, 6, TARGET.filled())))
+                    .map_err(err)?;
             }
         }
         for (k, p) in self.paths.iter().enumerate() {
             let c = colour(k);
-            let pts: Vec<(f64, f64)> = p.track.trajectory.iter().map(|t| km(t.north, t.east)).collect();
+            let track = &p.track.trajectory[..cut(p.track.trajectory.len())];
+            let pts: Vec<(f64, f64)> = track.iter().map(|t| km(t.north, t.east)).collect();
+            let ended = upto.is_none_or(|k| k + 1 >= p.track.trajectory.len());
             let min_cpa = p.track.traffic.as_ref().map_or(f64::NAN, |t| t.min_range_m);
             chart
                 .draw_series(LineSeries::new(pts.clone(), c.stroke_width(3)))
@@ -126,10 +134,11 @@ impl EncounterFigure<'_> {
                 ))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
             if let Some(&end) = pts.last() {
-                let collided = matches!(
-                    p.end_reason,
-                    EndReason::TargetCollision | EndReason::Collision | EndReason::LeftChart
-                );
+                let collided = ended
+                    && matches!(
+                        p.end_reason,
+                        EndReason::TargetCollision | EndReason::Collision | EndReason::LeftChart
+                    );
                 if collided {
                     chart
                         .draw_series(std::iter::once(Cross::new(end, 8, c.stroke_width(3))))
@@ -172,6 +181,31 @@ impl EncounterFigure<'_> {
 
     /// Writes `stem.svg` and `stem.png`.
     pub fn write(&self, stem: &Path) -> Result<()> {
-        render(stem, self.size(), &|r| self.draw(r), &|r| self.draw(r))
+        render(stem, self.size(), &|r| self.draw(r, None), &|r| self.draw(r, None))
+    }
+
+    /// Writes `stem.gif`: `frames` frames over the longest track, 0.15 s each, the last
+    /// held for 1.5 s.
+    pub fn write_gif(&self, stem: &Path, frames: usize) -> Result<()> {
+        super::figures::register_font();
+        let longest = self.paths.iter().map(|p| p.track.trajectory.len()).max().unwrap_or(1);
+        let gif = stem.with_extension("gif");
+        let name = gif
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = gif.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+        {
+            let root = BitMapBackend::gif(&tmp, self.size(), 150)
+                .map_err(err)?
+                .into_drawing_area();
+            let frames = frames.max(2);
+            for f in 0..frames + 10 {
+                let k = (longest - 1) * f.min(frames - 1) / (frames - 1);
+                self.draw(root.clone(), Some(k))?;
+            }
+        }
+        std::fs::rename(&tmp, &gif).map_err(|e| Error::io(&gif, "cannot write", e))?;
+        Ok(())
     }
 }

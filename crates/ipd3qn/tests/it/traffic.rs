@@ -344,7 +344,8 @@ fn ais_ships_sail_their_record_in_the_env() {
 
 /// `usv_rewards.colregs`: in Imazu 1 (head-on), once the encounter has begun, a turn to
 /// port (passing the target starboard to starboard) is penalised each decision and a turn to
-/// starboard is not; `near_target` charges a target within `risk_dcpa_m` by its closeness.
+/// starboard is not, and holding on past 2 NM without the 30-degree alteration is penalised
+/// from there; `near_target` charges a target within `risk_dcpa_m` by its closeness.
 /// With both at 0 (the default) the rewards are those without traffic shaping.
 #[test]
 fn the_colregs_reward_penalises_the_wrong_side_of_a_head_on_encounter() {
@@ -375,10 +376,30 @@ fn the_colregs_reward_penalises_the_wrong_side_of_a_head_on_encounter() {
         a.iter().zip(&b).skip(58).all(|(x, y)| x == y),
         "starboard passes port to port"
     );
+    // Straight on into the head-on encounter: no alteration by 2 NM, charged from there on
+    // each decision (as the report's Rules 8 and 16 test fails), until the collision.
+    let (mut plain, mut penalised) = (shaped(0.0, 0.0), shaped(-1.0, 0.0));
+    let rules = ipd3qn::env::usv::traffic::ColregRules::default();
+    let mut charged = 0;
+    while penalised.status() == Status::Running {
+        let (x, y) = (plain.step(2).reward, penalised.step(2).reward);
+        let own = penalised.own_state();
+        let t = penalised.targets()[0].state;
+        let d = (t.north - own.north).hypot(t.east - own.east);
+        let want = if d < rules.give_way_range_m && penalised.status() == Status::Running {
+            -1.0
+        } else {
+            0.0
+        };
+        if penalised.status() == Status::Running {
+            assert_eq!(y - x, want, "at {d} m");
+            charged += (want != 0.0) as usize;
+        }
+    }
+    assert!(charged > 10, "{charged}");
     // The closeness charge: a target at range d within risk_dcpa_m costs near (1 - d / R).
     let mut near = shaped(0.0, -1.0);
     let mut plain = shaped(0.0, 0.0);
-    let rules = ipd3qn::env::usv::traffic::ColregRules::default();
     for _ in 0..200 {
         let (x, y) = (plain.step(2).reward, near.step(2).reward);
         if near.status() != Status::Running {
@@ -394,4 +415,40 @@ fn the_colregs_reward_penalises_the_wrong_side_of_a_head_on_encounter() {
         };
         assert!((y - x - want).abs() < 1e-9, "at {d} m: {} against {want}", y - x);
     }
+}
+
+/// An Imazu case's figure (`traffic-bench`): VO's track among the targets as PNG and SVG, and
+/// as an animated GIF of its frames.
+#[test]
+fn an_encounter_figure_is_drawn_still_and_animated() {
+    use ipd3qn::env::TimeLimit;
+    use ipd3qn::planners::los::LosGains;
+    use ipd3qn::planners::rollout::{Reference, plan_vo};
+    let u = env(40, traffic("scenario = \"imazu-12\""), 40_000.0);
+    let reference = Reference::of(&u, false);
+    let gains = LosGains::default_for(u.params());
+    let mut e = TimeLimit::new(u, 1000);
+    let path = plan_vo(&mut e, &reference, gains).unwrap();
+    assert_eq!(path.end_reason.name(), "goal");
+    let dir = std::env::temp_dir().join(format!("ipd3qn-encounter-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let figure = ipd3qn::report::encounter::EncounterFigure {
+        title: "Imazu 12".into(),
+        paths: std::slice::from_ref(&path),
+    };
+    let stem = dir.join("encounter");
+    figure.write(&stem).unwrap();
+    figure.write_gif(&stem, 4).unwrap();
+    let png = std::fs::read(stem.with_extension("png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+    assert!(svg.contains("vo: goal, min CPA"), "the legend names the planner's end");
+    let gif = std::fs::read(stem.with_extension("gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    // Animated: the looping extension and more than one image (each starts with a graphic
+    // control extension, 0x21 0xF9).
+    assert!(gif.windows(11).any(|w| w == b"NETSCAPE2.0"));
+    let frames = gif.windows(2).filter(|w| w == &[0x21, 0xF9]).count();
+    assert!(frames >= 4, "{frames} frames");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -147,7 +147,10 @@ pub struct UsvRewards {
     /// TCPA turns negative): in a head-on or crossing give-way encounter, when the own ship's
     /// way relative to the target passes it on the wrong side (to port of the line of sight:
     /// the VO planner's COLREG constraint), or, head-on, it has turned more than
-    /// `colregs.port_turn_tolerance_deg` to port since the encounter began; in a stand-on
+    /// `colregs.port_turn_tolerance_deg` to port since the encounter began; in any give-way
+    /// encounter (overtaking too), when the range is inside `colregs.give_way_range_m` and
+    /// the own ship had not altered `colregs.give_way_alteration_deg` to starboard before it
+    /// (the report's Rule 8 and 16 test, charged each decision it stays failed); in a stand-on
     /// encounter beyond `colregs.stand_on_range_m`, when its heading has left the one it had
     /// by more than `colregs.stand_on_tolerance_deg`. Negative; 0 (the default) leaves the
     /// reward as it was.
@@ -270,9 +273,9 @@ pub struct Usv {
     targets: Vec<traffic::Target>,
     /// The targets in range and their inputs, a buffer kept so that a step allocates nothing.
     seen: Vec<(f64, [f32; TARGET_INPUTS])>,
-    /// Each target's encounter, once begun, and the own heading then (for
-    /// `usv_rewards.colregs`).
-    engaged: Vec<Option<(traffic::Encounter, f64)>>,
+    /// Each target's encounter, once begun: its kind, the own heading then, the most it has
+    /// turned to starboard since, and the range it began at (for `usv_rewards.colregs`).
+    engaged: Vec<Option<(traffic::Encounter, f64, f64, f64)>>,
 }
 
 /// Inputs per observed target ([`Usv::encode_targets`]).
@@ -439,20 +442,29 @@ impl Usv {
             match slot {
                 Some(_) if c.time_s < 0.0 => *slot = None,
                 None if range <= rules.encounter_range_m && c.time_s > 0.0 && c.distance_m < rules.risk_dcpa_m => {
-                    *slot = Some((traffic::classify(&heading, &s, rules), psi));
+                    *slot = Some((traffic::classify(&heading, &s, rules), psi, 0.0, range));
                 }
                 _ => {}
             }
-            let Some((kind, psi0)) = *slot else { continue };
-            // The heading's change since the encounter began, degrees (positive: starboard).
-            let turned = (psi - psi0).to_degrees();
+            let Some((kind, psi0, most, begun)) = slot else {
+                continue;
+            };
+            // The heading's change since the encounter began, degrees (positive: starboard),
+            // and the most to starboard while the range was still beyond give_way_range_m (or
+            // at all, for an encounter that began inside it, as the report judges it).
+            let turned = (psi - *psi0).to_degrees();
+            if range >= rules.give_way_range_m || *begun < rules.give_way_range_m {
+                *most = most.max(turned);
+            }
+            let late = range < rules.give_way_range_m && *most < rules.give_way_alteration_deg;
+            let (kind, wrong_late) = (*kind, late);
             let (ovn, ove) = own.velocity();
             let (tvn, tve) = s.velocity();
             let wrong_side = pn * (ove - tve) - pe * (ovn - tvn) < 0.0;
             let breaks = match kind {
-                traffic::Encounter::HeadOn => wrong_side || turned < -rules.port_turn_tolerance_deg,
-                traffic::Encounter::CrossingGiveWay => wrong_side,
-                traffic::Encounter::Overtaking => false,
+                traffic::Encounter::HeadOn => wrong_side || wrong_late || turned < -rules.port_turn_tolerance_deg,
+                traffic::Encounter::CrossingGiveWay => wrong_side || wrong_late,
+                traffic::Encounter::Overtaking => wrong_late,
                 traffic::Encounter::CrossingStandOn | traffic::Encounter::BeingOvertaken => {
                     range > rules.stand_on_range_m && turned.abs() > rules.stand_on_tolerance_deg
                 }
