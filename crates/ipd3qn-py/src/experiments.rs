@@ -313,6 +313,7 @@ pub fn traffic_bench<'py>(
             charts
         },
         seed,
+        gif,
         jobs,
         out,
         shard: None,
