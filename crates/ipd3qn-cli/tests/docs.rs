@@ -99,6 +99,7 @@ const BUDGET: &[(&str, u64)] = &[
     ("--random-maps", 2),
     ("--steps", 2000),
     ("--shards", 2),
+    ("--encounters", 2),
 ];
 
 /// A command as the test runs it: `cargo run --release --` is the binary, each budget flag

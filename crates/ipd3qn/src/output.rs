@@ -249,3 +249,22 @@ pub fn read_checkpoint(dir: &Path) -> Result<Option<crate::train::Checkpoint>> {
         )
     })
 }
+
+/// A word quoted for bash: as it is when it is plain, else in single quotes (so that a
+/// command a report names can be pasted back into a shell).
+pub fn shell_quote(word: &str) -> String {
+    let plain = !word.is_empty()
+        && word
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    if plain {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', r"'\''"))
+    }
+}
+
+/// A command line as bash reads it back: each word [`shell_quote`]d.
+pub fn shell_line(words: &[String]) -> String {
+    words.iter().map(|w| shell_quote(w)).collect::<Vec<_>>().join(" ")
+}

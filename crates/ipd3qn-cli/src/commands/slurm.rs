@@ -36,27 +36,20 @@ pub struct SlurmArgs {
 }
 
 /// The commands that take `--shard`.
-const SHARDABLE: [&str; 7] = [
+const SHARDABLE: [&str; 8] = [
     "compare",
     "sweep",
     "reproduce",
     "path-bench",
     "usv-bench",
+    "traffic-bench",
     "generalize",
     "tune",
 ];
 
 /// A word quoted for bash: as it is when it is plain, else in single quotes.
 fn quote(word: &str) -> String {
-    let plain = !word.is_empty()
-        && word
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
-    if plain {
-        word.to_string()
-    } else {
-        format!("'{}'", word.replace('\'', r"'\''"))
-    }
+    ipd3qn::output::shell_quote(word)
 }
 
 /// A value for an `#SBATCH` line, in sbatch's own quoting: its directive parser knows double

@@ -610,7 +610,10 @@ fn report(
     v: f64,
 ) -> String {
     let mut md = String::from("# traffic-bench: the vessel's planners among other ships\n\n");
-    md.push_str(&format!("Command: `ipd3qn {}`\n\n", args.command.join(" ")));
+    md.push_str(&format!(
+        "Command: `ipd3qn {}`\n\n",
+        crate::output::shell_line(&args.command)
+    ));
     let random = cases.iter().filter(|c| c.kind == "random").count();
     md.push_str(&format!(
         "{} Imazu cases (Imazu 1987; the geometry of Sawada et al. 2021 as TU Dresden's `tud_rl` implements it) on open water of 1 km cells: the own ship at {v:.2} m/s heading north, its goal {IMAZU_GOAL_CELLS} km ahead, every target reaching the own ship's position of 25 minutes on at that moment. {random} random encounters ({} per chart on {}; pairs drawn from seed {}), each with ships on collision courses with the own ship's route. Planners: `los` (LOS along the any-angle route with the default gains, which ignores traffic), `vo` (velocity obstacles with the COLREG constraints of Kuwata et al. 2014, tracking the same route){}. An encounter begins when a target within `colregs.encounter_range_m` will pass closer than `colregs.risk_dcpa_m`; its compliance is judged as `path.json`'s traffic report does (book: the vessel chapter's \"Other ships\").\n\n",

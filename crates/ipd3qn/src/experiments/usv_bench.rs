@@ -516,7 +516,10 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
         map.width(),
         params.cell_m
     ));
-    md.push_str(&format!("Command: `ipd3qn {}`\n\n", args.command.join(" ")));
+    md.push_str(&format!(
+        "Command: `ipd3qn {}`\n\n",
+        crate::output::shell_line(&args.command)
+    ));
     md.push_str(&format!(
         "{} test pairs and {} validation pairs (free, connected, at least a quarter of the diagonal apart; drawn from seeds {} and {}), {}. Vessel: K {} 1/s, T {} s, U {} m/s, rudder {:.0} deg at {:.0} deg/s; decisions of {:.1} s. Current: {}.\n\n",
         setup.test,
