@@ -588,11 +588,32 @@ fn goals(rows: &[Row], encounters: &[EncounterRow]) -> String {
     }
     let shielded: Vec<&Row> = rows.iter().filter(|r| r.planner.ends_with("+shield")).collect();
     if !shielded.is_empty() {
+        let mut each: Vec<String> = Vec::new();
+        for (planner, seed) in planners(rows).into_iter().filter(|(p, _)| p.ends_with("+shield")) {
+            let of: Vec<&Row> = shielded
+                .iter()
+                .copied()
+                .filter(|r| r.planner == planner && r.seed == seed)
+                .collect();
+            let land = of
+                .iter()
+                .filter(|r| r.end_reason == "collision" || r.end_reason == "left_chart")
+                .count();
+            each.push(format!(
+                "{}: {} with a target, {land} with land or the edge, of {}",
+                label(&planner, seed),
+                collisions(&of),
+                of.len()
+            ));
+        }
+        let land = shielded
+            .iter()
+            .filter(|r| r.end_reason == "collision" || r.end_reason == "left_chart")
+            .count();
         md.push_str(&format!(
-            "- With the shield, no collisions: {} ({} target collisions in {} shielded runs).\n",
-            verdict(collisions(&shielded) == 0),
-            collisions(&shielded),
-            shielded.len()
+            "- With the shield, no collisions: {} ({}).\n",
+            verdict(collisions(&shielded) == 0 && land == 0),
+            each.join("; ")
         ));
     } else {
         md.push_str("- With the shield: not run (give `--set 'env.shield={horizon_s = 120.0}'`).\n");
