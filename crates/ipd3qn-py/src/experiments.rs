@@ -249,30 +249,8 @@ pub fn traffic_bench<'py>(
     jobs: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use ipd3qn::experiments::traffic_bench::{self as bench, TrafficBenchRequest};
-    // The config as the CLI chooses it: the file, else the first model's plan, else the
-    // embedded configs/usv-traffic.toml.
-    let source = match (&config, models.first()) {
-        (Some(path), _) => ConfigSource::load(Some(path), None).map_err(py_err)?,
-        (None, Some(model)) => match lib::plan::model_plan(model).map_err(py_err)? {
-            Some(plan) => ConfigSource {
-                text: plan.to_toml(),
-                name: format!("{} (its training plan)", model.display()),
-            },
-            None => {
-                return Err(value_error(format!(
-                    "{}: the model carries no training plan; give config= with the env it was trained in",
-                    model.display()
-                )));
-            }
-        },
-        (None, None) => {
-            let (text, name) = bench::DEFAULT_CONFIG;
-            ConfigSource {
-                text: text.into(),
-                name: name.into(),
-            }
-        }
-    };
+    // The config as the CLI chooses it.
+    let source = bench::config_source(config.as_deref(), &models).map_err(py_err)?;
     let overrides = Overrides {
         sets,
         spelling: Spelling::KeywordArguments,

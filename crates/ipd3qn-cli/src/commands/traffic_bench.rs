@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use ipd3qn::config::{ConfigSource, Overrides, Plan};
+use ipd3qn::config::{Overrides, Plan};
 use ipd3qn::experiments::shard::{Invocation, Shard};
 use ipd3qn::experiments::traffic_bench::{self, TrafficBenchRequest};
 
@@ -54,26 +54,7 @@ pub struct TrafficBenchArgs {
 }
 
 pub fn run(args: TrafficBenchArgs) -> anyhow::Result<ExitCode> {
-    let source = match (&args.config, args.model.first()) {
-        (Some(path), _) => ConfigSource::load(Some(path), None)?,
-        (None, Some(model)) => match ipd3qn::experiments::plan::model_plan(model)? {
-            Some(plan) => ConfigSource {
-                text: plan.to_toml(),
-                name: format!("{} (its training plan)", model.display()),
-            },
-            None => anyhow::bail!(
-                "{}: the model carries no training plan\n  help: give --config with the env it was trained in",
-                model.display()
-            ),
-        },
-        (None, None) => {
-            let (text, name) = traffic_bench::DEFAULT_CONFIG;
-            ConfigSource {
-                text: text.into(),
-                name: name.into(),
-            }
-        }
-    };
+    let source = traffic_bench::config_source(args.config.as_deref(), &args.model)?;
     let overrides = Overrides {
         sets: args.sets.clone(),
         ..Default::default()

@@ -151,6 +151,29 @@ pub fn default_charts() -> Vec<PathBuf> {
     .collect()
 }
 
+/// The config the bench starts from, as both front ends choose it: the file `config`, else
+/// the first model's training plan, else the embedded [`DEFAULT_CONFIG`].
+pub fn config_source(config: Option<&Path>, models: &[PathBuf]) -> Result<crate::config::ConfigSource> {
+    use crate::config::ConfigSource;
+    match (config, models.first()) {
+        (Some(path), _) => ConfigSource::load(Some(path), None),
+        (None, Some(model)) => match super::plan::model_plan(model)? {
+            Some(plan) => Ok(ConfigSource {
+                text: plan.to_toml(),
+                name: format!("{} (its training plan)", model.display()),
+            }),
+            None => Err(Error::invalid(
+                format!("{}: the model carries no training plan", model.display()),
+                "give the config the model was trained with",
+            )),
+        },
+        (None, None) => Ok(ConfigSource {
+            text: DEFAULT_CONFIG.0.into(),
+            name: DEFAULT_CONFIG.1.into(),
+        }),
+    }
+}
+
 /// The open-water chart's text.
 fn open_water() -> String {
     let (rows, cols) = IMAZU_CHART;
@@ -468,9 +491,9 @@ fn table(rows: &[Row], encounters: &[EncounterRow], kind: &str) -> String {
         let of: Vec<&&Row> = mine.iter().filter(|r| r.planner == planner && r.seed == seed).collect();
         let n = of.len();
         let count = |f: &dyn Fn(&Row) -> bool| of.iter().filter(|r| f(r)).count();
-        let mut cpa: Vec<f64> = of.iter().filter_map(|r| r.min_cpa_m).collect();
+        let cpa: Vec<f64> = of.iter().filter_map(|r| r.min_cpa_m).collect();
         let lowest = cpa.iter().copied().fold(f64::INFINITY, f64::min);
-        let mut ratios: Vec<f64> = of.iter().filter_map(|r| r.time_ratio).collect();
+        let ratios: Vec<f64> = of.iter().filter_map(|r| r.time_ratio).collect();
         let cell = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or_else(|| "-".into(), f);
         md.push_str(&format!(
             "| {} | {} of {n} | {} | {} | {} |",
@@ -478,7 +501,7 @@ fn table(rows: &[Row], encounters: &[EncounterRow], kind: &str) -> String {
             count(&|r| r.reached_goal),
             count(&|r| r.end_reason == "target_collision"),
             count(&|r| r.end_reason == "collision" || r.end_reason == "left_chart"),
-            cell(median(&mut cpa), &|m| format!("{m:.0} m ({lowest:.0} m)")),
+            cell(median(&cpa), &|m| format!("{m:.0} m ({lowest:.0} m)")),
         ));
         for e in Encounter::ALL {
             let of_kind: Vec<&EncounterRow> = encounters
@@ -494,22 +517,14 @@ fn table(rows: &[Row], encounters: &[EncounterRow], kind: &str) -> String {
                 format!(" {ok} of {} |", of_kind.len())
             });
         }
-        md.push_str(&format!(" {} |\n", cell(median(&mut ratios), &|m| format!("{m:.3}"))));
+        md.push_str(&format!(" {} |\n", cell(median(&ratios), &|m| format!("{m:.3}"))));
     }
     md
 }
 
-fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
+/// The median, `None` of nothing.
+fn median(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| crate::metrics::median(v))
 }
 
 /// Each Imazu case's end and closest approach, per planner.
