@@ -146,9 +146,15 @@ fn train<'py>(
     let plan = resolve(env, config, algo, seed, episodes, sets)?;
     ipd3qn::train::refuse_shield(&plan).map_err(py_err)?;
     let mut trainer = Trainer::new(&plan, plan.run_name()).map_err(py_err)?;
-    if let Some(dir) = &out {
-        output::write_plan(dir, &plan).map_err(py_err)?;
-    }
+    // The run directory's lock, held to the end of the call, as `ipd3qn train` holds it.
+    let _lock = match &out {
+        Some(dir) => {
+            let lock = ipd3qn::run::try_lock_run(dir).map_err(py_err)?;
+            output::write_plan(dir, &plan).map_err(py_err)?;
+            Some(lock)
+        }
+        None => None,
+    };
     // The one run loop, with the GIL released; every 50 ms (short enough for a prompt
     // Ctrl-C, long enough that taking the GIL back costs nothing next to the training) the
     // stop check takes it back to let a signal through.

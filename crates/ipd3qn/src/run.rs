@@ -98,3 +98,59 @@ pub fn run_to_end(
     }
     Ok(RunEnd::Finished(Box::new(summary)))
 }
+
+/// The lock file of a run directory: held (an advisory `flock`, released by the OS on any
+/// exit, SIGKILL included) while a process trains the run.
+pub const LOCK_FILE: &str = "lock";
+
+fn open_lock(dir: &Path) -> Result<(std::fs::File, std::path::PathBuf)> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the run directory", e))?;
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| Error::io(&path, "cannot open the run's lock file", e))?;
+    Ok((file, path))
+}
+
+/// Takes the run directory's lock, waiting while another process holds it (two shards
+/// started on one `--out`): never two trainers on one run. `None` when `stop` said stop
+/// while waiting.
+pub fn lock_run(dir: &Path, stop: &dyn Fn() -> bool) -> Result<Option<std::fs::File>> {
+    let (file, path) = open_lock(dir)?;
+    loop {
+        match file.try_lock() {
+            Ok(()) => return Ok(Some(file)),
+            Err(std::fs::TryLockError::WouldBlock) => {
+                if stop() {
+                    return Ok(None);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(Error::io(&path, "cannot lock the run directory", e));
+            }
+        }
+    }
+}
+
+/// Takes the run directory's lock or refuses at once (an input error, exit code 2 in the
+/// CLI): `train` on a directory another process is training. Waiting, as an experiment's
+/// shards do, would only retrain the same run over the first one's files.
+pub fn try_lock_run(dir: &Path) -> Result<std::fs::File> {
+    let (file, path) = open_lock(dir)?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::invalid(
+            format!(
+                "{}: another process is training this run directory (it holds {})",
+                dir.display(),
+                path.display()
+            ),
+            "wait for it to finish (then --resume or read its results), or give another --out",
+        )),
+        Err(std::fs::TryLockError::Error(e)) => Err(Error::io(&path, "cannot lock the run directory", e)),
+    }
+}

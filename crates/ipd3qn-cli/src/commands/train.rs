@@ -61,8 +61,14 @@ pub struct TrainArgs {
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    // The run directory's lock, held until this process exits: a second `train` (or an
+    // experiment's shard) on the same directory is refused while this one trains it.
+    let _lock;
     let (mut trainer, out) = match &args.resume {
         Some(dir) => {
+            if dir.is_dir() {
+                _lock = ipd3qn::run::try_lock_run(dir)?;
+            }
             let checkpoint = output::read_checkpoint(dir)?.ok_or_else(|| {
                 if dir.join("summary.json").is_file() {
                     // A finished run removes its checkpoint: there is nothing left to run.
@@ -100,6 +106,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             // Build the env (and check the chart) before anything is written.
             crate::progress::warn_chart(&plan.env);
             let trainer = Trainer::new(&plan, &run_name)?;
+            _lock = ipd3qn::run::try_lock_run(&out)?;
             output::write_plan(&out, &plan)?;
             (trainer, out)
         }

@@ -836,3 +836,60 @@ fn a_bad_flag_value_is_placed_on_the_flag() {
     assert_bad_input(&o, &["--episodes 0: the episode budget is 0"]);
     assert!(!stderr(&o).contains("maze.toml"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_second_trainer_on_one_out_is_refused() {
+    // Issue #39: two `train` on one --out both trained it and both exited 0. The first holds
+    // the run directory's lock while it trains; the second, a short run that would finish
+    // and overwrite the first's files, is refused with exit code 2 and writes nothing.
+    let dir = temp_dir("train-lock");
+    let out = dir.join("run");
+    let out_arg = out.display().to_string();
+    let first = spawn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "200000",
+        "--seed",
+        "1",
+        "--out",
+        &out_arg,
+    ]);
+    let plan = out.join("plan.toml");
+    let started = std::time::Instant::now();
+    while !plan.is_file() {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "the first trainer never wrote its plan"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let second = ipd3qn(&[
+        "train",
+        "--env",
+        "maze",
+        "--episodes",
+        "5",
+        "--seed",
+        "2",
+        "--out",
+        &out_arg,
+    ]);
+    let first = interrupt_when(first, || true);
+    assert_bad_input(&second, &["another process is training this run directory", "--out"]);
+    assert!(
+        !out.join("summary.json").exists(),
+        "the second trainer finished a run in the first's directory"
+    );
+    let plan = std::fs::read_to_string(&plan).unwrap();
+    assert!(
+        plan.contains("episodes = 200000"),
+        "the first trainer's plan was overwritten:\n{plan}"
+    );
+    // The first trained on, and stopped on the interrupt as usual (exit 130).
+    assert_eq!(first.status.code(), Some(130), "{}", stderr(&first));
+    // It left its checkpoint to resume from, as any interrupted run does.
+    assert!(out.join("checkpoint.json").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

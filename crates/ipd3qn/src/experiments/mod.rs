@@ -106,38 +106,6 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
 
-/// The lock file of a run directory: held (an advisory `flock`, released by the OS on any
-/// exit, SIGKILL included) while a process trains the run.
-pub const LOCK_FILE: &str = "lock";
-
-/// Takes the run directory's lock, waiting while another process holds it (two shards
-/// started on one `--out`): never two trainers on one run. `None` when `stop` was asked for
-/// while waiting.
-fn lock_run(dir: &Path, stop: &AtomicBool) -> Result<Option<std::fs::File>> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the run directory", e))?;
-    let path = dir.join(LOCK_FILE);
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&path)
-        .map_err(|e| Error::io(&path, "cannot open the run's lock file", e))?;
-    loop {
-        match file.try_lock() {
-            Ok(()) => return Ok(Some(file)),
-            Err(std::fs::TryLockError::WouldBlock) => {
-                if stop.load(Ordering::Relaxed) {
-                    return Ok(None);
-                }
-                std::thread::sleep(std::time::Duration::from_millis(50));
-            }
-            Err(std::fs::TryLockError::Error(e)) => {
-                return Err(Error::io(&path, "cannot lock the run directory", e));
-            }
-        }
-    }
-}
-
 /// Runs one spec to completion (or to `stop`), writing its directory, under the directory's
 /// lock: a second process on the same run waits for the first and then finds it done.
 /// The summary of a finished run: `summary.json` parses and is the summary of this plan (its
@@ -153,7 +121,7 @@ pub fn run_one(spec: &RunSpec, stop: &AtomicBool) -> Result<RunStatus> {
     if let Some(summary) = finished_summary(&spec.dir, &spec.plan) {
         return Ok(RunStatus::AlreadyDone(summary));
     }
-    let Some(_lock) = lock_run(&spec.dir, stop)? else {
+    let Some(_lock) = crate::run::lock_run(&spec.dir, &|| stop.load(Ordering::Relaxed))? else {
         return Ok(RunStatus::Interrupted);
     };
     output::remove_stale_temporaries(&spec.dir);
