@@ -63,6 +63,7 @@ pub mod replay;
 pub mod report;
 pub mod run;
 pub mod schedule;
+pub mod text;
 pub mod train;
 pub mod tune;
 

@@ -8,19 +8,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::train::{EpisodeRecord, EvalRecord};
 
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
-/// Removes what killed writers left of an atomic write in `dir`: the `.NAME.PID.tmp` files
-/// of [`atomic_write`] whose process is gone (a live one's write is in flight). Nothing is
-/// ever half-written under a final name; this only clears the litter.
-/// A value's name as configs write it (its serde name: `patch`, `geodesic`), for user text,
-/// where Rust's `{:?}` would print the variant (`Patch`).
-pub fn serde_name<T: Serialize>(value: &T) -> String {
-    match serde_json::to_value(value) {
-        Ok(serde_json::Value::String(s)) => s,
-        Ok(other) => other.to_string(),
-        Err(_) => String::new(),
-    }
-}
+pub use crate::text::serde_name;
 
 /// `1 seed`, `3 seeds`.
 pub fn count(n: impl Into<u64>, one: &str, many: &str) -> String {
@@ -28,6 +16,9 @@ pub fn count(n: impl Into<u64>, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
 }
 
+/// Removes what killed writers left of an atomic write in `dir`: the `.NAME.PID.tmp` files
+/// of [`atomic_write`] whose process is gone (a live one's write is in flight). Nothing is
+/// ever half-written under a final name; this only clears the litter.
 pub fn remove_stale_temporaries(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
@@ -47,6 +38,7 @@ pub fn remove_stale_temporaries(dir: &Path) {
     }
 }
 
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path
         .parent()

@@ -6,14 +6,17 @@
 //! their parameters from `[presets]`), then the `--set`s once more, so that a `--set` on a
 //! switch's parameter (`agent.target_update.tau`) wins over the preset.
 
+mod agent;
+mod env;
+
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{AgentConfig, Algo, Keep, PresetParams, TargetUpdate};
-use crate::env::{EnvConfig, EnvName, list_keys};
+use env::check_env_keys;
+
+use crate::agent::{AgentConfig, Algo, Keep, PresetParams};
+use crate::env::{EnvConfig, EnvName};
 use crate::error::{Error, ParseError, Result};
 use crate::metrics::{Convergence, Direction};
-use crate::replay::Sampling;
-use crate::schedule::Schedule;
 
 /// `[train]`: the budget and the seed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -77,13 +80,13 @@ pub struct Plan {
     pub convergence: Option<Convergence>,
 }
 
-const MOUNTAINCAR: &str = include_str!("../../../configs/mountaincar.toml");
+const MOUNTAINCAR: &str = include_str!("../../../../configs/mountaincar.toml");
 
 /// The embedded default config of an env (the paper's setup), and the name it is known by.
 pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
     match env {
         EnvName::CartPole | EnvName::CartPoleV0 | EnvName::CartPoleV1 => (
-            include_str!("../../../configs/cartpole.toml"),
+            include_str!("../../../../configs/cartpole.toml"),
             "configs/cartpole.toml (embedded)",
         ),
         EnvName::MountainCar => (MOUNTAINCAR, "configs/mountaincar.toml (embedded)"),
@@ -94,10 +97,13 @@ pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
             "configs/mountaincar.toml (embedded, without its [convergence])",
         ),
         EnvName::Maze => (
-            include_str!("../../../configs/maze.toml"),
+            include_str!("../../../../configs/maze.toml"),
             "configs/maze.toml (embedded)",
         ),
-        EnvName::Usv => (include_str!("../../../configs/usv.toml"), "configs/usv.toml (embedded)"),
+        EnvName::Usv => (
+            include_str!("../../../../configs/usv.toml"),
+            "configs/usv.toml (embedded)",
+        ),
     }
 }
 
@@ -291,6 +297,28 @@ fn to_value<T: Serialize>(v: &T) -> toml::Value {
     toml::Value::try_from(v).expect("config values serialize to TOML")
 }
 
+/// The preset: --algo, else the config's `algo` (as --set may have changed it), else
+/// IPD3QN; always with the config's own [presets]. "custom" (`None`) uses [agent] as written.
+fn chosen_algo(
+    flag: Option<Algo>,
+    sets: &[(String, String, toml::Value)],
+    file_algo: Option<Option<Algo>>,
+) -> Result<Option<Algo>> {
+    let set_algo = match sets.iter().rev().find(|(_, k, _)| k == "algo") {
+        Some((raw, _, value)) => {
+            let mut t = toml::Table::new();
+            t.insert("algo".into(), value.clone());
+            algo_key(&t).map_err(|e| Error::invalid(format!("--set {raw}: {e}"), ALGO_HELP))?
+        }
+        None => None,
+    };
+    Ok(match (flag, set_algo, file_algo) {
+        (Some(a), _, _) => Some(a),
+        (None, Some(choice), _) | (None, None, Some(choice)) => choice,
+        (None, None, None) => Some(Algo::Ipd3qn),
+    })
+}
+
 impl Plan {
     /// Resolves a config and the command line into a validated plan.
     pub fn resolve(source: &ConfigSource, overrides: &Overrides) -> Result<Plan> {
@@ -358,21 +386,7 @@ impl Plan {
             Ok(())
         };
         apply_sets(&mut table)?;
-        // The preset: --algo, else the config's `algo` (as --set may have changed it), else
-        // IPD3QN; always with the config's own [presets]. "custom" uses [agent] as written.
-        let set_algo = match sets.iter().rev().find(|(_, k, _)| k == "algo") {
-            Some((raw, _, value)) => {
-                let mut t = toml::Table::new();
-                t.insert("algo".into(), value.clone());
-                algo_key(&t).map_err(|e| Error::invalid(format!("--set {raw}: {e}"), ALGO_HELP))?
-            }
-            None => None,
-        };
-        let algo = match (overrides.algo, set_algo, file_algo) {
-            (Some(a), _, _) => Some(a),
-            (None, Some(choice), _) | (None, None, Some(choice)) => choice,
-            (None, None, None) => Some(Algo::Ipd3qn),
-        };
+        let algo = chosen_algo(overrides.algo, &sets, file_algo)?;
         if let Some(algo) = algo {
             let plan = Plan::deserialize(toml::Value::Table(table.clone()))
                 .map_err(|e| Error::invalid(e.message().trim().to_string(), "check the config"))?;
@@ -444,7 +458,7 @@ impl Plan {
         let mut value = to_value(self);
         // The env's own struct: exactly the keys it reads.
         if let Some(env) = value.get_mut("env") {
-            *env = toml::Value::try_from(crate::env::EnvSpec::from(&self.env)).expect("an env serializes");
+            *env = toml::Value::try_from(self.env.to_spec()).expect("an env serializes");
         }
         if let Some(toml::Value::Table(env)) = value.get_mut("env") {
             // Beside a generator these are not read either (`EnvConfig::ignored_beside`); a
@@ -496,449 +510,6 @@ impl Plan {
         };
         Err(Error::invalid(format!("{place}: {what}"), help))
     }
-
-    /// The agent's numbers: learning rate, discount, layers, buffer and batch.
-    fn check_agent_values(&self) -> Checked {
-        let a = &self.agent;
-        if !(a.lr > 0.0 && a.lr.is_finite()) {
-            return fail(
-                "agent.lr",
-                format!("the learning rate is {}, it must be positive", a.lr),
-                "give e.g. agent.lr = 0.01",
-            );
-        }
-        if !(0.0..=1.0).contains(&a.gamma) {
-            return fail(
-                "agent.gamma",
-                format!("the discount factor is {}, it must be in [0, 1]", a.gamma),
-                "give e.g. agent.gamma = 0.9",
-            );
-        }
-        if a.hidden.contains(&0) {
-            return fail(
-                "agent.hidden",
-                "a hidden layer has 0 units".into(),
-                "give positive layer sizes, e.g. hidden = [20]",
-            );
-        }
-        if a.n_step == 0 || a.n_step > 1000 {
-            return fail(
-                "agent.n_step",
-                format!("n_step is {}, it must be from 1 (one-step targets) to 1000", a.n_step),
-                "give e.g. agent.n_step = 3",
-            );
-        }
-        if let Some(k) = a.distributional.map(crate::agent::Distributional::quantiles)
-            && !(2..=256).contains(&k)
-        {
-            return fail(
-                "agent.distributional.quantiles",
-                format!("{k} quantiles; QR-DQN needs from 2 to 256"),
-                "give e.g. agent.distributional = { kind = \"quantile\", quantiles = 16 }",
-            );
-        }
-        if a.buffer_capacity == 0 {
-            return fail(
-                "agent.buffer_capacity",
-                "the replay buffer has capacity 0".into(),
-                "give e.g. buffer_capacity = 2000",
-            );
-        }
-        if a.batch_size == 0 || a.batch_size > a.buffer_capacity {
-            return fail(
-                "agent.batch_size",
-                format!(
-                    "the batch size is {}, it must be from 1 to the buffer capacity {}",
-                    a.batch_size, a.buffer_capacity
-                ),
-                "lower agent.batch_size or raise agent.buffer_capacity",
-            );
-        }
-        Ok(())
-    }
-
-    /// When learning starts and how often, the optimizer's epsilon and the gradient clip.
-    fn check_learning(&self) -> Checked {
-        let a = &self.agent;
-        if a.learning_starts > a.buffer_capacity as u64 {
-            return fail(
-                "agent.learning_starts",
-                format!(
-                    "learning starts after {} stored steps but the buffer holds only {}, so training would never start",
-                    a.learning_starts, a.buffer_capacity
-                ),
-                "lower agent.learning_starts or raise agent.buffer_capacity",
-            );
-        }
-        if a.train_every == 0 {
-            return fail(
-                "agent.train_every",
-                "train_every is 0".into(),
-                "give 1 to learn after every step",
-            );
-        }
-        if !positive(a.optimizer_eps)
-            || !(0.0..1.0).contains(&a.rmsprop_rho)
-            || a.adam_betas.iter().any(|b| !(0.0..1.0).contains(b))
-        {
-            return fail(
-                "agent.optimizer_eps",
-                "the optimizer constants are out of range".into(),
-                "eps > 0, rmsprop_rho and adam_betas in [0, 1)",
-            );
-        }
-        if let Some(c) = a.grad_clip
-            && !positive(c)
-        {
-            return fail(
-                "agent.grad_clip",
-                format!("grad_clip is {c}, it must be positive"),
-                "give e.g. grad_clip = 10, or remove it",
-            );
-        }
-        Ok(())
-    }
-
-    /// Prioritized replay's alpha, beta and eps, in the agent and in [presets].
-    fn check_sampling(&self) -> Checked {
-        let a = &self.agent;
-        for (prefix, sampling) in [
-            ("agent.sampling", a.sampling),
-            ("presets.prioritized", self.presets.prioritized),
-        ] {
-            if let Sampling::Prioritized {
-                alpha,
-                beta,
-                beta_increment,
-                eps,
-                clip,
-            } = sampling
-            {
-                if !(0.0..=1.0).contains(&alpha) {
-                    return fail(
-                        format!("{prefix}.alpha"),
-                        format!("alpha is {alpha}, it must be in [0, 1]"),
-                        "give e.g. alpha = 0.6",
-                    );
-                }
-                if !(0.0..=1.0).contains(&beta) {
-                    return fail(
-                        format!("{prefix}.beta"),
-                        format!("beta is {beta}, it must be in [0, 1]"),
-                        "give e.g. beta = 0.4",
-                    );
-                }
-                if !(positive(beta_increment) || beta_increment == 0.0) {
-                    return fail(
-                        format!("{prefix}.beta_increment"),
-                        format!("beta_increment is {beta_increment}"),
-                        "give a value >= 0",
-                    );
-                }
-                if !positive(eps) {
-                    return fail(
-                        format!("{prefix}.eps"),
-                        format!("eps is {eps}, it must be positive"),
-                        "give e.g. eps = 0.01",
-                    );
-                }
-                if let Some(c) = clip
-                    && !positive(c)
-                {
-                    return fail(
-                        format!("{prefix}.clip"),
-                        format!("clip is {c}, it must be positive"),
-                        "give e.g. clip = 1.0",
-                    );
-                }
-            }
-        }
-        if matches!(self.presets.prioritized, Sampling::Uniform) {
-            return fail(
-                "presets.prioritized.kind",
-                "the prioritized preset is uniform".into(),
-                "give kind = \"prioritized\"",
-            );
-        }
-        Ok(())
-    }
-
-    /// The target update and the exploration schedule, in the agent and in [presets].
-    fn check_schedules(&self) -> Checked {
-        let a = &self.agent;
-        for (key, update) in [
-            ("agent.target_update", a.target_update),
-            ("presets.hard", self.presets.hard),
-            ("presets.soft", self.presets.soft),
-        ] {
-            match update {
-                TargetUpdate::Soft { tau } if !(tau > 0.0 && tau <= 1.0) => {
-                    return fail(
-                        format!("{key}.tau"),
-                        format!("tau is {tau}, it must be in (0, 1]"),
-                        "give e.g. tau = 0.01",
-                    );
-                }
-                TargetUpdate::Hard { period: 0 } => {
-                    return fail(
-                        format!("{key}.period"),
-                        "the hard update period is 0".into(),
-                        "give e.g. period = 100",
-                    );
-                }
-                _ => {}
-            }
-        }
-        if !matches!(self.presets.hard, TargetUpdate::Hard { .. })
-            || !matches!(self.presets.soft, TargetUpdate::Soft { .. })
-        {
-            return fail(
-                "presets.hard",
-                "presets.hard must be kind = \"hard\" and presets.soft kind = \"soft\"".into(),
-                "fix the kinds",
-            );
-        }
-        for (key, s) in [
-            ("agent.exploration", a.exploration),
-            ("presets.conventional", self.presets.conventional),
-            ("presets.dynamic", self.presets.dynamic),
-        ] {
-            let ok = match s {
-                Schedule::Constant { epsilon } => (0.0..=1.0).contains(&epsilon),
-                Schedule::Linear { start, end, decrement } => {
-                    (0.0..=1.0).contains(&start) && (0.0..=1.0).contains(&end) && decrement >= 0.0
-                }
-                Schedule::Dynamic { a, b, delta, x } => a > 0.0 && b > 0.0 && delta >= 0.0 && x > 0.0,
-            };
-            if !ok {
-                return fail(
-                    key,
-                    format!("the schedule {s:?} is out of range"),
-                    "epsilons in [0, 1], decrement >= 0; dynamic: a, b, x > 0, delta >= 0",
-                );
-            }
-        }
-        Ok(())
-    }
-
-    /// The env's own values that need no chart: the vessel's (see
-    /// [`EnvConfig::check_vessel`]) and the chart generator's.
-    fn check_env(&self) -> Checked {
-        if let Some(g) = &self.env.chart_generator
-            && let Err(e) = g.validate("env.chart_generator")
-        {
-            let (what, help) = match e {
-                Error::Invalid { what, help } => (what, help),
-                other => (other.to_string(), String::new()),
-            };
-            return Err(Failure {
-                key: "env.chart_generator".into(),
-                what,
-                help,
-            });
-        }
-        if self.env.name == EnvName::Usv {
-            self.env.check_vessel().map_err(|f| Failure {
-                key: f.key,
-                what: f.what,
-                help: f.help,
-            })?;
-        }
-        Ok(())
-    }
-
-    /// The episode budget and the evaluations.
-    fn check_budget(&self) -> Checked {
-        let t = &self.train;
-        if t.episodes == 0 {
-            return fail(
-                "train.episodes",
-                "the episode budget is 0".into(),
-                "give at least 1 episode",
-            );
-        }
-        if t.eval_every > 0 && t.eval_episodes == 0 {
-            return fail(
-                "train.eval_episodes",
-                "evaluation is on but eval_episodes is 0".into(),
-                "give eval_episodes >= 1, or eval_every = 0",
-            );
-        }
-        if !(1..=256).contains(&t.envs) {
-            return fail(
-                "train.envs",
-                format!("{} envs; lockstep training takes from 1 to 256", t.envs),
-                "give e.g. train.envs = 8",
-            );
-        }
-        if t.threads == 0 || t.threads > t.envs {
-            return fail(
-                "train.threads",
-                format!(
-                    "{} threads for {} envs; each thread steps at least one env",
-                    t.threads, t.envs
-                ),
-                "give train.threads from 1 to train.envs (e.g. train.envs = 8, train.threads = 2)",
-            );
-        }
-        Ok(())
-    }
-
-    /// Definition 1's window and threshold against the budget and the env's score range: a
-    /// criterion that cannot fail or cannot be met is an error.
-    fn check_criterion(&self) -> Checked {
-        let t = &self.train;
-        let c = self.convergence();
-        if c.window == 0 || c.window > t.episodes {
-            return fail(
-                "convergence.window",
-                format!("the window N is {} but the budget is {} episodes", c.window, t.episodes),
-                "N must be from 1 to train.episodes: raise the episodes or lower the window",
-            );
-        }
-        if !c.threshold.is_finite() {
-            return fail(
-                "convergence.threshold",
-                "the threshold is not finite".into(),
-                "give a number",
-            );
-        }
-        let (low, high) = self.env.score_range();
-        let what = match self.env.name {
-            crate::env::EnvName::Maze => "return",
-            n if n.as_str().starts_with("cartpole") => "steps balanced",
-            _ => "steps to the goal",
-        };
-        let range = format!(
-            "an episode's score ({what}) lies in [{low}, {high}] here (step limit {})",
-            self.env.max_steps()
-        );
-        let (never, always) = match c.direction {
-            Direction::AtLeast => (c.threshold > high, c.threshold <= low),
-            Direction::AtMost => (c.threshold < low, c.threshold >= high),
-        };
-        let op = match c.direction {
-            Direction::AtLeast => ">=",
-            Direction::AtMost => "<=",
-        };
-        if always {
-            return fail(
-                "convergence.threshold",
-                format!(
-                    "the criterion (mean score {op} {}) cannot fail: {range}, so every run would converge at episode N",
-                    c.threshold
-                ),
-                "give a threshold M inside that range (or raise env.max_steps)",
-            );
-        }
-        if never {
-            return fail(
-                "convergence.threshold",
-                format!("the criterion (mean score {op} {}) cannot be met: {range}", c.threshold),
-                "give a threshold M inside that range",
-            );
-        }
-        if self.env.max_steps == Some(0) {
-            return fail("env.max_steps", "the step limit is 0".into(), "give at least 1");
-        }
-        Ok(())
-    }
-}
-
-/// Every `[env]` key the config file, a flag or a `--set` writes must be one the env reads,
-/// or the env would ignore it without a word: an error at the key's `file:line:column`, or
-/// naming the flag. A start or goal flag beside the file's `random_start_goal = true` wins
-/// over it (it is what the user typed last); beside a `--set` of it, it is an error.
-fn check_env_keys(
-    source: &ConfigSource,
-    file_keys: &[String],
-    overrides: &Overrides,
-    sets: &[(String, String, toml::Value)],
-    env: &mut EnvConfig,
-) -> Result<()> {
-    let name = env.name;
-    let read = name.keys();
-    let help = || format!("remove it; the {name} env reads {}", list_keys(name));
-    let help = |key: &str| {
-        let top = key.split('.').nth(1).unwrap_or("");
-        match EnvName::ALL.iter().find(|n| n.keys().contains(&top)) {
-            Some(other) => format!("{}; {key} is a key of the {other} env (--env {other})", help()),
-            None => help(),
-        }
-    };
-    let unread = |key: &str| !read.contains(&key.split('.').nth(1).unwrap_or(""));
-    for key in file_keys {
-        let dotted = format!("env.{key}");
-        if unread(&dotted) {
-            let (line, column) = locate(&source.text, &dotted).unwrap_or((1, 1));
-            let message = format!("{dotted} is not read by the {name} env: it would be ignored");
-            return Err(ParseError::at(&source.name, line, column, message, help(&dotted)).into());
-        }
-    }
-    for (key, _) in &overrides.flags {
-        if key.starts_with("env.") && unread(key) {
-            let flag = format!("--{}", key.trim_start_matches("env.").replace('_', "-"));
-            return Err(Error::invalid(
-                format!("{flag} sets {key}, which the {name} env does not read: it would be ignored"),
-                help(key).replacen("remove it", &format!("remove {flag}"), 1),
-            ));
-        }
-    }
-    for (raw, key, _) in sets {
-        if key.starts_with("env.") && unread(key) {
-            return Err(Error::invalid(
-                format!("--set {raw}: {key} is not read by the {name} env: it would be ignored"),
-                help(key),
-            ));
-        }
-    }
-    check_pairs(source, overrides, sets, env)
-}
-
-/// A start or goal flag beside random pairs, and pairs of keys of which the env reads one.
-fn check_pairs(
-    source: &ConfigSource,
-    overrides: &Overrides,
-    sets: &[(String, String, toml::Value)],
-    env: &mut EnvConfig,
-) -> Result<()> {
-    let pair_flags: Vec<&str> = overrides
-        .flags
-        .iter()
-        .map(|(k, _)| k.as_str())
-        .filter(|k| {
-            [
-                "env.start",
-                "env.goal",
-                "env.start_lonlat",
-                "env.goal_lonlat",
-                "env.scen",
-            ]
-            .contains(k)
-        })
-        .collect();
-    if env.random_start_goal == Some(true) && !pair_flags.is_empty() {
-        if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == "env.random_start_goal") {
-            return Err(Error::invalid(
-                format!(
-                    "--set {raw} draws a new start and goal every episode, but {} gives them",
-                    pair_flags.join(" and ")
-                ),
-                "drop one of the two",
-            ));
-        }
-        env.random_start_goal = Some(false);
-    }
-    if let Some((key, message, help)) = env.ignored_beside() {
-        if let Some((raw, _, _)) = sets.iter().rev().find(|(_, k, _)| k == key) {
-            return Err(Error::invalid(format!("--set {raw}: {message}"), help));
-        }
-        if let Some((line, column)) = locate(&source.text, key) {
-            return Err(ParseError::at(&source.name, line, column, message, help).into());
-        }
-        return Err(Error::invalid(message, help));
-    }
-    Ok(())
 }
 
 /// The command-line flag that writes a plan key, for placing an error on it.
@@ -1058,7 +629,6 @@ mod algo_or_custom {
     }
 }
 
-/// True for a positive number; false for zero, negatives and NaN.
 /// A value out of range: its dotted key, what is wrong, how to fix it. `Plan::validate`
 /// places it (file:line:column or the `--set`).
 struct Failure {
@@ -1077,6 +647,7 @@ fn fail(key: impl AsRef<str>, what: String, help: impl AsRef<str>) -> Checked {
     })
 }
 
+/// True for a positive number; false for zero, negatives and NaN.
 fn positive(x: f64) -> bool {
     x > 0.0
 }

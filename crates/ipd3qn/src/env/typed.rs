@@ -1,19 +1,146 @@
 //! The `[env]` section as one type per env, chosen by `name` (serde's internally tagged
 //! enum): each struct holds exactly the keys its env reads and denies any other, so the
 //! types, not a hand-kept list, say which keys an env reads ([`EnvName::keys`] asks them).
-//! [`EnvConfig`] is the one flat value the code works with; a config is parsed through
-//! [`EnvSpec`] and a plan's `[env]` written through it.
+//! [`EnvName`] is the tag. The flat `EnvConfig` of `spec.rs` is converted from and to
+//! [`EnvSpec`]: a config is parsed through it and a plan's `[env]` written through it.
 
+use std::fmt;
 use std::path::PathBuf;
+use std::str::FromStr;
 use std::sync::OnceLock;
 
 use serde::{Deserialize, Serialize};
 
 use super::maze::{Connectivity, Encoding, MazeRewards};
-use super::spec::{EnvConfig, EnvName};
 use super::usv::current::CurrentConfig;
 use super::usv::vessel::VesselConfig;
 use super::usv::{Guidance, SensorConfig, UsvRewards};
+use super::{CartPole, MountainCar};
+use crate::error::{Error, Result};
+
+/// The named environments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum EnvName {
+    /// Gymnasium `CartPole-v0`: 200 steps, +1 a step.
+    CartPoleV0,
+    /// Gymnasium `CartPole-v1`: 500 steps, +1 a step.
+    CartPoleV1,
+    /// The paper's CartPole: 300 steps, training reward -1 on failure and 0.1 otherwise.
+    CartPole,
+    /// Gymnasium `MountainCar-v0`: 200 steps, -1 a step.
+    MountainCarV0,
+    /// The paper's MountainCar: 2000 steps, training reward `abs(position + 0.5)`.
+    MountainCar,
+    /// The paper's grid maze: +100 goal, -10 obstacle, 250 steps.
+    Maze,
+    /// A vessel with Nomoto steering on a chart (`env::usv`): 500 decisions.
+    Usv,
+}
+
+impl EnvName {
+    pub const ALL: [EnvName; 7] = [
+        EnvName::CartPoleV0,
+        EnvName::CartPoleV1,
+        EnvName::CartPole,
+        EnvName::MountainCarV0,
+        EnvName::MountainCar,
+        EnvName::Maze,
+        EnvName::Usv,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EnvName::CartPoleV0 => "cartpole-v0",
+            EnvName::CartPoleV1 => "cartpole-v1",
+            EnvName::CartPole => "cartpole",
+            EnvName::MountainCarV0 => "mountaincar-v0",
+            EnvName::MountainCar => "mountaincar",
+            EnvName::Maze => "maze",
+            EnvName::Usv => "usv",
+        }
+    }
+
+    /// The step limit of the variant (Gymnasium's `max_episode_steps`, or the paper's Delta).
+    pub fn default_max_steps(self) -> u32 {
+        match self {
+            EnvName::CartPoleV0 | EnvName::MountainCarV0 => 200,
+            EnvName::CartPoleV1 => 500,
+            EnvName::CartPole => 300,
+            EnvName::MountainCar => 2000,
+            EnvName::Maze => 250,
+            EnvName::Usv => 500,
+        }
+    }
+}
+
+impl EnvName {
+    /// Gymnasium's reset options `low` and `high`, each bound not given taking the env's own
+    /// default (as `reset(options={"low": ...})` does); an error for the envs without them.
+    pub fn reset_bounds_with(self, low: Option<f64>, high: Option<f64>) -> Result<[f64; 2]> {
+        let [l, h] = match self {
+            EnvName::CartPoleV0 | EnvName::CartPoleV1 | EnvName::CartPole => CartPole::RESET_BOUNDS,
+            EnvName::MountainCarV0 | EnvName::MountainCar => MountainCar::RESET_BOUNDS,
+            EnvName::Maze | EnvName::Usv => {
+                return Err(Error::invalid(
+                    format!(
+                        "env.reset_bounds is for CartPole and MountainCar; the {self} always starts at its start cell (or, with random starts, anywhere)"
+                    ),
+                    "remove reset_bounds (or --reset-low/--reset-high)",
+                ));
+            }
+        };
+        Ok([low.unwrap_or(l), high.unwrap_or(h)])
+    }
+}
+
+/// The keys an env reads, for messages: `env.map, env.scen, ...`.
+pub fn list_keys(name: EnvName) -> String {
+    let keys: Vec<String> = name.keys().iter().map(|k| format!("env.{k}")).collect();
+    keys.join(", ")
+}
+
+impl EnvName {
+    /// The `[env]` keys this env reads: the fields of its struct in this file. A
+    /// config that writes any other is refused rather than run with that key ignored
+    /// (`Plan::resolve`, `EnvConfig::check_keys`).
+    pub fn keys(self) -> Vec<&'static str> {
+        keys_of(self).iter().map(String::as_str).collect()
+    }
+}
+
+impl fmt::Display for EnvName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for EnvName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        EnvName::ALL.into_iter().find(|n| n.as_str() == s).ok_or_else(|| {
+            let names: Vec<_> = EnvName::ALL.iter().map(|n| n.as_str()).collect();
+            format!("unknown environment {s:?}; the environments are {}", names.join(", "))
+        })
+    }
+}
+
+impl TryFrom<String> for EnvName {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<EnvName> for String {
+    fn from(n: EnvName) -> String {
+        n.as_str().to_string()
+    }
+}
+
+/// Metres per cell of a chart that says nothing of its own (issue #26: at 250 m, the
+/// Mariner cannot steer between the default chart's reefs).
+pub const DEFAULT_CELL_M: f64 = 500.0;
 
 /// `[env]`, by `name`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -176,140 +303,16 @@ pub struct UsvEnv {
     pub current_observation: Option<crate::env::usv::CurrentObservation>,
     /// A safety shield on the planners' commands.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shield: Option<crate::planners::shield::Shield>,
+    pub shield: Option<crate::env::usv::ShieldConfig>,
     /// Other ships: target ships on courses or waypoints, an Imazu problem, random crossing
     /// ships or an AIS record.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub traffic: Option<crate::env::usv::traffic::TrafficConfig>,
 }
 
-impl From<&EnvConfig> for EnvSpec {
-    fn from(c: &EnvConfig) -> Self {
-        let classic = || ClassicEnv {
-            max_steps: c.max_steps,
-            reset_bounds: c.reset_bounds,
-        };
-        match c.name {
-            EnvName::CartPoleV0 => EnvSpec::CartPoleV0(classic()),
-            EnvName::CartPoleV1 => EnvSpec::CartPoleV1(classic()),
-            EnvName::CartPole => EnvSpec::CartPole(classic()),
-            EnvName::MountainCarV0 => EnvSpec::MountainCarV0(classic()),
-            EnvName::MountainCar => EnvSpec::MountainCar(classic()),
-            EnvName::Maze => EnvSpec::Maze(MazeEnv {
-                map: c.map.clone(),
-                scen: c.scen.clone(),
-                scen_index: c.scen_index,
-                start: c.start,
-                goal: c.goal,
-                start_lonlat: c.start_lonlat,
-                goal_lonlat: c.goal_lonlat,
-                encoding: c.encoding,
-                connectivity: c.connectivity,
-                max_steps: c.max_steps,
-                rewards: c.rewards,
-                patch_size: c.patch_size,
-                patch_memory: c.patch_memory,
-                chart_generator: c.chart_generator.clone(),
-                guidance: c.guidance,
-            }),
-            EnvName::Usv => EnvSpec::Usv(UsvEnv {
-                map: c.map.clone(),
-                scen: c.scen.clone(),
-                scen_index: c.scen_index,
-                start: c.start,
-                goal: c.goal,
-                start_lonlat: c.start_lonlat,
-                goal_lonlat: c.goal_lonlat,
-                max_steps: c.max_steps,
-                chart_generator: c.chart_generator.clone(),
-                cell_m: c.cell_m,
-                vessel: c.vessel.clone(),
-                rudder_commands_deg: c.rudder_commands_deg.clone(),
-                decision_s: c.decision_s,
-                current: c.current.clone(),
-                sensors: c.sensors.clone(),
-                guidance: c.guidance,
-                goal_radius_m: c.goal_radius_m,
-                goal_radius_cells: c.goal_radius_cells,
-                random_start_goal: c.random_start_goal,
-                min_distance_m: c.min_distance_m,
-                usv_rewards: c.usv_rewards,
-                current_observation: c.current_observation,
-                shield: c.shield,
-                traffic: c.traffic.clone(),
-            }),
-        }
-    }
-}
-
-impl From<EnvSpec> for EnvConfig {
-    fn from(spec: EnvSpec) -> Self {
-        let classic = |name: EnvName, e: ClassicEnv| {
-            let mut c = EnvConfig::new(name);
-            c.max_steps = e.max_steps;
-            c.reset_bounds = e.reset_bounds;
-            c
-        };
-        match spec {
-            EnvSpec::CartPoleV0(e) => classic(EnvName::CartPoleV0, e),
-            EnvSpec::CartPoleV1(e) => classic(EnvName::CartPoleV1, e),
-            EnvSpec::CartPole(e) => classic(EnvName::CartPole, e),
-            EnvSpec::MountainCarV0(e) => classic(EnvName::MountainCarV0, e),
-            EnvSpec::MountainCar(e) => classic(EnvName::MountainCar, e),
-            EnvSpec::Maze(e) => {
-                let mut c = EnvConfig::new(EnvName::Maze);
-                c.map = e.map;
-                c.scen = e.scen;
-                c.scen_index = e.scen_index;
-                c.start = e.start;
-                c.goal = e.goal;
-                c.start_lonlat = e.start_lonlat;
-                c.goal_lonlat = e.goal_lonlat;
-                c.encoding = e.encoding;
-                c.connectivity = e.connectivity;
-                c.max_steps = e.max_steps;
-                c.rewards = e.rewards;
-                c.patch_size = e.patch_size;
-                c.patch_memory = e.patch_memory;
-                c.chart_generator = e.chart_generator;
-                c.guidance = e.guidance;
-                c
-            }
-            EnvSpec::Usv(e) => {
-                let mut c = EnvConfig::new(EnvName::Usv);
-                c.map = e.map;
-                c.scen = e.scen;
-                c.scen_index = e.scen_index;
-                c.start = e.start;
-                c.goal = e.goal;
-                c.start_lonlat = e.start_lonlat;
-                c.goal_lonlat = e.goal_lonlat;
-                c.max_steps = e.max_steps;
-                c.chart_generator = e.chart_generator;
-                c.cell_m = e.cell_m;
-                c.vessel = e.vessel;
-                c.rudder_commands_deg = e.rudder_commands_deg;
-                c.decision_s = e.decision_s;
-                c.current = e.current;
-                c.sensors = e.sensors;
-                c.guidance = e.guidance;
-                c.goal_radius_m = e.goal_radius_m;
-                c.goal_radius_cells = e.goal_radius_cells;
-                c.random_start_goal = e.random_start_goal;
-                c.min_distance_m = e.min_distance_m;
-                c.usv_rewards = e.usv_rewards;
-                c.current_observation = e.current_observation;
-                c.shield = e.shield;
-                c.traffic = e.traffic;
-                c
-            }
-        }
-    }
-}
-
 /// The `[env]` keys of `name`'s struct, `name` first: what its type accepts, asked of the
 /// type itself (a table with one key no struct has is refused with the struct's fields).
-pub(super) fn keys_of(name: EnvName) -> &'static [String] {
+fn keys_of(name: EnvName) -> &'static [String] {
     static KEYS: OnceLock<Vec<Vec<String>>> = OnceLock::new();
     let all = KEYS.get_or_init(|| {
         EnvName::ALL
@@ -380,8 +383,15 @@ mod tests {
         let err = toml::from_str::<EnvSpec>("name = \"cartpole\"\nmap = \"m.txt\"\n").unwrap_err();
         assert!(err.message().contains("unknown field `map`"), "{err}");
         let spec: EnvSpec = toml::from_str("name = \"maze\"\nencoding = \"patch\"\n").unwrap();
-        let config = EnvConfig::from(spec.clone());
-        assert_eq!(config.encoding, Encoding::Patch);
-        assert_eq!(EnvSpec::from(&config), spec, "the flat config gives back its struct");
+        assert!(
+            matches!(
+                spec,
+                EnvSpec::Maze(MazeEnv {
+                    encoding: Encoding::Patch,
+                    ..
+                })
+            ),
+            "{spec:?}"
+        );
     }
 }

@@ -570,46 +570,51 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
     let mut planners: Vec<String> = rows.iter().map(|r| r.planner.clone()).collect();
     planners.dedup();
     for planner in &planners {
-        let these: Vec<&Row> = rows.iter().filter(|r| &r.planner == planner).collect();
-        let ok: Vec<&&Row> = these.iter().filter(|r| r.reached_goal).collect();
-        let mut ratios: Vec<f64> = ok.iter().filter_map(|r| r.length_ratio).collect();
-        let mean_ratio = if ratios.is_empty() {
-            "n/a".to_string()
-        } else {
-            format!("{:.3}", ratios.iter().sum::<f64>() / ratios.len() as f64)
-        };
-        let med = median(&mut ratios).map_or("n/a".into(), |m| format!("{m:.3}"));
-        let mut times: Vec<f64> = ok.iter().filter_map(|r| r.time_ratio).collect();
-        let mean_time_ratio = if times.is_empty() {
-            "n/a".to_string()
-        } else {
-            format!("{:.3}", times.iter().sum::<f64>() / times.len() as f64)
-        };
-        let med_time = median(&mut times).map_or("n/a".into(), |m| format!("{m:.3}"));
-        let mean_time = if ok.is_empty() {
-            "n/a".to_string()
-        } else {
-            format!("{:.0}", ok.iter().map(|r| r.time_s).sum::<f64>() / ok.len() as f64)
-        };
-        let mut ends: Vec<(String, usize)> = Vec::new();
-        for r in &these {
-            match ends.iter_mut().find(|e| e.0 == r.end_reason) {
-                Some(e) => e.1 += 1,
-                None => ends.push((r.end_reason.clone(), 1)),
-            }
-        }
-        let ends: Vec<String> = ends.iter().map(|(e, n)| format!("{e} {n}")).collect();
-        md.push_str(&format!(
-            "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time_ratio} | {med_time} | {mean_time} | {} |\n",
-            these.len(),
-            ok.len(),
-            100.0 * ok.len() as f64 / these.len().max(1) as f64,
-            ends.join(", ")
-        ));
+        md.push_str(&planner_row(rows, planner));
     }
     md.push_str(&unwon_pairs(rows, &planners));
     md.push_str("\nLength ratio: the track sailed over the any-angle shortest path from the start to the goal's centre, over the runs that reached the goal (the goal circle lets it dip below 1). Time ratio: the time sailed over the least-time route's in the pair's own current, to where that route enters the goal circle (the kinematic limit: no turning dynamics; `least-time` is LOS with the same gains along it). Figures of a failure of each planner: `failures/`. Rows: `pairs.csv`.\n");
     md
+}
+
+/// One planner's row of USV-BENCH.md's table.
+fn planner_row(rows: &[Row], planner: &str) -> String {
+    let these: Vec<&Row> = rows.iter().filter(|r| r.planner == planner).collect();
+    let ok: Vec<&&Row> = these.iter().filter(|r| r.reached_goal).collect();
+    let mut ratios: Vec<f64> = ok.iter().filter_map(|r| r.length_ratio).collect();
+    let mean_ratio = if ratios.is_empty() {
+        "n/a".to_string()
+    } else {
+        format!("{:.3}", ratios.iter().sum::<f64>() / ratios.len() as f64)
+    };
+    let med = median(&mut ratios).map_or("n/a".into(), |m| format!("{m:.3}"));
+    let mut times: Vec<f64> = ok.iter().filter_map(|r| r.time_ratio).collect();
+    let mean_time_ratio = if times.is_empty() {
+        "n/a".to_string()
+    } else {
+        format!("{:.3}", times.iter().sum::<f64>() / times.len() as f64)
+    };
+    let med_time = median(&mut times).map_or("n/a".into(), |m| format!("{m:.3}"));
+    let mean_time = if ok.is_empty() {
+        "n/a".to_string()
+    } else {
+        format!("{:.0}", ok.iter().map(|r| r.time_s).sum::<f64>() / ok.len() as f64)
+    };
+    let mut ends: Vec<(String, usize)> = Vec::new();
+    for r in &these {
+        match ends.iter_mut().find(|e| e.0 == r.end_reason) {
+            Some(e) => e.1 += 1,
+            None => ends.push((r.end_reason.clone(), 1)),
+        }
+    }
+    let ends: Vec<String> = ends.iter().map(|(e, n)| format!("{e} {n}")).collect();
+    format!(
+        "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time_ratio} | {med_time} | {mean_time} | {} |\n",
+        these.len(),
+        ok.len(),
+        100.0 * ok.len() as f64 / these.len().max(1) as f64,
+        ends.join(", ")
+    )
 }
 
 /// USV-BENCH.md's line on the pairs no planner won (none: empty), with each planner's

@@ -201,6 +201,82 @@ impl GridMap {
     }
 }
 
+/// The cells of one row of a text chart (row `height`, on line `line_no`) onto `blocked`,
+/// with the `S` and `G` it holds; its length.
+fn parse_row(
+    line: &str,
+    (line_no, height): (usize, usize),
+    source: &str,
+    blocked: &mut Vec<bool>,
+    [start, goal]: [&mut Option<(Cell, (usize, usize))>; 2],
+) -> Result<usize> {
+    const HELP: &str = "a chart uses '.' free water, '#' obstacle (reef), 'S' start, 'G' goal";
+    let mut len = 0;
+    for (col, ch) in line.chars().enumerate() {
+        if col >= MAX_SIDE {
+            return Err(ParseError::at(
+                source,
+                line_no,
+                col + 1,
+                format!("the row is wider than {MAX_SIDE} cells"),
+                "a chart has at most 4096 columns; check that this is a chart file",
+            )
+            .into());
+        }
+        let cell = (height, col);
+        let is_blocked = match ch {
+            '.' => false,
+            '#' => true,
+            'S' | 'G' => {
+                let slot = if ch == 'S' { &mut *start } else { &mut *goal };
+                if let Some((_, (l, c))) = slot {
+                    let what = if ch == 'S' { "start" } else { "goal" };
+                    return Err(ParseError::at(
+                        source,
+                        line_no,
+                        col + 1,
+                        format!("a second {what} '{ch}' (the first is at {l}:{c})"),
+                        format!("a chart has exactly one {what}; make one of them '.'"),
+                    )
+                    .into());
+                }
+                *slot = Some((cell, (line_no, col + 1)));
+                false
+            }
+            other => {
+                return Err(
+                    ParseError::at(source, line_no, col + 1, format!("unknown character {other:?}"), HELP).into(),
+                );
+            }
+        };
+        blocked.push(is_blocked);
+        len += 1;
+    }
+    Ok(len)
+}
+
+/// The georeference the chart's `;` lines give, checked against its `(height, width)`.
+fn georef_of(comments: &[(usize, &str)], source: &str, (height, width): (usize, usize)) -> Result<Option<GeoRef>> {
+    Ok(match GeoRef::from_comments(comments, source) {
+        Some(Ok(g)) => {
+            if g.size() != (height, width) {
+                let (rows, cols) = g.size();
+                return Err(ParseError::file(
+                    source,
+                    format!(
+                        "the georeference gives {cols}x{rows} cells but the chart has {width}x{height} (columns x rows)"
+                    ),
+                    "remake the chart with `ipd3qn chart`, or fix its bbox or cell size",
+                )
+                .into());
+            }
+            Some(g)
+        }
+        Some(Err(e)) => return Err(e),
+        None => None,
+    })
+}
+
 fn parse_text(text: &str, source: &str) -> Result<GridMap> {
     const HELP: &str = "a chart uses '.' free water, '#' obstacle (reef), 'S' start, 'G' goal";
     let mut blocked = Vec::new();
@@ -219,47 +295,7 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
         if line.trim().is_empty() {
             continue;
         }
-        let mut len = 0;
-        for (col, ch) in line.chars().enumerate() {
-            if col >= MAX_SIDE {
-                return Err(ParseError::at(
-                    source,
-                    line_no,
-                    col + 1,
-                    format!("the row is wider than {MAX_SIDE} cells"),
-                    "a chart has at most 4096 columns; check that this is a chart file",
-                )
-                .into());
-            }
-            let cell = (height, col);
-            let is_blocked = match ch {
-                '.' => false,
-                '#' => true,
-                'S' | 'G' => {
-                    let slot = if ch == 'S' { &mut start } else { &mut goal };
-                    if let Some((_, (l, c))) = slot {
-                        let what = if ch == 'S' { "start" } else { "goal" };
-                        return Err(ParseError::at(
-                            source,
-                            line_no,
-                            col + 1,
-                            format!("a second {what} '{ch}' (the first is at {l}:{c})"),
-                            format!("a chart has exactly one {what}; make one of them '.'"),
-                        )
-                        .into());
-                    }
-                    *slot = Some((cell, (line_no, col + 1)));
-                    false
-                }
-                other => {
-                    return Err(
-                        ParseError::at(source, line_no, col + 1, format!("unknown character {other:?}"), HELP).into(),
-                    );
-                }
-            };
-            blocked.push(is_blocked);
-            len += 1;
-        }
+        let len = parse_row(line, (line_no, height), source, &mut blocked, [&mut start, &mut goal])?;
         match width {
             None => width = Some((len, line_no)),
             Some((w, first)) if w != len => {
@@ -290,24 +326,7 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
         return Err(ParseError::file(source, "the chart has no rows", HELP).into());
     };
     // A chart without S or G is whole: the start and goal then come from --start/--goal.
-    let georef = match GeoRef::from_comments(&comments, source) {
-        Some(Ok(g)) => {
-            if g.size() != (height, width) {
-                let (rows, cols) = g.size();
-                return Err(ParseError::file(
-                    source,
-                    format!(
-                        "the georeference gives {cols}x{rows} cells but the chart has {width}x{height} (columns x rows)"
-                    ),
-                    "remake the chart with `ipd3qn chart`, or fix its bbox or cell size",
-                )
-                .into());
-            }
-            Some(g)
-        }
-        Some(Err(e)) => return Err(e),
-        None => None,
-    };
+    let georef = georef_of(&comments, source, (height, width))?;
     Ok(GridMap {
         height,
         width,
@@ -322,6 +341,38 @@ fn parse_text(text: &str, source: &str) -> Result<GridMap> {
     })
 }
 
+/// The next non-blank line of a Moving AI header, which must be `key ...`: its line number
+/// and the rest of the line.
+fn moving_ai_header<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    key: &str,
+    source: &str,
+) -> Result<(usize, String)> {
+    for (no, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let mut parts = line.split_whitespace();
+        if parts.next() != Some(key) {
+            return Err(ParseError::at(
+                source,
+                no,
+                1,
+                format!("expected the header line '{key} ...', found {:?}", truncate(line)),
+                "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'",
+            )
+            .into());
+        }
+        return Ok((no, parts.collect::<Vec<_>>().join(" ")));
+    }
+    Err(ParseError::file(
+        source,
+        format!("the header line '{key}' is missing"),
+        "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'",
+    )
+    .into())
+}
+
 /// The Moving AI benchmark format: `type octile`, `height H`, `width W`, `map`, then H rows
 /// of W characters. Passable: `.`, `G`, `S` (terrain there, not start and goal); blocked:
 /// everything else (`@`, `O`, `T`, `W`).
@@ -330,31 +381,7 @@ fn parse_moving_ai(text: &str, source: &str) -> Result<GridMap> {
         .split('\n')
         .enumerate()
         .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
-    let mut header = |key: &str| -> Result<(usize, String)> {
-        for (no, line) in lines.by_ref() {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let mut parts = line.split_whitespace();
-            if parts.next() != Some(key) {
-                return Err(ParseError::at(
-                    source,
-                    no,
-                    1,
-                    format!("expected the header line '{key} ...', found {:?}", truncate(line)),
-                    "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'",
-                )
-                .into());
-            }
-            return Ok((no, parts.collect::<Vec<_>>().join(" ")));
-        }
-        Err(ParseError::file(
-            source,
-            format!("the header line '{key}' is missing"),
-            "a Moving AI map starts with the lines 'type octile', 'height H', 'width W', 'map'",
-        )
-        .into())
-    };
+    let mut header = |key: &str| moving_ai_header(&mut lines, key, source);
     header("type")?;
     let mut number = |key: &str| -> Result<usize> {
         let (no, value) = header(key)?;

@@ -127,6 +127,41 @@ impl Reference {
     }
 }
 
+/// The vessel's point of a track.
+fn track_point(u: &Usv) -> TrackPoint {
+    let (north, east) = u.position_m();
+    let y = u.yaw();
+    TrackPoint {
+        north,
+        east,
+        psi: y.psi,
+        delta: y.delta,
+    }
+}
+
+/// One sample per decision of every target present, for the traffic report.
+fn push_samples(u: &Usv, samples: &mut [Vec<Sample>]) {
+    for (list, t) in samples.iter_mut().zip(u.targets()).filter(|(_, t)| t.present()) {
+        list.push(Sample {
+            time_s: u.time_s(),
+            own: u.own_state(),
+            own_heading: u.yaw().psi,
+            target: t.state,
+        });
+    }
+}
+
+/// Why an episode ended, as a path file says it.
+fn end_reason(end: Status) -> EndReason {
+    match end {
+        Status::Goal => EndReason::Goal,
+        Status::Collision => EndReason::Collision,
+        Status::LeftChart => EndReason::LeftChart,
+        Status::TargetCollision => EndReason::TargetCollision,
+        Status::Running => EndReason::StepLimit,
+    }
+}
+
 /// Rolls `policy` out from the env's state after a reset (the caller resets and may place
 /// the vessel), until the episode ends.
 pub fn rollout(
@@ -135,32 +170,11 @@ pub fn rollout(
     reference: &Reference,
     policy: &mut dyn FnMut(&Usv, &[f32]) -> usize,
 ) -> VesselPath {
-    let point = |u: &Usv| {
-        let (north, east) = u.position_m();
-        let y = u.yaw();
-        TrackPoint {
-            north,
-            east,
-            psi: y.psi,
-            delta: y.delta,
-        }
-    };
     let start = env.inner().position_m();
     let goal = env.inner().goal_m();
-    let mut trajectory = vec![point(env.inner())];
-    // One sample per decision of every target, for the traffic report.
-    let sample = |u: &Usv, samples: &mut Vec<Vec<Sample>>| {
-        for (list, t) in samples.iter_mut().zip(u.targets()).filter(|(_, t)| t.present()) {
-            list.push(Sample {
-                time_s: u.time_s(),
-                own: u.own_state(),
-                own_heading: u.yaw().psi,
-                target: t.state,
-            });
-        }
-    };
+    let mut trajectory = vec![track_point(env.inner())];
     let mut samples = vec![Vec::new(); env.inner().targets().len()];
-    sample(env.inner(), &mut samples);
+    push_samples(env.inner(), &mut samples);
     let mut observation = env.observation().to_vec();
     // The search plans on a shadow env of its own, which a vetoed command would leave
     // behind; it looks ahead itself.
@@ -172,14 +186,14 @@ pub fn rollout(
     let end = loop {
         let action = policy(env.inner(), &observation);
         let action = match &shield {
-            Some(s) => s.filter(env, action),
+            Some(s) => super::shield::Shield(s).filter(env, action),
             None => action,
         };
         let step = env.step(action);
         let (terminated, truncated) = (step.terminated, step.truncated);
         observation.copy_from_slice(step.observation);
-        trajectory.push(point(env.inner()));
-        sample(env.inner(), &mut samples);
+        trajectory.push(track_point(env.inner()));
+        push_samples(env.inner(), &mut samples);
         if terminated {
             break env.inner().status();
         }
@@ -200,13 +214,7 @@ pub fn rollout(
         planner,
         env: EnvName::Usv,
         reached_goal,
-        end_reason: match end {
-            Status::Goal => EndReason::Goal,
-            Status::Collision => EndReason::Collision,
-            Status::LeftChart => EndReason::LeftChart,
-            Status::TargetCollision => EndReason::TargetCollision,
-            Status::Running => EndReason::StepLimit,
-        },
+        end_reason: end_reason(end),
         track: VesselTrack {
             trajectory,
             length_m,

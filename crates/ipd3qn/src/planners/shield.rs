@@ -7,18 +7,12 @@
 //!
 //! The rollouts use the episode's own current: the shield assumes the field is forecast.
 
-use serde::{Deserialize, Serialize};
-
-use crate::env::usv::{Status, Usv};
+use crate::env::usv::{ShieldConfig, Status, Usv};
 use crate::env::{Env, TimeLimit};
 
-/// `env.shield`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct Shield {
-    /// How long each recovery is held after the command's own hold, s.
-    pub horizon_s: f64,
-}
+/// The shield of `env.shield`'s settings ([`ShieldConfig`], which the env carries).
+#[derive(Debug, Clone, Copy)]
+pub struct Shield<'a>(pub &'a ShieldConfig);
 
 /// How a rollout from a command ends: safe (no collision within the horizon, or the goal),
 /// or the time of its latest-colliding recovery.
@@ -27,7 +21,7 @@ enum Outcome {
     Collides(f64),
 }
 
-impl Shield {
+impl Shield<'_> {
     /// The command to take: `proposed` when it is safe, else the safest as above.
     pub fn filter(&self, env: &TimeLimit<Usv>, proposed: usize) -> usize {
         let commands = &env.inner().params().rudder_commands;
@@ -64,7 +58,7 @@ impl Shield {
             Status::Running => {}
         }
         let p = e.inner().params();
-        let steps = (self.horizon_s / p.decision_s).ceil().max(1.0) as usize;
+        let steps = (self.0.horizon_s / p.decision_s).ceil().max(1.0) as usize;
         let commands = &p.rudder_commands;
         let amidships = (0..commands.len())
             .min_by(|&a, &b| commands[a].abs().total_cmp(&commands[b].abs()))

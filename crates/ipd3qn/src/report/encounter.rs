@@ -65,11 +65,8 @@ impl EncounterFigure<'_> {
             .map_or((0.0, 0.0), |p| (p.track.start_m[0], p.track.start_m[1]))
     }
 
-    /// The whole figure, or (`upto`) its frame at decision `upto`: every track up to it, and
-    /// each ship where it is then.
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, upto: Option<usize>) -> Result<()> {
-        root.fill(&WHITE).map_err(err)?;
-        let cut = |n: usize| upto.map_or(n, |k| (k + 1).min(n));
+    /// Draws the title lines at the top; the area below them.
+    fn draw_title<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<DrawingArea<DB, Shift>> {
         let title = self.title_lines();
         for (i, line) in title.iter().enumerate() {
             root.draw(&Text::new(
@@ -79,7 +76,15 @@ impl EncounterFigure<'_> {
             ))
             .map_err(err)?;
         }
-        let (_, below) = root.split_vertically(12 + 22 * title.len() as u32);
+        Ok(root.split_vertically(12 + 22 * title.len() as u32).1)
+    }
+
+    /// The whole figure, or (`upto`) its frame at decision `upto`: every track up to it, and
+    /// each ship where it is then.
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, upto: Option<usize>) -> Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let cut = |n: usize| upto.map_or(n, |k| (k + 1).min(n));
+        let below = self.draw_title(&root)?;
         let ((x0, x1), (y0, y1)) = self.extent();
         let mut chart = ChartBuilder::on(&below)
             .margin(12)
@@ -133,21 +138,19 @@ impl EncounterFigure<'_> {
                     min_cpa
                 ))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+            // Where it is: a cross where it ended in a collision, else a dot.
             if let Some(&end) = pts.last() {
                 let collided = ended
                     && matches!(
                         p.end_reason,
                         EndReason::TargetCollision | EndReason::Collision | EndReason::LeftChart
                     );
-                if collided {
-                    chart
-                        .draw_series(std::iter::once(Cross::new(end, 8, c.stroke_width(3))))
-                        .map_err(err)?;
+                let mark: DynElement<DB, (f64, f64)> = if collided {
+                    Cross::new(end, 8, c.stroke_width(3)).into_dyn()
                 } else {
-                    chart
-                        .draw_series(std::iter::once(Circle::new(end, 4, c.filled())))
-                        .map_err(err)?;
-                }
+                    Circle::new(end, 4, c.filled()).into_dyn()
+                };
+                chart.draw_series(std::iter::once(mark)).map_err(err)?;
             }
         }
         if let Some(p) = self.paths.first() {
@@ -187,7 +190,7 @@ impl EncounterFigure<'_> {
     /// Writes `stem.gif`: `frames` frames over the longest track, 0.15 s each, the last
     /// held for 1.5 s.
     pub fn write_gif(&self, stem: &Path, frames: usize) -> Result<()> {
-        super::figures::register_font();
+        super::layout::register_font();
         let longest = self.paths.iter().map(|p| p.track.trajectory.len()).max().unwrap_or(1);
         let gif = stem.with_extension("gif");
         let name = gif

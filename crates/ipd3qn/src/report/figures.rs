@@ -2,7 +2,6 @@
 //! embedded, so a figure looks the same on a machine without fonts.
 
 use std::path::Path;
-use std::sync::Once;
 
 use crate::env::{Cell, GridMap};
 use crate::error::Context;
@@ -11,14 +10,7 @@ use crate::{Error, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
-static REGISTER: Once = Once::new();
-
-pub(super) fn register_font() {
-    REGISTER.call_once(|| {
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
-}
+use super::layout::register_font;
 
 /// A colour per series, colour-blind safe (Okabe-Ito), IPD3QN's always the same.
 pub fn colour(k: usize) -> RGBColor {
@@ -89,6 +81,38 @@ pub struct CurveFigure<'a> {
     pub threshold: Option<f64>,
 }
 
+/// The title, wrapped to the figure's width: the chart's area below it, and the caption
+/// to give the chart when the title fits on one line (a longer one is drawn centred above
+/// the area, line by line).
+fn split_title<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<(DrawingArea<DB, Shift>, Option<String>)> {
+    let (width, _) = root.dim_in_pixel();
+    let title = super::layout::wrap(title, 22.0, width.saturating_sub(24));
+    let (head, area) = if title.len() > 1 {
+        root.split_vertically(12 + 26 * title.len() as u32)
+    } else {
+        root.split_vertically(0)
+    };
+    if let [one] = title.as_slice() {
+        return Ok((area, Some(one.clone())));
+    }
+    let centred = plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Top,
+    );
+    for (i, line) in title.iter().enumerate() {
+        head.draw(&Text::new(
+            line.clone(),
+            (width as i32 / 2, 10 + 26 * i as i32),
+            ("sans-serif", 22).into_font().color(&BLACK).pos(centred),
+        ))
+        .map_err(err)?;
+    }
+    Ok((area, None))
+}
+
 impl CurveFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
         root.fill(&WHITE).map_err(err)?;
@@ -97,47 +121,12 @@ impl CurveFigure<'_> {
             .iter()
             .filter_map(|c| c.x.last().copied())
             .fold(2.0, f64::max);
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        for c in self.curves {
-            // The band when there is one (5 seeds or more), else the mean.
-            for v in c.low.iter().chain(&c.high).chain(&c.mean) {
-                lo = lo.min(*v);
-                hi = hi.max(*v);
-            }
-        }
-        if let Some(m) = self.threshold {
-            lo = lo.min(m);
-            hi = hi.max(m);
-        }
-        if !lo.is_finite() || !hi.is_finite() {
-            (lo, hi) = (0.0, 1.0);
-        }
+        let (lo, hi) = self.value_range();
         let pad = ((hi - lo) * 0.05).max(1e-9);
-        // The title, wrapped to the figure's width when it does not fit on one line.
-        let (width, _) = root.dim_in_pixel();
-        let title = super::layout::wrap(&self.title, 22.0, width.saturating_sub(24));
-        let (head, area) = if title.len() > 1 {
-            root.split_vertically(12 + 26 * title.len() as u32)
-        } else {
-            root.split_vertically(0)
-        };
+        let (area, caption) = split_title(&root, &self.title)?;
         let mut builder = ChartBuilder::on(&area);
-        if let [one] = title.as_slice() {
+        if let Some(one) = &caption {
             builder.caption(one, ("sans-serif", 22));
-        } else {
-            let centred = plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Top,
-            );
-            for (i, line) in title.iter().enumerate() {
-                head.draw(&Text::new(
-                    line.clone(),
-                    (width as i32 / 2, 10 + 26 * i as i32),
-                    ("sans-serif", 22).into_font().color(&BLACK).pos(centred),
-                ))
-                .map_err(err)?;
-            }
         }
         let mut chart = builder
             .margin(12)
@@ -196,25 +185,10 @@ impl CurveFigure<'_> {
                 .label(format!("threshold M = {m}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.mix(0.7)));
         }
-        // The legend in the corner where it hides the fewest points of the curves.
-        let labels = self.curves.len() + usize::from(self.threshold.is_some());
-        let widest = self
-            .curves
-            .iter()
-            .map(|c| super::layout::text_width(&c.label, 14.0))
-            .max()
-            .unwrap_or(0);
-        let (pw, ph) = chart.plotting_area().dim_in_pixel();
-        let box_frac = ((widest + 50) as f64 / pw as f64, (labels * 20 + 10) as f64 / ph as f64);
-        let (span_x, span_y) = ((len - 1.0).max(1e-9), (hi - lo + 2.0 * pad).max(1e-9));
-        let points = self.curves.iter().flat_map(|c| {
-            c.x.iter()
-                .zip(&c.mean)
-                .map(move |(x, y)| ((x - 1.0) / span_x, (y - lo + pad) / span_y))
-        });
+        let corner = self.legend_corner(chart.plotting_area().dim_in_pixel(), len, (lo, hi, pad));
         chart
             .configure_series_labels()
-            .position(super::layout::emptiest_corner(points, box_frac))
+            .position(corner)
             .label_font(("sans-serif", 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK.mix(0.4))
@@ -222,6 +196,47 @@ impl CurveFigure<'_> {
             .map_err(err)?;
         root.present().map_err(err)?;
         Ok(())
+    }
+
+    /// The lowest and highest value drawn: the band when there is one (5 seeds or more),
+    /// else the mean, and the threshold.
+    fn value_range(&self) -> (f64, f64) {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for c in self.curves {
+            for v in c.low.iter().chain(&c.high).chain(&c.mean) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        if let Some(m) = self.threshold {
+            lo = lo.min(m);
+            hi = hi.max(m);
+        }
+        if !lo.is_finite() || !hi.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
+        (lo, hi)
+    }
+
+    /// The legend's corner: where it hides the fewest points of the curves, in a plotting
+    /// area of `(pw, ph)` pixels spanning episodes `1..len` and values `lo - pad..hi + pad`.
+    fn legend_corner(&self, (pw, ph): (u32, u32), len: f64, (lo, hi, pad): (f64, f64, f64)) -> SeriesLabelPosition {
+        let labels = self.curves.len() + usize::from(self.threshold.is_some());
+        let widest = self
+            .curves
+            .iter()
+            .map(|c| super::layout::text_width(&c.label, 14.0))
+            .max()
+            .unwrap_or(0);
+        let box_frac = ((widest + 50) as f64 / pw as f64, (labels * 20 + 10) as f64 / ph as f64);
+        let (span_x, span_y) = ((len - 1.0).max(1e-9), (hi - lo + 2.0 * pad).max(1e-9));
+        let points = self.curves.iter().flat_map(|c| {
+            c.x.iter()
+                .zip(&c.mean)
+                .map(move |(x, y)| ((x - 1.0) / span_x, (y - lo + pad) / span_y))
+        });
+        super::layout::emptiest_corner(points, box_frac)
     }
 
     pub fn write(&self, stem: &Path) -> Result<()> {
@@ -324,28 +339,50 @@ fn draw_coast<DB: DrawingBackend>(
     let (wm, hm) = (map.width() as f64 * georef.cell_m, map.height() as f64 * georef.cell_m);
     let clip = |(x, y): (i32, i32)| (x.clamp(x0, at(wm, 0.0).0), y.clamp(y0, at(0.0, hm).1));
     if let Some(coast) = coast {
-        let land = RGBColor(205, 190, 150);
-        let water = RGBColor(222, 235, 247);
-        for polygon in &coast.0 {
-            let ring =
-                |r: &geo::LineString<f64>| -> Vec<(i32, i32)> { r.0.iter().map(|c| clip(at(c.x, c.y))).collect() };
-            root.draw(&Polygon::new(ring(polygon.exterior()), land.mix(0.85).filled()))
-                .map_err(err)?;
-            for hole in polygon.interiors() {
-                root.draw(&Polygon::new(ring(hole), water.filled())).map_err(err)?;
-            }
-            root.draw(&PathElement::new(
-                ring(polygon.exterior()),
-                RGBColor(90, 70, 40).stroke_width(1),
-            ))
-            .map_err(err)?;
-        }
+        draw_land(root, coast, &|x, y| clip(at(x, y)))?;
     }
-    let font = ("sans-serif", 12).into_font().color(&BLACK);
     let frame = RGBColor(40, 40, 40);
     root.draw(&Rectangle::new([at(0.0, 0.0), at(wm, hm)], frame.stroke_width(1)))
         .map_err(err)?;
-    // Ticks at a round step giving 3 to 6 of them.
+    draw_lonlat_ticks(root, georef, (wm, hm), &at)?;
+    draw_scale_bar(root, (wm, hm), px, &at)
+}
+
+/// The land polygons, filled, their holes as water, and the coastline; `at` gives a point's
+/// pixel, clipped to the chart.
+fn draw_land<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    coast: &geo::MultiPolygon<f64>,
+    at: &dyn Fn(f64, f64) -> (i32, i32),
+) -> Result<()> {
+    let land = RGBColor(205, 190, 150);
+    let water = RGBColor(222, 235, 247);
+    for polygon in &coast.0 {
+        let ring = |r: &geo::LineString<f64>| -> Vec<(i32, i32)> { r.0.iter().map(|c| at(c.x, c.y)).collect() };
+        root.draw(&Polygon::new(ring(polygon.exterior()), land.mix(0.85).filled()))
+            .map_err(err)?;
+        for hole in polygon.interiors() {
+            root.draw(&Polygon::new(ring(hole), water.filled())).map_err(err)?;
+        }
+        root.draw(&PathElement::new(
+            ring(polygon.exterior()),
+            RGBColor(90, 70, 40).stroke_width(1),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Longitude ticks below and latitude ticks left of a chart `wm` x `hm` metres, at a round
+/// step giving 3 to 6 of each.
+fn draw_lonlat_ticks<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    georef: &crate::map::GeoRef,
+    (wm, hm): (f64, f64),
+    at: &dyn Fn(f64, f64) -> (i32, i32),
+) -> Result<()> {
+    let font = ("sans-serif", 12).into_font().color(&BLACK);
+    let frame = RGBColor(40, 40, 40);
     let step_for = |span: f64| {
         [0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 5.0]
             .into_iter()
@@ -403,7 +440,17 @@ fn draw_coast<DB: DrawingBackend>(
             .map_err(err)?;
         lat += step;
     }
-    // A scale bar of a round length near a quarter of the chart's width, bottom left.
+    Ok(())
+}
+
+/// A scale bar of a round length near a quarter of the chart's width, bottom left.
+fn draw_scale_bar<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (wm, hm): (f64, f64),
+    px: f64,
+    at: &dyn Fn(f64, f64) -> (i32, i32),
+) -> Result<()> {
+    let font = ("sans-serif", 12).into_font().color(&BLACK);
     let km = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0]
         .into_iter()
         .rev()
@@ -654,31 +701,15 @@ impl TrackFigure<'_> {
         chart_layout(self.map, 640, 6, &self.title, &labels, below)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
-        root.fill(&WHITE).map_err(err)?;
+    /// The current on a coarse lattice of arrows (length: 1 m/s = one lattice spacing), and
+    /// each vortex's core; `at` gives the pixel of `(north, east)`.
+    fn draw_current<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        at: &dyn Fn(f64, f64) -> (i32, i32),
+    ) -> Result<()> {
         let (w, h) = (self.map.width() as i32, self.map.height() as i32);
-        let layout = self.layout();
-        let cell = layout.cell;
-        let (x0, y0) = layout.origin;
-        draw_title(&root, &layout.title, 20)?;
-        let px = cell as f64 / self.cell_m;
-        let hm = h as f64 * self.cell_m;
-        // (north, east) in metres to pixels.
-        let at = |n: f64, e: f64| (x0 + (e * px).round() as i32, y0 + ((hm - n) * px).round() as i32);
-        for r in 0..h {
-            for c in 0..w {
-                let fill = if self.map.is_blocked((r as usize, c as usize)) {
-                    RGBColor(60, 60, 60)
-                } else {
-                    RGBColor(222, 235, 247)
-                };
-                let (x, y) = (x0 + c * cell, y0 + r * cell);
-                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], fill.filled()))
-                    .map_err(err)?;
-            }
-        }
-        draw_coast(&root, self.map, self.coast, (x0, y0), px)?;
-        // The current on a coarse lattice of arrows (length: 1 m/s = one lattice spacing).
+        let px = self.layout().cell as f64 / self.cell_m;
         let every = (w.max(h) / 12).max(1);
         let spacing = every as f64 * self.cell_m;
         for r in (0..h).step_by(every as usize) {
@@ -707,6 +738,34 @@ impl TrackFigure<'_> {
             ))
             .map_err(err)?;
         }
+        Ok(())
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()> {
+        root.fill(&WHITE).map_err(err)?;
+        let (w, h) = (self.map.width() as i32, self.map.height() as i32);
+        let layout = self.layout();
+        let cell = layout.cell;
+        let (x0, y0) = layout.origin;
+        draw_title(&root, &layout.title, 20)?;
+        let px = cell as f64 / self.cell_m;
+        let hm = h as f64 * self.cell_m;
+        // (north, east) in metres to pixels.
+        let at = |n: f64, e: f64| (x0 + (e * px).round() as i32, y0 + ((hm - n) * px).round() as i32);
+        for r in 0..h {
+            for c in 0..w {
+                let fill = if self.map.is_blocked((r as usize, c as usize)) {
+                    RGBColor(60, 60, 60)
+                } else {
+                    RGBColor(222, 235, 247)
+                };
+                let (x, y) = (x0 + c * cell, y0 + r * cell);
+                root.draw(&Rectangle::new([(x, y), (x + cell, y + cell)], fill.filled()))
+                    .map_err(err)?;
+            }
+        }
+        draw_coast(&root, self.map, self.coast, (x0, y0), px)?;
+        self.draw_current(&root, &at)?;
         // The any-angle shortest path dashed, the least-time route dotted.
         let shortest: Vec<(i32, i32)> = self.path.track.shortest_path_m.iter().map(|p| at(p[0], p[1])).collect();
         let fastest: Vec<(i32, i32)> = self

@@ -2,11 +2,24 @@
 //! (DejaVu Sans, embedded) and wrapped at spaces, legends laid out in rows, and a legend's
 //! corner chosen where the data are not.
 
+use std::sync::Once;
+
 use plotters::prelude::*;
+
+static FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+/// Registers the embedded DejaVu Sans as plotters' "sans-serif", once, so that figures need
+/// no system fonts and text is measured with the font it is drawn in.
+pub(super) fn register_font() {
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
 
 /// The width in pixels of `text` at `size` in the figures' font.
 pub fn text_width(text: &str, size: f64) -> u32 {
-    super::figures::register_font();
+    register_font();
     ("sans-serif", size).into_font().box_size(text).map_or(0, |(w, _)| w)
 }
 

@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::traffic::ShipState;
+use super::ship::ShipState;
 use crate::error::{Error, Result};
 use crate::map::GeoRef;
 

@@ -1,25 +1,28 @@
-use std::fmt;
+//! The flat `[env]` the code works with ([`EnvConfig`]: every env's keys as options), its
+//! checks, and the envs built from it. It is parsed and written through the typed
+//! [`super::EnvSpec`] (`convert`), which denies any key its env does not read.
+
+mod convert;
+mod usv;
+
 use std::path::PathBuf;
-use std::str::FromStr;
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
 use super::maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
+pub use super::typed::DEFAULT_CELL_M;
+use super::typed::{EnvName, list_keys};
 use super::usv::current::CurrentConfig;
 use super::usv::vessel::{Vessel, VesselConfig};
-use super::usv::{Guidance, SensorConfig, Usv, UsvParams, UsvRewards};
+use super::usv::{Guidance, SensorConfig, UsvRewards};
 use super::{CartPole, Env, MountainCar, RewardScheme, TimeLimit};
 use crate::error::{Error, Result};
 use crate::map::{Cell, GridMap, parse_scenarios};
 
 /// The default chart (12 reefs, shortest path 14), embedded so that the main job runs from
 /// a bare checkout.
-pub const DEFAULT_MAP: &str = include_str!("../../../../maps/default-8x8.txt");
-
-/// Metres per cell of a chart that says nothing of its own (issue #26: at 250 m, the
-/// Mariner cannot steer between the default chart's reefs).
-pub const DEFAULT_CELL_M: f64 = 500.0;
+pub const DEFAULT_MAP: &str = include_str!("../../../../../maps/default-8x8.txt");
 
 /// `env.current.file` read and interpolated onto `map`'s cells, with its warnings.
 fn current_file_on(
@@ -35,126 +38,6 @@ fn current_file_on(
         current.v_variable.as_deref(),
     )?;
     file.onto(map, cell_m)
-}
-
-/// The named environments.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(try_from = "String", into = "String")]
-pub enum EnvName {
-    /// Gymnasium `CartPole-v0`: 200 steps, +1 a step.
-    CartPoleV0,
-    /// Gymnasium `CartPole-v1`: 500 steps, +1 a step.
-    CartPoleV1,
-    /// The paper's CartPole: 300 steps, training reward -1 on failure and 0.1 otherwise.
-    CartPole,
-    /// Gymnasium `MountainCar-v0`: 200 steps, -1 a step.
-    MountainCarV0,
-    /// The paper's MountainCar: 2000 steps, training reward `abs(position + 0.5)`.
-    MountainCar,
-    /// The paper's grid maze: +100 goal, -10 obstacle, 250 steps.
-    Maze,
-    /// A vessel with Nomoto steering on a chart (`env::usv`): 500 decisions.
-    Usv,
-}
-
-impl EnvName {
-    pub const ALL: [EnvName; 7] = [
-        EnvName::CartPoleV0,
-        EnvName::CartPoleV1,
-        EnvName::CartPole,
-        EnvName::MountainCarV0,
-        EnvName::MountainCar,
-        EnvName::Maze,
-        EnvName::Usv,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            EnvName::CartPoleV0 => "cartpole-v0",
-            EnvName::CartPoleV1 => "cartpole-v1",
-            EnvName::CartPole => "cartpole",
-            EnvName::MountainCarV0 => "mountaincar-v0",
-            EnvName::MountainCar => "mountaincar",
-            EnvName::Maze => "maze",
-            EnvName::Usv => "usv",
-        }
-    }
-
-    /// The step limit of the variant (Gymnasium's `max_episode_steps`, or the paper's Delta).
-    pub fn default_max_steps(self) -> u32 {
-        match self {
-            EnvName::CartPoleV0 | EnvName::MountainCarV0 => 200,
-            EnvName::CartPoleV1 => 500,
-            EnvName::CartPole => 300,
-            EnvName::MountainCar => 2000,
-            EnvName::Maze => 250,
-            EnvName::Usv => 500,
-        }
-    }
-}
-
-impl EnvName {
-    /// Gymnasium's reset options `low` and `high`, each bound not given taking the env's own
-    /// default (as `reset(options={"low": ...})` does); an error for the envs without them.
-    pub fn reset_bounds_with(self, low: Option<f64>, high: Option<f64>) -> Result<[f64; 2]> {
-        let [l, h] = match self {
-            EnvName::CartPoleV0 | EnvName::CartPoleV1 | EnvName::CartPole => CartPole::RESET_BOUNDS,
-            EnvName::MountainCarV0 | EnvName::MountainCar => MountainCar::RESET_BOUNDS,
-            EnvName::Maze | EnvName::Usv => {
-                return Err(Error::invalid(
-                    format!(
-                        "env.reset_bounds is for CartPole and MountainCar; the {self} always starts at its start cell (or, with random starts, anywhere)"
-                    ),
-                    "remove reset_bounds (or --reset-low/--reset-high)",
-                ));
-            }
-        };
-        Ok([low.unwrap_or(l), high.unwrap_or(h)])
-    }
-}
-
-/// The keys an env reads, for messages: `env.map, env.scen, ...`.
-pub fn list_keys(name: EnvName) -> String {
-    let keys: Vec<String> = name.keys().iter().map(|k| format!("env.{k}")).collect();
-    keys.join(", ")
-}
-
-impl EnvName {
-    /// The `[env]` keys this env reads: the fields of its struct in [`super::typed`]. A
-    /// config that writes any other is refused rather than run with that key ignored
-    /// (`Plan::resolve`, [`EnvConfig::check_keys`]).
-    pub fn keys(self) -> Vec<&'static str> {
-        super::typed::keys_of(self).iter().map(String::as_str).collect()
-    }
-}
-
-impl fmt::Display for EnvName {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for EnvName {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        EnvName::ALL.into_iter().find(|n| n.as_str() == s).ok_or_else(|| {
-            let names: Vec<_> = EnvName::ALL.iter().map(|n| n.as_str()).collect();
-            format!("unknown environment {s:?}; the environments are {}", names.join(", "))
-        })
-    }
-}
-
-impl TryFrom<String> for EnvName {
-    type Error = String;
-    fn try_from(s: String) -> Result<Self, String> {
-        s.parse()
-    }
-}
-
-impl From<EnvName> for String {
-    fn from(n: EnvName) -> String {
-        n.as_str().to_string()
-    }
 }
 
 /// The `[env]` section of a config: which env, and for the maze which chart and how it is
@@ -250,7 +133,7 @@ pub struct EnvConfig {
     pub traffic: Option<crate::env::usv::traffic::TrafficConfig>,
     /// A safety shield on the planners' commands (`{ horizon_s = ... }`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shield: Option<crate::planners::shield::Shield>,
+    pub shield: Option<crate::env::usv::ShieldConfig>,
 }
 
 /// A value out of range: its dotted key (`env.decision_s`), what is wrong, how to fix it.
@@ -395,327 +278,6 @@ impl EnvConfig {
             ));
         }
         None
-    }
-
-    /// Fills in every vessel key with its default (for `usv`), so that the plan states them.
-    pub fn fill_usv_defaults(&mut self) {
-        // A georeferenced chart's cells have the size it was made with.
-        let charted = || {
-            self.map
-                .as_ref()
-                .and_then(|p| GridMap::load(p).ok())
-                .and_then(|m| m.georef)
-                .map(|g| g.cell_m)
-        };
-        if self.cell_m.is_none() {
-            self.cell_m = Some(charted().unwrap_or(DEFAULT_CELL_M));
-        }
-        let cell_m = self.cell_m.expect("just set");
-        let vessel_cfg = self.vessel.get_or_insert_with(VesselConfig::default).clone();
-        self.rudder_commands_deg
-            .get_or_insert_with(|| vec![-20.0, -10.0, 0.0, 10.0, 20.0]);
-        if self.decision_s.is_none()
-            && let Ok(v) = Vessel::from_config(&vessel_cfg)
-        {
-            self.decision_s = Some(cell_m / v.speed);
-        }
-        self.current.get_or_insert_with(CurrentConfig::default);
-        // A length in cells stays in cells (the plan then works on any chart); one in metres
-        // stays in metres; only a length given in neither is filled, in metres.
-        let sensors = self.sensors.get_or_insert_with(SensorConfig::default);
-        if sensors.range_cells.is_none() {
-            sensors.range_m.get_or_insert(4.0 * cell_m);
-        }
-        self.guidance.get_or_insert(Guidance::None);
-        if self.goal_radius_cells.is_none() {
-            self.goal_radius_m.get_or_insert(cell_m);
-        }
-        if self.chart_generator.is_none() {
-            // A generator draws its own start and goal; the key is not read beside it.
-            self.random_start_goal.get_or_insert(false);
-        }
-        self.usv_rewards.get_or_insert_with(UsvRewards::default);
-    }
-
-    /// The vessel env's parameters, checked; `map` for the defaults that depend on the chart.
-    pub fn usv_params(&self, map: &GridMap) -> Result<UsvParams> {
-        let bad = |what: String, how: &str| Err(Error::invalid(what, how));
-        // One place for the defaults: the same filling that writes them into plan.toml.
-        let mut filled = self.clone();
-        filled.fill_usv_defaults();
-        let cell_m = filled.cell_m.expect("filled");
-        if let Some(g) = &map.georef
-            && g.cell_m != cell_m
-        {
-            return bad(
-                format!(
-                    "env.cell_m = {cell_m}, but {} is georeferenced with cells of {} m",
-                    map.source, g.cell_m
-                ),
-                "remove env.cell_m (a georeferenced chart's cell size is its own), or remake the chart with `ipd3qn chart --cell-m`",
-            );
-        }
-        let checked = filled.check_vessel().map_err(|f| Error::invalid(f.what, f.help))?;
-        let diagonal = (map.height() as f64).hypot(map.width() as f64) * cell_m;
-        let min_distance_m = self.min_distance_m.unwrap_or(0.25 * diagonal);
-        if !(min_distance_m.is_finite() && min_distance_m >= 0.0 && min_distance_m < diagonal) {
-            return bad(
-                format!(
-                    "env.min_distance_m = {min_distance_m} must be from 0 to below the chart's diagonal, {diagonal:.0} m"
-                ),
-                "lower it",
-            );
-        }
-        let VesselChecked {
-            vessel,
-            decision_s,
-            sensors,
-            goal_radius_m,
-        } = checked;
-        let current = filled.current.clone().expect("filled");
-        let current_grid = match &current.file {
-            Some(_) if filled.chart_generator.is_some() => {
-                return bad(
-                    "env.current.file covers one chart, but env.chart_generator draws a new chart every episode".into(),
-                    "drop one of them",
-                );
-            }
-            Some(_) => Some(Arc::new(current_file_on(&current, map, cell_m)?.0)),
-            None => None,
-        };
-        let grid_speed = current_grid.as_ref().map_or(0.0, |g| g.max_speed);
-        let ais_tracks = match filled.traffic.as_ref().and_then(|t| t.ais.as_ref()) {
-            Some(_) if filled.chart_generator.is_some() => {
-                return bad(
-                    "env.traffic.ais is recorded on one chart, but env.chart_generator draws a new chart every episode"
-                        .into(),
-                    "drop one of them",
-                );
-            }
-            Some(path) => {
-                let Some(georef) = &map.georef else {
-                    return bad(
-                        format!(
-                            "env.traffic.ais = {:?} is in lon/lat, but {} is not georeferenced",
-                            path.display(),
-                            map.source
-                        ),
-                        "give a chart made by `ipd3qn chart` from GeoJSON (one with `; bbox` lines)",
-                    );
-                };
-                let tracks = crate::env::usv::ais::load(path, georef)?;
-                Some(Arc::new(tracks.into_iter().map(Arc::new).collect()))
-            }
-            None => None,
-        };
-        if let Some(s) = &filled.shield
-            && !(s.horizon_s.is_finite() && s.horizon_s > 0.0)
-        {
-            return bad(
-                format!(
-                    "env.shield.horizon_s = {} must be a positive number of seconds",
-                    s.horizon_s
-                ),
-                "give e.g. env.shield = { horizon_s = 120.0 }, about the time the vessel needs to turn away",
-            );
-        }
-        let commands = filled.rudder_commands_deg.clone().expect("filled");
-        let substeps = UsvParams::substeps_for(&vessel, &current, grid_speed, cell_m, decision_s);
-        Ok(UsvParams {
-            vessel,
-            cell_m,
-            rudder_commands: commands.iter().map(|c| c.to_radians()).collect(),
-            decision_s,
-            substeps,
-            current,
-            sensors,
-            guidance: filled.guidance.expect("filled"),
-            goal_radius_m,
-            random_start_goal: filled.random_start_goal.unwrap_or(false),
-            min_distance_m,
-            generator: filled.chart_generator.clone(),
-            rewards: filled.usv_rewards.expect("filled"),
-            current_observation: filled.current_observation.unwrap_or_default(),
-            shield: filled.shield,
-            traffic: filled.traffic.clone(),
-            ais_tracks,
-            current_grid,
-        })
-    }
-
-    /// The vessel's keys checked on their own, without the chart (cell size, vessel, rudder
-    /// commands, decision time, current, sensors, goal radius), on a filled config: run when
-    /// the plan is made, so that a bad value is placed at its line, and again when the env is
-    /// built. A failure names the key it is about.
-    pub fn check_vessel(&self) -> std::result::Result<VesselChecked, KeyFailure> {
-        let (vessel, decision_s) = self.check_steering()?;
-        let (sensors, goal_radius_m) = self.check_sensing()?;
-        Ok(VesselChecked {
-            vessel,
-            decision_s,
-            sensors,
-            goal_radius_m,
-        })
-    }
-
-    /// The cell size, the vessel, its rudder commands and the decision time.
-    fn check_steering(&self) -> std::result::Result<(Vessel, f64), KeyFailure> {
-        let bad = |key: &str, what: String, how: &str| {
-            Err(KeyFailure {
-                key: format!("env.{key}"),
-                what,
-                help: how.to_string(),
-            })
-        };
-        let cell_m = self.cell_m.expect("filled");
-        if !(cell_m.is_finite() && cell_m > 0.0) {
-            return bad(
-                "cell_m",
-                format!("env.cell_m = {cell_m} is not a positive number"),
-                "give metres per cell, e.g. 250",
-            );
-        }
-        let vessel = match Vessel::from_config(self.vessel.as_ref().expect("filled")) {
-            Ok(v) => v,
-            Err(e) => {
-                return bad(
-                    "vessel",
-                    e,
-                    "see the env.vessel keys in docs/book/reference/config-keys.md",
-                );
-            }
-        };
-        let commands = self.rudder_commands_deg.clone().expect("filled");
-        if commands.is_empty() {
-            return bad(
-                "rudder_commands_deg",
-                "env.rudder_commands_deg is empty".into(),
-                "give at least one rudder command, e.g. [-20, -10, 0, 10, 20]",
-            );
-        }
-        if let Some(c) = commands
-            .iter()
-            .find(|c| !c.is_finite() || c.abs() > vessel.rudder_max.to_degrees() + 1e-9)
-        {
-            return bad(
-                "rudder_commands_deg",
-                format!(
-                    "env.rudder_commands_deg has {c}, beyond the rudder limit of {:.1} deg",
-                    vessel.rudder_max.to_degrees()
-                ),
-                "give commands within the limit, or raise env.vessel.rudder_max_deg",
-            );
-        }
-        let decision_s = self.decision_s.unwrap_or(cell_m / vessel.speed);
-        if !(decision_s.is_finite() && decision_s > 0.0) {
-            return bad(
-                "decision_s",
-                format!("env.decision_s = {decision_s} is not a positive number"),
-                "give seconds per decision",
-            );
-        }
-        Ok((vessel, decision_s))
-    }
-
-    /// The current, the sensors and the goal radius (lengths in cells made metres).
-    fn check_sensing(&self) -> std::result::Result<(SensorConfig, f64), KeyFailure> {
-        let bad = |key: &str, what: String, how: &str| {
-            Err(KeyFailure {
-                key: format!("env.{key}"),
-                what,
-                help: how.to_string(),
-            })
-        };
-        if let Some(Err((what, help))) = self.traffic.as_ref().map(|t| t.check()) {
-            return Err(KeyFailure {
-                key: "env.traffic".into(),
-                what,
-                help,
-            });
-        }
-        let cell_m = self.cell_m.expect("filled");
-        if let Err(e) = self.current.as_ref().expect("filled").validate() {
-            return bad(
-                "current",
-                e,
-                "see the env.current keys in docs/book/reference/config-keys.md",
-            );
-        }
-        let mut sensors = self.sensors.clone().expect("filled");
-        let in_cells = |m: Option<f64>, cells: Option<f64>, key: &str, cells_key: &str| match (m, cells) {
-            (Some(_), Some(_)) => Err(KeyFailure {
-                key: format!("env.{cells_key}"),
-                what: format!("env.{key} and env.{cells_key} are both given"),
-                help: format!("give the length once: {key} in metres, or {cells_key} in cells"),
-            }),
-            (Some(m), None) => Ok(m),
-            (None, Some(c)) => Ok(c * cell_m),
-            (None, None) => unreachable!("filled"),
-        };
-        let range = in_cells(
-            sensors.range_m,
-            sensors.range_cells,
-            "sensors.range_m",
-            "sensors.range_cells",
-        )?;
-        sensors.range_m = Some(range);
-        sensors.range_cells = None;
-        if !(range.is_finite() && range > 0.0 && sensors.sector_deg > 0.0 && sensors.sector_deg <= 360.0) {
-            return bad(
-                "sensors",
-                format!(
-                    "env.sensors: range_m {range} and sector_deg {} must be positive (sector at most 360)",
-                    sensors.sector_deg
-                ),
-                "e.g. range_m = 1000, sector_deg = 360",
-            );
-        }
-        let goal_radius_m = in_cells(
-            self.goal_radius_m,
-            self.goal_radius_cells,
-            "goal_radius_m",
-            "goal_radius_cells",
-        )?;
-        if !(goal_radius_m.is_finite() && goal_radius_m > 0.0) {
-            return bad(
-                "goal_radius_m",
-                format!("env.goal_radius_m = {goal_radius_m} is not a positive number"),
-                "e.g. one cell, 250",
-            );
-        }
-        Ok((sensors, goal_radius_m))
-    }
-
-    /// The vessel env this config describes, inside its time limit.
-    pub fn make_usv(&self) -> Result<TimeLimit<Usv>> {
-        self.check_keys()?;
-        if let Some(g) = &self.chart_generator {
-            let first = self.first_generated_chart(g)?;
-            let map = Arc::new(first.map);
-            let params = self.usv_params(&map)?;
-            return Ok(TimeLimit::new(
-                Usv::new(map, first.start, first.goal, params)?,
-                self.max_steps(),
-            ));
-        }
-        let (map, start, goal) = if self.random_start_goal == Some(true) {
-            // Every episode draws its own; a chart needs none (a Moving AI map has none).
-            let (map, start, goal) = self.load_map_parts()?;
-            let free = (0..map.height())
-                .flat_map(|r| (0..map.width()).map(move |c| (r, c)))
-                .find(|&cell| !map.is_blocked(cell))
-                .ok_or_else(|| {
-                    Error::invalid(
-                        format!("{}: the chart has no free water", map.source),
-                        "give another chart",
-                    )
-                })?;
-            (Arc::new(map), start.unwrap_or(free), goal.unwrap_or(free))
-        } else {
-            self.load_map()?
-        };
-        let params = self.usv_params(&map)?;
-        Ok(TimeLimit::new(Usv::new(map, start, goal, params)?, self.max_steps()))
     }
 
     pub fn max_steps(&self) -> u32 {
@@ -909,7 +471,7 @@ impl EnvConfig {
             return Err(Error::invalid(
                 format!(
                     "env.patch_size and env.patch_memory are for encoding = \"patch\", but the encoding is \"{}\"",
-                    crate::output::serde_name(&self.encoding)
+                    crate::text::serde_name(&self.encoding)
                 ),
                 "set env.encoding = \"patch\", or remove them",
             ));
