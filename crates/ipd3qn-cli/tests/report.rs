@@ -1,6 +1,6 @@
 //! `report.html` in a real browser (issue #30): headless Chromium (Debian's `chromium`,
-//! installed by .ci/run) opens a report of two planners' routes on a coast chart and a maze
-//! path, and the test checks that
+//! which scripts/test-setup installs as root) opens a report of two planners' routes on a
+//! coast chart and a maze path, and the test checks that
 //! - the page loads with no console message, no script error and no network request;
 //! - the map holds one vector layer per feature of the route files, the chart layers and the
 //!   start and goal markers;
@@ -8,6 +8,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod setup;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -23,6 +25,7 @@ fn ipd3qn(args: &[&str]) {
 }
 
 fn chromium(args: &[&str], page: &Path) -> (String, String) {
+    setup::ensure();
     let url = format!("file://{}", page.display());
     let o = Command::new("chromium")
         .args([
@@ -36,7 +39,7 @@ fn chromium(args: &[&str], page: &Path) -> (String, String) {
         .args(args)
         .arg(&url)
         .output()
-        .unwrap_or_else(|e| panic!("cannot run chromium (apt-get install chromium; .ci/run installs it): {e}"));
+        .unwrap_or_else(|e| panic!("cannot run chromium (scripts/test-setup installs it as root): {e}"));
     assert!(o.status.success(), "chromium: {}", String::from_utf8_lossy(&o.stderr));
     (
         String::from_utf8_lossy(&o.stdout).into_owned(),
