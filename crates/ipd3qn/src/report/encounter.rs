@@ -193,22 +193,25 @@ impl EncounterFigure<'_> {
         super::layout::register_font();
         let longest = self.paths.iter().map(|p| p.track.trajectory.len()).max().unwrap_or(1);
         let gif = stem.with_extension("gif");
-        let name = gif
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = gif.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+        let (width, height) = self.size();
+        // As plotters' GIF backend encodes (its `bitmap_gif` would pull in image-rs): one
+        // pixel buffer drawn over frame by frame, each frame quantised by the gif crate's
+        // NeuQuant at speed 10, the delay in hundredths of a second, looping for ever.
+        let mut bytes = Vec::new();
         {
-            let root = BitMapBackend::gif(&tmp, self.size(), 150)
-                .map_err(err)?
-                .into_drawing_area();
+            let mut encoder = gif::Encoder::new(&mut bytes, width as u16, height as u16, &[]).map_err(err)?;
+            encoder.set_repeat(gif::Repeat::Infinite).map_err(err)?;
+            let mut pixels = vec![0u8; width as usize * height as usize * 3];
             let frames = frames.max(2);
             for f in 0..frames + 10 {
                 let k = (longest - 1) * f.min(frames - 1) / (frames - 1);
-                self.draw(root.clone(), Some(k))?;
+                self.draw(BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area(), Some(k))?;
+                let mut frame = gif::Frame::from_rgb_speed(width as u16, height as u16, &pixels, 10);
+                frame.delay = 15;
+                encoder.write_frame(&frame).map_err(err)?;
             }
         }
-        std::fs::rename(&tmp, &gif).map_err(|e| Error::io(&gif, "cannot write", e))?;
+        crate::output::atomic_write(&gif, &bytes)?;
         Ok(())
     }
 }

@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use crate::env::{Cell, GridMap};
-use crate::error::Context;
 use crate::output::atomic_write;
 use crate::{Error, Result};
 use plotters::coord::Shift;
@@ -41,19 +40,31 @@ pub(crate) fn render(
         draw(root)?;
     }
     atomic_write(&stem.with_extension("svg"), svg.as_bytes())?;
-    let png = stem.with_extension("png");
-    let name = png
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    // The encoder picks the format from the extension, so the temporary name keeps ".png".
-    let tmp = png.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()));
+    let (width, height) = size;
+    let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
         draw_png(root)?;
     }
-    std::fs::rename(&tmp, &png).with_context(|| format!("{}: cannot write", png.display()))?;
+    atomic_write(&stem.with_extension("png"), &encode_png(&pixels, size)?)?;
     Ok(())
+}
+
+/// RGB `pixels` as a PNG file, encoded as plotters' own file backend encodes it (through
+/// image-rs: the `png` crate with fast compression and adaptive filtering), so that the
+/// figures are byte for byte what they were without pulling in image-rs's other codecs.
+fn encode_png(pixels: &[u8], (width, height): (u32, u32)) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header().map_err(err)?;
+    writer.write_image_data(pixels).map_err(err)?;
+    writer.finish().map_err(err)?;
+    Ok(bytes)
 }
 
 fn err<E: std::fmt::Debug>(e: E) -> Error {
