@@ -7,6 +7,7 @@ mod chart;
 mod compare;
 mod faults;
 mod merge;
+mod module_cycles;
 mod path_bench;
 mod plan;
 mod reproduce;

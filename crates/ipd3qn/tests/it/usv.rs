@@ -601,7 +601,7 @@ fn the_current_the_vessel_observes_true_drift_or_none() {
 /// vessel is still on the chart at the step limit. The planner's name says it was shielded.
 #[test]
 fn the_shield_vetoes_commands_that_no_recovery_keeps_off_land() {
-    let run = |shield: Option<ipd3qn::planners::shield::Shield>| {
+    let run = |shield: Option<ipd3qn::env::usv::ShieldConfig>| {
         let mut env = ipd3qn::env::TimeLimit::new(env_on(open_chart(40), |c| c.decision_s = Some(16.0)), 120);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let _ = env.reset(&mut rng);
@@ -617,14 +617,14 @@ fn the_shield_vetoes_commands_that_no_recovery_keeps_off_land() {
         (bare.planner.as_str(), bare.end_reason.name()),
         ("straight", "left_chart")
     );
-    let shielded = run(Some(ipd3qn::planners::shield::Shield { horizon_s: 120.0 }));
+    let shielded = run(Some(ipd3qn::env::usv::ShieldConfig { horizon_s: 120.0 }));
     assert_eq!(shielded.planner, "straight+shield");
     assert_eq!(shielded.end_reason.name(), "step_limit", "{:?}", shielded.end_reason);
     // It turned: some decision's rudder is not amidships.
     assert!(shielded.track.trajectory.iter().any(|p| p.delta.abs() > 1e-6));
     // A horizon that is not a positive time is an error that names the key.
     let mut c = EnvConfig::new(EnvName::Usv);
-    c.shield = Some(ipd3qn::planners::shield::Shield { horizon_s: -1.0 });
+    c.shield = Some(ipd3qn::env::usv::ShieldConfig { horizon_s: -1.0 });
     let err = c.usv_params(&open_chart(10)).unwrap_err().to_string();
     assert!(err.contains("env.shield.horizon_s = -1"), "{err}");
 }

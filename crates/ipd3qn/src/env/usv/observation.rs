@@ -1,7 +1,7 @@
 //! The vessel env's observation: the beams, the goal's bearing and
 //! distance along the route, the current, the guidance inputs and the targets.
 
-use super::*;
+use super::{CurrentObservation, Guidance, LOOKAHEAD_CELLS, Usv, UsvParams, sensors, traffic};
 use crate::env::{Cell, Connectivity};
 
 /// Inputs per observed target ([`Usv::encode_targets`]).

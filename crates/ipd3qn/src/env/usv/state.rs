@@ -5,7 +5,7 @@ use rand::{Rng, RngCore};
 
 use super::current::CurrentField;
 use super::vessel::Yaw;
-use super::*;
+use super::{Status, Usv, traffic};
 use crate::env::Cell;
 use crate::error::{Error, Result};
 

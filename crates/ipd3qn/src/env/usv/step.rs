@@ -7,7 +7,7 @@ use std::sync::Arc;
 use rand::{Rng, RngCore};
 
 use super::vessel::{self, Yaw};
-use super::*;
+use super::{Status, TARGET_INPUTS, Usv, sensors, traffic};
 use crate::env::{Env, Step};
 use crate::error::{Error, Result};
 
