@@ -205,7 +205,10 @@ impl EncounterFigure<'_> {
             let frames = frames.max(2);
             for f in 0..frames + 10 {
                 let k = (longest - 1) * f.min(frames - 1) / (frames - 1);
-                self.draw(BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area(), Some(k))?;
+                self.draw(
+                    BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area(),
+                    Some(k),
+                )?;
                 let mut frame = gif::Frame::from_rgb_speed(width as u16, height as u16, &pixels, 10);
                 frame.delay = 15;
                 encoder.write_frame(&frame).map_err(err)?;
