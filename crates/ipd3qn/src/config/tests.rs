@@ -1,4 +1,7 @@
 use super::*;
+use crate::agent::TargetUpdate;
+use crate::replay::Sampling;
+use crate::schedule::Schedule;
 
 fn source(text: &str) -> ConfigSource {
     ConfigSource {
