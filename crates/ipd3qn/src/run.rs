@@ -104,7 +104,7 @@ pub fn run_to_end(
 pub const LOCK_FILE: &str = "lock";
 
 fn open_lock(dir: &Path) -> Result<(std::fs::File, std::path::PathBuf)> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the run directory", e))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the output directory", e))?;
     let path = dir.join(LOCK_FILE);
     let file = std::fs::OpenOptions::new()
         .create(true)

@@ -870,7 +870,7 @@ fn a_second_trainer_on_one_out_is_refused() {
         "--env",
         "maze",
         "--episodes",
-        "5",
+        "60",
         "--seed",
         "2",
         "--out",
