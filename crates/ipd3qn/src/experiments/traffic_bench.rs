@@ -96,6 +96,15 @@ pub struct Row {
     pub time_s: f64,
     /// The time over the least-time route's in the case's current (reached goals only).
     pub time_ratio: Option<f64>,
+    /// Decisions taken.
+    #[serde(default)]
+    pub decisions: usize,
+    /// Shielded: the decisions at which the shield changed the planner's command, and those
+    /// at which it accepted none.
+    #[serde(default)]
+    pub shield_interventions: Option<usize>,
+    #[serde(default)]
+    pub shield_infeasible: Option<usize>,
 }
 
 /// One encounter of one planner on one case (`encounters.csv`).
@@ -377,7 +386,7 @@ fn run_case(case: &Case, models: &[Model], seed: u64, gif: bool, ctl: Control) -
     let reference = Reference::of(env.inner(), true);
     let shield = env.inner().params().shield;
     let mut paths: Vec<(Option<u64>, VesselPath)> = Vec::new();
-    for shielded in std::iter::once(None).chain(shield.map(Some)) {
+    for shielded in std::iter::once(None).chain(shield.into_iter().flat_map(|s| s.both()).map(Some)) {
         env.inner_mut().set_shield(shielded);
         start(&mut env)?;
         if let Some(p) = rollout::plan_los(&mut env, &reference, gains) {
@@ -452,6 +461,9 @@ fn rows_of(case: &Case, seed: Option<u64>, p: &VesselPath) -> (Row, Vec<Encounte
         complied: encounters.iter().filter(|e| e.complied).count(),
         time_s: p.track.time_s,
         time_ratio: p.track.time_ratio,
+        decisions: p.track.trajectory.len().saturating_sub(1),
+        shield_interventions: p.track.shield_interventions,
+        shield_infeasible: p.track.shield_interventions.map(|_| p.track.shield_infeasible.len()),
     };
     (row, encounters)
 }
@@ -484,8 +496,8 @@ fn table(rows: &[Row], encounters: &[EncounterRow], kind: &str) -> String {
     for e in Encounter::ALL {
         md.push_str(&format!("{} complied | ", e.name()));
     }
-    md.push_str("time ratio, median |\n|---|---|---|---|---|");
-    md.push_str(&"---|".repeat(Encounter::ALL.len() + 1));
+    md.push_str("time ratio, median | shield: interventions, infeasible decisions |\n|---|---|---|---|---|");
+    md.push_str(&"---|".repeat(Encounter::ALL.len() + 2));
     md.push('\n');
     for (planner, seed) in planners(rows) {
         let of: Vec<&&Row> = mine.iter().filter(|r| r.planner == planner && r.seed == seed).collect();
@@ -517,7 +529,19 @@ fn table(rows: &[Row], encounters: &[EncounterRow], kind: &str) -> String {
                 format!(" {ok} of {} |", of_kind.len())
             });
         }
-        md.push_str(&format!(" {} |\n", cell(median(&ratios), &|m| format!("{m:.3}"))));
+        let decisions: usize = of.iter().map(|r| r.decisions).sum();
+        let shield = match of.iter().map(|r| r.shield_interventions).sum::<Option<usize>>() {
+            Some(n) => format!(
+                "{:.1}% of {decisions}, {}",
+                100.0 * n as f64 / decisions.max(1) as f64,
+                of.iter().filter_map(|r| r.shield_infeasible).sum::<usize>()
+            ),
+            None => "-".to_string(),
+        };
+        md.push_str(&format!(
+            " {} | {shield} |\n",
+            cell(median(&ratios), &|m| format!("{m:.3}"))
+        ));
     }
     md
 }

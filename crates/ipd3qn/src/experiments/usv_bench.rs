@@ -132,6 +132,12 @@ pub struct Row {
     pub time_ratio: Option<f64>,
     pub time_s: f64,
     pub least_time_s: Option<f64>,
+    /// Decisions taken.
+    pub decisions: usize,
+    /// Shielded: the decisions at which the shield changed the planner's command, and those
+    /// at which it accepted none.
+    pub shield_interventions: Option<usize>,
+    pub shield_infeasible: Option<usize>,
 }
 
 fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &VesselPath) -> Row {
@@ -151,6 +157,9 @@ fn row(planner: &str, seed: Option<u64>, pair: usize, (s, g): (Cell, Cell), p: &
         time_ratio: p.track.time_ratio,
         time_s: p.track.time_s,
         least_time_s: p.track.least_time_s,
+        decisions: p.track.trajectory.len().saturating_sub(1),
+        shield_interventions: p.track.shield_interventions,
+        shield_infeasible: p.track.shield_interventions.map(|_| p.track.shield_infeasible.len()),
     }
 }
 
@@ -451,7 +460,7 @@ fn plan_test_pairs(
                     let reference = Reference::of(env.inner(), true);
                     // Each planner without the shield, and (with env.shield) with it.
                     let shield = probe.inner().params().shield;
-                    for shielded in std::iter::once(None).chain(shield.map(Some)) {
+                    for shielded in std::iter::once(None).chain(shield.into_iter().flat_map(|s| s.both()).map(Some)) {
                         env.inner_mut().set_shield(shielded);
                         for (seed, (net, params, _)) in models.iter().enumerate() {
                             start_on(&mut env, i, pair, args.pair_seed, args.start_heading)?;
@@ -566,7 +575,7 @@ fn report(args: &UsvBenchRequest, setup: &Setup, rows: &[Row]) -> String {
         setup.validation,
         best_ratio
     ));
-    md.push_str("| planner | runs | reached the goal | success rate | mean length ratio | median length ratio | mean time ratio | median time ratio | mean time (s) | ends |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| planner | runs | reached the goal | success rate | mean length ratio | median length ratio | mean time ratio | median time ratio | mean time (s) | ends | shield: interventions, infeasible decisions |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut planners: Vec<String> = rows.iter().map(|r| r.planner.clone()).collect();
     planners.dedup();
     for planner in &planners {
@@ -608,8 +617,17 @@ fn planner_row(rows: &[Row], planner: &str) -> String {
         }
     }
     let ends: Vec<String> = ends.iter().map(|(e, n)| format!("{e} {n}")).collect();
+    let decisions: usize = these.iter().map(|r| r.decisions).sum();
+    let shield = match these.iter().map(|r| r.shield_interventions).sum::<Option<usize>>() {
+        Some(n) => format!(
+            "{:.1}% of {decisions} decisions, {}",
+            100.0 * n as f64 / decisions.max(1) as f64,
+            these.iter().filter_map(|r| r.shield_infeasible).sum::<usize>()
+        ),
+        None => "-".to_string(),
+    };
     format!(
-        "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time_ratio} | {med_time} | {mean_time} | {} |\n",
+        "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time_ratio} | {med_time} | {mean_time} | {} | {shield} |\n",
         these.len(),
         ok.len(),
         100.0 * ok.len() as f64 / these.len().max(1) as f64,
@@ -694,11 +712,20 @@ fn write_failure_figures(
         let pair = ((r.start_row, r.start_col), (r.goal_row, r.goal_col));
         start_on(&mut env, r.pair, pair, args.pair_seed, args.start_heading)?;
         let reference = Reference::of(env.inner(), true);
-        let (base, shielded) = r
-            .planner
-            .strip_suffix("+shield")
-            .map_or((r.planner.as_str(), false), |b| (b, true));
-        let shield = probe.inner().params().shield.filter(|_| shielded);
+        let (base, shielded) = match (
+            r.planner.strip_suffix("+oracle-shield"),
+            r.planner.strip_suffix("+shield"),
+        ) {
+            (Some(b), _) => (b, Some(true)),
+            (None, Some(b)) => (b, Some(false)),
+            (None, None) => (r.planner.as_str(), None),
+        };
+        let shield = probe
+            .inner()
+            .params()
+            .shield
+            .zip(shielded)
+            .map(|(s, oracle)| s.with_oracle(oracle));
         env.inner_mut().set_shield(shield);
         let path = match base {
             "learned" => {
@@ -757,6 +784,9 @@ mod tests {
             time_ratio: None,
             time_s: 1.0,
             least_time_s: None,
+            decisions: 1,
+            shield_interventions: None,
+            shield_infeasible: None,
         }
     }
 

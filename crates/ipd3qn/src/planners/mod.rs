@@ -7,7 +7,8 @@
 //! - [`path`]: `path.json`, one type for both envs.
 //! - [`rollout`]: a vessel's planned track (`path.json`) from any policy: learned, LOS or the
 //!   3-decision search.
-//! - [`shield`]: vetoes a command that no recovery can keep off land, for any planner.
+//! - [`shield`]: vetoes a command from which, as the ship predicts the world, no recovery
+//!   keeps clear of land and targets, for any planner.
 //! - [`vo`]: velocity obstacles with COLREG constraints among other ships, tracking the
 //!   any-angle route with LOS.
 //!

@@ -118,4 +118,11 @@ pub struct VesselTrack {
     /// encounter's COLREGs type and compliance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub traffic: Option<crate::env::usv::traffic::TrafficReport>,
+    /// With `env.shield`: at how many decisions it changed the planner's command.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield_interventions: Option<usize>,
+    /// With `env.shield`: the decisions at which it accepted no command (see
+    /// `planners::shield`), each with its time and the collision it foresaw.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shield_infeasible: Vec<super::shield::Infeasible>,
 }

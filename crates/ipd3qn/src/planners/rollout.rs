@@ -180,13 +180,20 @@ pub fn rollout(
     // behind; it looks ahead itself.
     let shield = env.inner().params().shield.filter(|_| planner != "search");
     let planner = match shield {
+        Some(s) if s.oracle => format!("{planner}+oracle-shield"),
         Some(_) => format!("{planner}+shield"),
         None => planner.to_string(),
     };
+    let (mut interventions, mut infeasible) = (0, Vec::new());
     let end = loop {
         let action = policy(env.inner(), &observation);
         let action = match &shield {
-            Some(s) => super::shield::Shield(s).filter(env, action),
+            Some(s) => {
+                let verdict = super::shield::Shield(s).filter(env, action);
+                interventions += usize::from(verdict.intervened);
+                infeasible.extend(verdict.infeasible);
+                verdict.action
+            }
             None => action,
         };
         let step = env.step(action);
@@ -236,6 +243,8 @@ pub fn rollout(
                 .as_ref()
                 .filter(|_| !samples.is_empty())
                 .map(|t| report(&samples, &t.colregs)),
+            shield_interventions: shield.map(|_| interventions),
+            shield_infeasible: infeasible,
         },
     }
 }

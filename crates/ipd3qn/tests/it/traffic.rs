@@ -452,3 +452,88 @@ fn an_encounter_figure_is_drawn_still_and_animated() {
     assert!(frames >= 4, "{frames} frames");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Issue #40: the shield predicts from what the ship has heard by then. Two AIS files agree
+/// up to `T` (a ship lying still, far off) and differ after it: in the second, the ship's
+/// next report, a minute after `T`, puts it on the own ship's track just ahead. Shielded, a
+/// planner holding its course sails the same track up to `T` with either file. The oracle
+/// shield (`oracle = true`, the shield before #40), which rolls out the true world and so
+/// reads the later report, turns away before `T`: the test can tell the two apart.
+#[test]
+fn the_shield_reads_no_ais_report_before_it_is_received() {
+    let georef = ipd3qn::map::GeoRef::new([10.0, 60.0, 10.54, 60.27], 1000.0).unwrap();
+    let (rows, cols) = georef.size();
+    let mut rows_text = vec![".".repeat(cols); rows];
+    rows_text[rows - 1].replace_range(0..1, "S");
+    rows_text[0].replace_range(cols - 1..cols, "G");
+    let refs: Vec<&str> = rows_text.iter().map(|s| s.as_str()).collect();
+    let mut map = ipd3qn::env::GridMap::from_rows(&refs).unwrap();
+    map.georef = Some(georef.clone());
+    let dir = std::env::temp_dir().join(format!("ipd3qn-ais-shield-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    const T: f64 = 800.0;
+    let straight = 2; // amidships
+    let env_with = |ais: Option<&std::path::Path>, shield: Option<ipd3qn::env::usv::ShieldConfig>| {
+        let mut c = EnvConfig::new(EnvName::Usv);
+        c.cell_m = Some(1000.0);
+        c.decision_s = Some(16.0);
+        if let Some(path) = ais {
+            c.traffic = Some(traffic(&format!(
+                "ais = {:?}\nais_start_s = 0.0",
+                path.display().to_string()
+            )));
+        }
+        c.shield = shield;
+        let (s, g) = (map.start.unwrap(), map.goal.unwrap());
+        let params = c.usv_params(&map).unwrap();
+        ipd3qn::env::TimeLimit::new(Usv::new(Arc::new(map.clone()), s, g, params).unwrap(), 200)
+    };
+    let sail = |mut env: ipd3qn::env::TimeLimit<Usv>| {
+        let reference = ipd3qn::planners::rollout::Reference::of(env.inner(), false);
+        ipd3qn::planners::rollout::rollout(&mut env, "straight", &reference, &mut |_, _| straight)
+    };
+    // Where the own ship is a minute after T, holding its course with no ship about.
+    let free = sail(env_with(None, None));
+    let k = ((T + 60.0) / 16.0) as usize;
+    let ahead = &free.track.trajectory[k];
+    let (x_lon, x_lat) = georef.ned_to_lonlat(ahead.north, ahead.east);
+    let (f_lon, f_lat) = (10.5, 60.02); // far off: the chart's south-east corner
+    let write = |name: &str, later: (f64, f64)| {
+        let mut csv = String::from("mmsi,time_s,lon,lat,sog_kn,cog_deg\n");
+        for i in 0..=((T / 60.0) as usize) {
+            csv.push_str(&format!("257000009,{},{f_lon},{f_lat},0,0\n", 60.0 * i as f64));
+        }
+        csv.push_str(&format!("257000009,{},{f_lon},{f_lat},0,0\n", T));
+        for i in 1..=40 {
+            csv.push_str(&format!(
+                "257000009,{},{},{},0,0\n",
+                T + 60.0 * i as f64,
+                later.0,
+                later.1
+            ));
+        }
+        let path = dir.join(name);
+        std::fs::write(&path, csv).unwrap();
+        path
+    };
+    let stays = write("stays.csv", (f_lon, f_lat));
+    let turns = write("turns.csv", (x_lon, x_lat));
+    let up_to_t = |p: &ipd3qn::planners::path::VesselPath| -> Vec<[f64; 3]> {
+        let n = (T / 16.0) as usize + 1;
+        p.track.trajectory[..n]
+            .iter()
+            .map(|q| [q.north, q.east, q.delta])
+            .collect()
+    };
+    let honest = ipd3qn::env::usv::ShieldConfig::new(120.0);
+    let a = sail(env_with(Some(&stays), Some(honest)));
+    let b = sail(env_with(Some(&turns), Some(honest)));
+    assert_eq!(up_to_t(&a), up_to_t(&b), "the honest shield read a report after T");
+    // Up to T the honest shield never changed the command (the ship it knows of lies far off).
+    assert!(up_to_t(&a).iter().all(|q| q[2].abs() < 1e-12));
+    let oracle = ipd3qn::env::usv::ShieldConfig { oracle: true, ..honest };
+    let a = sail(env_with(Some(&stays), Some(oracle)));
+    let b = sail(env_with(Some(&turns), Some(oracle)));
+    assert_ne!(up_to_t(&a), up_to_t(&b), "the oracle should have turned before T");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

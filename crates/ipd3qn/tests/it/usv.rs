@@ -617,14 +617,14 @@ fn the_shield_vetoes_commands_that_no_recovery_keeps_off_land() {
         (bare.planner.as_str(), bare.end_reason.name()),
         ("straight", "left_chart")
     );
-    let shielded = run(Some(ipd3qn::env::usv::ShieldConfig { horizon_s: 120.0 }));
+    let shielded = run(Some(ipd3qn::env::usv::ShieldConfig::new(120.0)));
     assert_eq!(shielded.planner, "straight+shield");
     assert_eq!(shielded.end_reason.name(), "step_limit", "{:?}", shielded.end_reason);
     // It turned: some decision's rudder is not amidships.
     assert!(shielded.track.trajectory.iter().any(|p| p.delta.abs() > 1e-6));
     // A horizon that is not a positive time is an error that names the key.
     let mut c = EnvConfig::new(EnvName::Usv);
-    c.shield = Some(ipd3qn::env::usv::ShieldConfig { horizon_s: -1.0 });
+    c.shield = Some(ipd3qn::env::usv::ShieldConfig::new(-1.0));
     let err = c.usv_params(&open_chart(10)).unwrap_err().to_string();
     assert!(err.contains("env.shield.horizon_s = -1"), "{err}");
 }

@@ -112,6 +112,24 @@ impl EnvConfig {
                 "give e.g. env.shield = { horizon_s = 120.0 }, about the time the vessel needs to turn away",
             );
         }
+        if let Some(s) = &filled.shield {
+            let m = s.margin;
+            if !(m.radius_m.is_finite() && m.radius_m >= 0.0 && m.rate_mps.is_finite() && m.rate_mps >= 0.0) {
+                return bad(
+                    format!(
+                        "env.shield.margin = {{ radius_m = {}, rate_mps = {} }} must be two numbers of 0 or more",
+                        m.radius_m, m.rate_mps
+                    ),
+                    "give e.g. env.shield.margin = { radius_m = 10.0, rate_mps = 0.1 }",
+                );
+            }
+            if s.depth > 20 {
+                return bad(
+                    format!("env.shield.depth = {} is more than 20 decisions", s.depth),
+                    "give a depth from 0 to 20 (default 1); the horizon already covers closing targets",
+                );
+            }
+        }
         let commands = filled.rudder_commands_deg.clone().expect("filled");
         let substeps = UsvParams::substeps_for(&vessel, &current, grid_speed, cell_m, decision_s);
         Ok(UsvParams {

@@ -31,6 +31,7 @@ pub mod traffic;
 pub mod vessel;
 
 mod observation;
+pub mod prediction;
 mod state;
 mod step;
 
@@ -99,6 +100,9 @@ pub struct Usv {
     /// Each target's encounter, once begun: its kind, the own heading then, the most it has
     /// turned to starboard since, and the range it began at (for `usv_rewards.colregs`).
     engaged: Vec<Option<(traffic::Encounter, f64, f64, f64)>>,
+    /// Set in a copy the shield predicts with ([`Usv::predicted`]): the world moves as the
+    /// ship predicts it, and contacts count within the prediction's margin.
+    prediction: Option<prediction::Prediction>,
 }
 
 impl Usv {
@@ -165,6 +169,7 @@ impl Usv {
             targets: Vec::new(),
             seen: Vec::new(),
             engaged: Vec::new(),
+            prediction: None,
         };
         env.current = env.fixed_current();
         env.place(start, None, None);

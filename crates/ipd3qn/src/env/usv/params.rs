@@ -202,6 +202,76 @@ impl UsvParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShieldConfig {
-    /// How long each recovery is held after the command's own hold, s.
+    /// The floor of the recovery horizon, s: each decision's horizon is this or, when longer,
+    /// the time the worst closing target in view needs (time to turn away plus its range over
+    /// its closing speed).
     pub horizon_s: f64,
+    /// The prediction margin: a predicted contact counts within this much more than the
+    /// safety domain, growing with the lookahead.
+    #[serde(default)]
+    pub margin: ShieldMargin,
+    /// How many decisions beyond the horizon the recovery must stay clear, so that the next
+    /// decisions again have an accepted command (recursive feasibility to this depth).
+    #[serde(default = "ShieldConfig::default_depth")]
+    pub depth: usize,
+    /// What the shield predicts the current with: `current_observation`'s setting when
+    /// absent (what the planner observes), or another (`"none"`: a stress test of a ship
+    /// that does not know the current).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current: Option<CurrentObservation>,
+    /// Roll out in a copy of the true world (the env's own current and every target's real
+    /// future, AIS reports not yet received included), with the fixed horizon and no
+    /// feasibility check: the shield before issue #40, an oracle no vessel has, kept to
+    /// measure beside the honest one.
+    #[serde(default)]
+    pub oracle: bool,
+}
+
+impl ShieldConfig {
+    /// The honest shield with horizon floor `horizon_s` and the default margin and depth.
+    pub fn new(horizon_s: f64) -> Self {
+        ShieldConfig {
+            horizon_s,
+            margin: ShieldMargin::default(),
+            depth: Self::default_depth(),
+            current: None,
+            oracle: false,
+        }
+    }
+
+    fn default_depth() -> usize {
+        1
+    }
+
+    /// The same settings with the oracle on or off: the benches run both side by side.
+    pub fn with_oracle(self, oracle: bool) -> Self {
+        ShieldConfig { oracle, ..self }
+    }
+
+    /// The two shields a bench measures: the honest one, then the oracle.
+    pub fn both(self) -> [ShieldConfig; 2] {
+        [self.with_oracle(false), self.with_oracle(true)]
+    }
+}
+
+/// `env.shield.margin`: how far off a prediction may be, `radius_m + rate_mps x t` at `t`
+/// seconds of lookahead: added to the safety domain of every target, and kept from land.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldMargin {
+    /// At the decision, m.
+    pub radius_m: f64,
+    /// Its growth, m/s: a bound on the unforeseen drift of the own ship and a target
+    /// together (a current not observed, a target's unannounced turn).
+    pub rate_mps: f64,
+}
+
+impl Default for ShieldMargin {
+    /// 10 m, growing at 0.1 m/s (70 m after ten minutes).
+    fn default() -> Self {
+        ShieldMargin {
+            radius_m: 10.0,
+            rate_mps: 0.1,
+        }
+    }
 }

@@ -30,11 +30,12 @@ impl Usv {
     /// the relative position and `w` the relative velocity.
     pub(super) fn target_contact(&self, n1: f64, e1: f64, h: f64) -> Option<f64> {
         let (von, voe) = ((n1 - self.north) / h, (e1 - self.east) / h);
+        let margin = self.margin_m();
         self.targets
             .iter()
             .filter(|t| t.present())
             .filter_map(|t| {
-                let r = self.domain_m() + 0.5 * t.length_m;
+                let r = self.domain_m() + 0.5 * t.length_m + margin;
                 let (tvn, tve) = t.state.velocity();
                 let (pn, pe) = (t.state.north - self.north, t.state.east - self.east);
                 let (wn, we) = (tvn - von, tve - voe);
@@ -157,9 +158,13 @@ impl Usv {
         } else {
             self.target_contact(n1, e1, h)
         };
-        let (end, frac) = self.yaw_and_move(command, h, end_yaw, n1, e1, contact);
+        let (mut end, frac) = self.yaw_and_move(command, h, end_yaw, n1, e1, contact);
         for t in &mut self.targets {
             t.advance(h * frac);
+        }
+        // A predicting copy keeps its margin from land too (checked at the substep's end).
+        if end == Status::Running && self.prediction.is_some() && self.land_within(self.margin_m()) {
+            end = Status::Collision;
         }
         // An event partway through the substep ends the episode at that moment, there.
         self.own_m.0 += own_n * frac;
@@ -349,7 +354,13 @@ impl Env for Usv {
         let mut end = Status::Running;
         let (n0, e0, t0) = (self.north, self.east, self.time_s);
         self.own_m = (0.0, 0.0);
-        if let Some(t) = self.p.traffic.as_ref().filter(|t| t.reactive) {
+        // The give-way rule is the target's own; a predicting copy does not assume it.
+        if let Some(t) = self
+            .p
+            .traffic
+            .as_ref()
+            .filter(|t| t.reactive && self.prediction.is_none())
+        {
             let own = self.own_state();
             for target in &mut self.targets {
                 target.react(&own, &t.colregs);

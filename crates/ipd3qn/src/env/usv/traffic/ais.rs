@@ -35,6 +35,13 @@ pub struct AisTrack {
 }
 
 impl AisTrack {
+    /// The last report at or before `time_s`: what a receiver has heard of the ship by
+    /// then (`None` before its first report).
+    pub fn last_report(&self, time_s: f64) -> Option<&Report> {
+        let i = self.reports.partition_point(|p| p.time_s <= time_s);
+        i.checked_sub(1).map(|i| &self.reports[i])
+    }
+
     /// Where the ship is at `time_s`, and its velocity; `None` outside its reports' span.
     pub fn at(&self, time_s: f64) -> Option<ShipState> {
         let r = &self.reports;

@@ -54,6 +54,37 @@ impl Target {
         }
     }
 
+    /// The target as the own ship knows it now, to predict with: at constant velocity from
+    /// its last report at or before now, with no waypoints and no give-way rule (which the
+    /// own ship cannot know). A ship seen directly (not by AIS) reports its state now; an
+    /// AIS ship its last report's position, SOG and COG, carried to now. A ship not yet
+    /// reported stays unknown (absent) for the whole prediction.
+    pub fn known(&self) -> Target {
+        let (state, present) = match &self.ais {
+            None => (self.state, self.present),
+            Some((track, now)) => match track.last_report(*now) {
+                Some(r) if self.present => {
+                    let reported = ShipState {
+                        north: r.north,
+                        east: r.east,
+                        course: r.cog,
+                        speed: r.sog,
+                    };
+                    (reported.after(now - r.time_s), true)
+                }
+                _ => (self.state, false),
+            },
+        };
+        Target {
+            state,
+            length_m: self.length_m,
+            waypoints: Vec::new(),
+            ais: None,
+            present,
+            gave_way_from: None,
+        }
+    }
+
     /// Whether it is on the chart now.
     pub fn present(&self) -> bool {
         self.present
