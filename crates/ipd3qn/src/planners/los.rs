@@ -8,7 +8,8 @@
 //! `pi_p = atan2(east_{k+1} - east_k, north_{k+1} - north_k)`, the cross-track error is
 //! `e = -(north - north_k) sin pi_p + (east - east_k) cos pi_p`, and the desired heading
 //! `psi_d = pi_p - atan(e / lookahead)`. The leg switches when the vessel is within
-//! `acceptance_m` of waypoint `k + 1`, or has passed it along the track. The rudder command
+//! `acceptance_m` of waypoint `k + 1`, or has passed it along the track; past the last one (the
+//! goal) without reaching it, the desired heading is the bearing to it. The rudder command
 //! is `delta_c = -kp (psi - psi_d) - kd r` (the heading error wrapped to (-pi, pi]), clamped
 //! to the rudder limit, then the nearest of the discrete commands.
 
@@ -91,6 +92,11 @@ impl Los {
                 self.leg += 1;
                 continue;
             }
+            if along >= len {
+                // Past the last waypoint, the goal, without reaching it (pushed off the track,
+                // say): the leg's line leads away from it, so steer straight back at it.
+                return (b.1 - east).atan2(b.0 - north);
+            }
             let pi_p = de.atan2(dn);
             let e = -(north - a.0) * pi_p.sin() + (east - a.1) * pi_p.cos();
             return pi_p - (e / self.gains.lookahead_m).atan();
@@ -144,6 +150,27 @@ mod tests {
         // On the east leg the vessel at north 980 is 20 m to starboard of the track (e = 20),
         // so the desired heading turns left of east: 90 deg - atan(20 / 100).
         assert!((psi - (std::f64::consts::FRAC_PI_2 - (20.0f64 / 100.0).atan())).abs() < 1e-12);
+    }
+
+    /// Past the goal along the last leg, off its circle (issue #40: a shield had pushed LOS
+    /// aside, and the leg's line then led it north to the chart's edge for good), the desired
+    /// heading is the bearing back to the goal, not the leg's direction.
+    #[test]
+    fn past_the_goal_it_steers_back_at_it() {
+        let gains = LosGains {
+            kp: 1.0,
+            kd: 0.0,
+            lookahead_m: 100.0,
+            acceptance_m: 50.0,
+            clearance_m: 0.0,
+        };
+        // One leg due north to the goal at north 1000; the vessel 2 km past it, 500 m east.
+        let mut los = Los::new(gains, vec![(0.0, 0.0), (1000.0, 0.0)]);
+        let psi = los.desired_heading(3000.0, 500.0);
+        let back = (-500.0f64).atan2(-2000.0);
+        assert!((psi - back).abs() < 1e-12, "{psi} against {back}");
+        // Short of the goal it still follows the leg.
+        assert!((los.desired_heading(900.0, 0.0)).abs() < 1e-12);
     }
 
     #[test]
