@@ -64,6 +64,48 @@ fn traffic_bench_measures_los_and_vo_on_the_imazu_cases() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Issue #40's goal: LOS with the honest shield at its default horizon reaches the goal in
+/// all 22 Imazu cases without a collision, and its path files say how often the shield
+/// stepped in. The oracle shield beside it (the shield before #40: the true world, a fixed
+/// 120 s horizon) lets LOS collide in imazu-19 and imazu-21, as the issue measured.
+#[test]
+fn the_honest_shield_takes_los_through_every_imazu_case() {
+    let dir = temp_dir("traffic-bench-shield");
+    let out = dir.display().to_string();
+    let o = ipd3qn(&[
+        "traffic-bench",
+        "--encounters",
+        "0",
+        "--set",
+        "env.shield={horizon_s = 120.0}",
+        "--out",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = rows(&dir);
+    let (case, planner, end) = (0, 3, 6);
+    let ends = |p: &str| -> Vec<(String, String)> {
+        rows.iter()
+            .filter(|r| &r[planner] == p)
+            .map(|r| (r[case].to_string(), r[end].to_string()))
+            .collect()
+    };
+    let honest = ends("los+shield");
+    assert_eq!(honest.len(), 22);
+    assert!(honest.iter().all(|(_, e)| e == "goal"), "{honest:?}");
+    let oracle = ends("los+oracle-shield");
+    let collided: Vec<&str> = oracle
+        .iter()
+        .filter(|(_, e)| e == "target_collision")
+        .map(|(c, _)| c.as_str())
+        .collect();
+    assert_eq!(collided, ["imazu-19", "imazu-21"], "{oracle:?}");
+    let md = std::fs::read_to_string(dir.join("TRAFFIC-BENCH.md")).unwrap();
+    assert!(md.contains("- With the shield, no collisions: met"), "{md}");
+    assert!(md.contains("shield: interventions, infeasible decisions"), "{md}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Two shards and a merge give the unsharded bench's rows, byte for byte, whatever the
 /// threads.
 #[test]
