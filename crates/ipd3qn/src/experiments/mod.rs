@@ -627,6 +627,25 @@ pub fn curves(dir: &Path, smooth: usize, greedy: bool) -> Result<Vec<Curve>> {
     Ok(out)
 }
 
+/// A bench table's shield cell over one planner's runs, each `(decisions, interventions,
+/// infeasible decisions)`: the share of decisions at which the shield changed the command
+/// (`of N{unit}`) and the infeasible ones; `-` for an unshielded planner.
+pub(crate) fn shield_cell(runs: impl Iterator<Item = (usize, Option<usize>, Option<usize>)>, unit: &str) -> String {
+    let (mut decisions, mut interventions, mut infeasible) = (0, Some(0), 0);
+    for (d, n, i) in runs {
+        decisions += d;
+        interventions = interventions.zip(n).map(|(a, b)| a + b);
+        infeasible += i.unwrap_or(0);
+    }
+    match interventions {
+        Some(n) => format!(
+            "{:.1}% of {decisions}{unit}, {infeasible}",
+            100.0 * n as f64 / decisions.max(1) as f64
+        ),
+        None => "-".to_string(),
+    }
+}
+
 /// `mean [low, high]`, or `mean [n/a (k < 5)]` without an interval.
 fn fmt_estimate(e: &Option<Estimate>, digits: usize) -> String {
     match e {

@@ -529,15 +529,11 @@ fn table(rows: &[Row], encounters: &[EncounterRow], kind: &str) -> String {
                 format!(" {ok} of {} |", of_kind.len())
             });
         }
-        let decisions: usize = of.iter().map(|r| r.decisions).sum();
-        let shield = match of.iter().map(|r| r.shield_interventions).sum::<Option<usize>>() {
-            Some(n) => format!(
-                "{:.1}% of {decisions}, {}",
-                100.0 * n as f64 / decisions.max(1) as f64,
-                of.iter().filter_map(|r| r.shield_infeasible).sum::<usize>()
-            ),
-            None => "-".to_string(),
-        };
+        let shield = super::shield_cell(
+            of.iter()
+                .map(|r| (r.decisions, r.shield_interventions, r.shield_infeasible)),
+            "",
+        );
         md.push_str(&format!(
             " {} | {shield} |\n",
             cell(median(&ratios), &|m| format!("{m:.3}"))

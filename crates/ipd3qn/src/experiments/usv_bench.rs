@@ -617,15 +617,12 @@ fn planner_row(rows: &[Row], planner: &str) -> String {
         }
     }
     let ends: Vec<String> = ends.iter().map(|(e, n)| format!("{e} {n}")).collect();
-    let decisions: usize = these.iter().map(|r| r.decisions).sum();
-    let shield = match these.iter().map(|r| r.shield_interventions).sum::<Option<usize>>() {
-        Some(n) => format!(
-            "{:.1}% of {decisions} decisions, {}",
-            100.0 * n as f64 / decisions.max(1) as f64,
-            these.iter().filter_map(|r| r.shield_infeasible).sum::<usize>()
-        ),
-        None => "-".to_string(),
-    };
+    let shield = super::shield_cell(
+        these
+            .iter()
+            .map(|r| (r.decisions, r.shield_interventions, r.shield_infeasible)),
+        " decisions",
+    );
     format!(
         "| {planner} | {} | {} | {:.1}% | {mean_ratio} | {med} | {mean_time_ratio} | {med_time} | {mean_time} | {} | {shield} |\n",
         these.len(),
