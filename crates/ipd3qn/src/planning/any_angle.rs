@@ -126,7 +126,7 @@ pub fn convex_corners(map: &GridMap) -> Vec<Point> {
 }
 
 /// An open node of an A* search: a min-heap entry on `f`, the lower node first on ties (so
-/// searches are deterministic). Shared with [`super::least_time`].
+/// searches are deterministic). Shared with `least_time`, which imports it.
 #[derive(PartialEq)]
 pub(super) struct Open {
     pub(super) f: f64,

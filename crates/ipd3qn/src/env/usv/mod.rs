@@ -49,7 +49,7 @@ use crate::error::{Error, Result};
 use crate::planning::field::DistanceField;
 
 /// Where an episode stands: running, or why it ended (a planner's path names its end with
-/// [`crate::planners::path::EndReason`]).
+/// its own end reason in `path.json`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
