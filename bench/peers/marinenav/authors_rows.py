@@ -3,7 +3,10 @@ code: `run_experiments.py` executed as written except for its list of settings, 
 eight agents (adaptive IQN, IQN at CVaR 0.25/0.5/0.75/1.0, DQN, APF, BA; the pretrained models
 of seed 3) run interleaved on their envs seeded 15 exactly as the script runs them.
 
-    python authors_rows.py CHECKOUT OBSTACLES CORES OUT.json
+    python authors_rows.py CHECKOUT OBSTACLES CORES OUT.json [EPISODES [SEED]]
+
+EPISODES (500) and SEED (15) replace the script's `num = 500` and `seed = 15` when given
+(`ipd3qn marinenav-bench --authors` passes its own).
 
 Needs the requirements of requirements-authors.txt (CPU torch). Run from any directory: it
 changes into CHECKOUT, where the script expects `pretrained_models/` and writes
@@ -27,6 +30,8 @@ warnings.simplefilter("ignore")
 
 def main():
     checkout, n_obs, n_cores, out = pathlib.Path(sys.argv[1]).resolve(), int(sys.argv[2]), int(sys.argv[3]), pathlib.Path(sys.argv[4]).resolve()
+    episodes = int(sys.argv[5]) if len(sys.argv) > 5 else 500
+    seed = int(sys.argv[6]) if len(sys.argv) > 6 else 15
     os.chdir(checkout)
     sys.path.insert(0, str(checkout))
     os.makedirs("experiment_data", exist_ok=True)
@@ -35,6 +40,9 @@ def main():
     settings = "for n_obs,n_cores in [[10,8],[6,4]]:"
     assert settings in text, "run_experiments.py is not e77bbbf's"
     text = text.replace(settings, f"for n_obs,n_cores in [[{n_obs},{n_cores}]]:")
+    for was, now in [("    num = 500\n", f"    num = {episodes}\n"), ("    seed = 15 # PRNG", f"    seed = {seed} # PRNG")]:
+        assert was in text, "run_experiments.py is not e77bbbf's"
+        text = text.replace(was, now)
     exec(compile(text, "run_experiments.py", "exec"), {"__name__": "__main__"})
     (data_file,) = set(glob.glob("experiment_data/exp_data_*.json")) - before
     data = json.loads(pathlib.Path(data_file).read_text())
@@ -53,7 +61,7 @@ def main():
             "energy": float(np.mean(np.array(d["energy"])[ok])),
             "compute_us": float(1e6 * np.mean(d["computation_times"])),
         }
-    out.write_text(json.dumps({"obstacles": n_obs, "cores": n_cores, "source": "RobustFieldAutonomyLab/Distributional_RL_Navigation e77bbbf run_experiments.py", "rows": rows}, indent=1) + "\n")
+    out.write_text(json.dumps({"obstacles": n_obs, "cores": n_cores, "seed": seed, "source": "RobustFieldAutonomyLab/Distributional_RL_Navigation e77bbbf run_experiments.py", "rows": rows}, indent=1) + "\n")
     print(json.dumps(rows, indent=1))
 
 

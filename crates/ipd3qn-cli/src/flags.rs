@@ -102,7 +102,10 @@ impl EnvArgs {
     /// The env config of the flags alone (for commands without a config file); a flag the
     /// env does not read is refused, naming the env that reads it.
     pub fn to_config(&self) -> anyhow::Result<EnvSpec> {
-        let env = self.env.ok_or_else(|| anyhow::anyhow!("--env is required\n  help: name one of cartpole-v0, cartpole-v1, cartpole, mountaincar-v0, mountaincar, maze, usv"))?;
+        let env = self.env.ok_or_else(|| {
+            let names: Vec<&str> = EnvName::ALL.iter().map(|n| n.as_str()).collect();
+            anyhow::anyhow!("--env is required\n  help: name one of {}", names.join(", "))
+        })?;
         let mut config = EnvSpec::new(env);
         let chart_flags = self.chart.map.is_some()
             || self.chart.scen.is_some()

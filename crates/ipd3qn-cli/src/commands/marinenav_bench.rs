@@ -1,12 +1,12 @@
 //! `ipd3qn marinenav-bench`: the evaluation protocol of Lin et al. (IROS 2023) on the ported
-//! marine navigation env, with the authors' APF and Bug agents
+//! marine navigation env, with the authors' APF and Bug agents and ipd3qn's models
 //! ([`ipd3qn::experiments::marinenav_bench`]).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use ipd3qn::experiments::marinenav_bench::{self, MarineNavBenchRequest};
+use ipd3qn::experiments::marinenav_bench::{self, Authors, MarineNavBenchRequest};
 
 #[derive(Debug, Args)]
 pub struct MarineNavBenchArgs {
@@ -24,6 +24,23 @@ pub struct MarineNavBenchArgs {
     /// fresh env seeded --seed (one run per setting).
     #[arg(long)]
     pub continue_stream: bool,
+    /// ipd3qn models trained with `--env marinenav`, comma-separated, a row each (`a+b+c`:
+    /// an ensemble of three).
+    #[arg(long, value_delimiter = ',')]
+    pub model: Vec<PathBuf>,
+    /// Also run the authors' agents (pretrained adaptive IQN, IQN at each CVaR, DQN; APF and
+    /// BA in their code) in their code on the same episodes, in this run: a checkout of
+    /// RobustFieldAutonomyLab/Distributional_RL_Navigation at e77bbbf (about 45 min a setting
+    /// on one core, the settings at once).
+    #[arg(long, value_name = "CHECKOUT", conflicts_with = "authors_rows")]
+    pub authors: Option<PathBuf>,
+    /// The Python that runs the authors' code, with bench/peers/marinenav/requirements-authors.txt.
+    #[arg(long, default_value = "python3", requires = "authors")]
+    pub python: PathBuf,
+    /// The authors' rows from an earlier run of their code on the same episodes (the
+    /// authors-OxC.json files `--authors` writes), comma-separated.
+    #[arg(long, value_delimiter = ',', value_name = "FILE")]
+    pub authors_rows: Vec<PathBuf>,
     /// The output directory: MARINENAV-BENCH.md and rows.csv.
     #[arg(long)]
     pub out: PathBuf,
@@ -48,6 +65,15 @@ pub fn run(args: MarineNavBenchArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         continue_stream: args.continue_stream,
         out: args.out,
+        models: args.model,
+        authors: match (args.authors, args.authors_rows.is_empty()) {
+            (Some(checkout), _) => Authors::Run {
+                checkout,
+                python: args.python,
+            },
+            (None, false) => Authors::Recorded(args.authors_rows),
+            (None, true) => Authors::None,
+        },
         command: std::env::args().skip(1).collect(),
     };
     print!("{}", marinenav_bench::marinenav_bench(&req)?);

@@ -3,7 +3,7 @@ Dueling Deep Double-Q Network Based on Prioritized Experience Replay for Path Pl
 Unmanned Surface Vehicles" (IPD3QN), with a Rust core.
 
 - ``import ipd3qn`` registers the Gymnasium envs ``ipd3qn/Maze-v0``, ``ipd3qn/USV-v0``,
-  ``ipd3qn/CartPolePaper-v0``, ``ipd3qn/MountainCarPaper-v0`` and Gymnasium's own
+  ``ipd3qn/MarineNav-v0`` (Lin et al.'s), ``ipd3qn/CartPolePaper-v0``, ``ipd3qn/MountainCarPaper-v0`` and Gymnasium's own
   ``ipd3qn/CartPole-v1``, ``ipd3qn/CartPole-v0``, ``ipd3qn/MountainCar-v0``.
 - ``ipd3qn.train(...)`` runs the Rust trainer, as ``ipd3qn train`` does.
 - ``ipd3qn.compare``, ``ipd3qn.usv_bench``, ``ipd3qn.traffic_bench``,

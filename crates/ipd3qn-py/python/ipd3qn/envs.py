@@ -27,6 +27,7 @@ __all__ = [
     "IPD3QNEnv",
     "MazeEnv",
     "USVEnv",
+    "MarineNavEnv",
     "CartPolePaperEnv",
     "MountainCarPaperEnv",
     "CartPoleEnv",
@@ -153,6 +154,19 @@ class USVEnv(MazeEnv):
     env_name = "usv"
 
 
+class MarineNavEnv(IPD3QNEnv):
+    """Lin, McConnell and Englot's marine navigation env (IROS 2023; ``ipd3qn/MarineNav-v0``),
+    ported from the authors' code: a 50 m square with vortex cores and circular obstacles,
+    an 11-beam sonar, 9 actions (3 accelerations x 3 turn rates), their reward.
+
+    Keyword arguments are ``[env]`` keys of ``configs/marinenav.toml``: ``params`` (a table
+    of the authors' parameters, e.g. ``params={"n": 5, "num_obs": 10}``), ``max_steps``.
+    Each ``reset`` seeds the authors' numpy ``RandomState`` from this env's stream.
+    """
+
+    env_name = "marinenav"
+
+
 class CartPolePaperEnv(IPD3QNEnv):
     """The paper's CartPole (``ipd3qn/CartPolePaper-v0``): Gymnasium's dynamics, 300 steps,
     training reward -1 on failure and 0.1 otherwise."""
@@ -188,6 +202,7 @@ class MountainCarEnv(IPD3QNEnv):
 ENV_IDS: dict[str, type[IPD3QNEnv]] = {
     "ipd3qn/Maze-v0": MazeEnv,
     "ipd3qn/USV-v0": USVEnv,
+    "ipd3qn/MarineNav-v0": MarineNavEnv,
     "ipd3qn/CartPolePaper-v0": CartPolePaperEnv,
     "ipd3qn/MountainCarPaper-v0": MountainCarPaperEnv,
     "ipd3qn/CartPole-v1": CartPoleEnv,

@@ -24,6 +24,11 @@ use crate::metrics::{Convergence, Direction};
 pub struct TrainConfig {
     /// The training budget, episodes (E).
     pub episodes: usize,
+    /// A budget of env steps beside `episodes` (none by default): the run ends after the
+    /// episode in which its env steps reach this, or after `episodes`, whichever comes
+    /// first (Lin et al. train for 3,000,000 steps).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps: Option<u64>,
     /// The run's seed: the network's initial weights, exploration, replay sampling and the
     /// env's resets all derive from it.
     pub seed: u64,
@@ -58,6 +63,7 @@ impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
             episodes: 1000,
+            steps: None,
             seed: 0,
             eval_every: 0,
             eval_episodes: 5,
@@ -112,6 +118,10 @@ pub fn default_config(env: EnvName) -> (&'static str, &'static str) {
             include_str!("../../../../configs/usv.toml"),
             "configs/usv.toml (embedded)",
         ),
+        EnvName::MarineNav => (
+            include_str!("../../../../configs/marinenav.toml"),
+            "configs/marinenav.toml (embedded)",
+        ),
     }
 }
 
@@ -144,6 +154,13 @@ pub fn default_convergence(env: EnvName) -> Convergence {
         EnvName::Usv => Convergence {
             window: 50,
             threshold: 90.0,
+            direction: Direction::AtLeast,
+        },
+        // Ours (the authors read success rates): a return of 60 over 100 episodes is mostly
+        // goals (+100 and the progress, less a point an action).
+        EnvName::MarineNav => Convergence {
+            window: 100,
+            threshold: 60.0,
             direction: Direction::AtLeast,
         },
     }

@@ -21,8 +21,14 @@
 //! The parity test replays the authors' own trajectories
 //! (`bench/peers/marinenav/env_reference.json`, written by `env_reference.py` from their code).
 
-use super::random_state::RandomState;
 use std::f64::consts::PI;
+
+use rand::RngCore;
+use serde::{Deserialize, Serialize};
+
+use super::random_state::RandomState;
+use super::{Env, Step};
+use crate::error::{Error, Result};
 
 /// A vortex core (`Core`): Rankine, with circulation `gamma` (m^2/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,7 +50,8 @@ pub struct Obstacle {
 /// The curriculum (`training_schedule.json`): from `timesteps[i]` total steps on, the reset
 /// draws `num_cores[i]` cores and `num_obstacles[i]` obstacles with the start and goal at
 /// least `min_start_goal_dis[i]` apart.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
 pub struct Schedule {
     pub timesteps: Vec<u64>,
     pub num_cores: Vec<usize>,
@@ -52,8 +59,10 @@ pub struct Schedule {
     pub min_start_goal_dis: Vec<f64>,
 }
 
-/// Every parameter of the authors' env and robot, their values by default.
-#[derive(Debug, Clone, PartialEq)]
+/// Every parameter of the authors' env and robot, their values by default (`env.params`
+/// in a config: `configs/marinenav.toml` writes each).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
 pub struct MarineNavParams {
     /// The area, m.
     pub width: f64,
@@ -89,6 +98,8 @@ pub struct MarineNavParams {
     pub min_start_goal_dis: f64,
     /// End the episode when the robot leaves the area (the authors' evaluation sets it).
     pub set_boundary: bool,
+    /// The curriculum (none: `num_cores`, `num_obs` and `min_start_goal_dis` throughout).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub schedule: Option<Schedule>,
     /// The robot's time step, s, and the steps per action.
     pub dt: f64,
@@ -665,6 +676,223 @@ impl MarineNav {
             }
         }
         obs
+    }
+}
+
+impl MarineNavParams {
+    /// Refuses values the env cannot run with, naming the key (`env.params.<key>`).
+    pub fn check(&self) -> Result<()> {
+        let bad = |key: &str, what: String, help: &str| -> Result<()> {
+            Err(Error::invalid(format!("env.params.{key}: {what}"), help))
+        };
+        let positive = [
+            ("width", self.width),
+            ("height", self.height),
+            ("core_r", self.core_r),
+            ("v_rel_max", self.v_rel_max),
+            ("dt", self.dt),
+            ("max_speed", self.max_speed),
+            ("sonar_range", self.sonar_range),
+            ("sonar_angle", self.sonar_angle),
+            ("goal_dis", self.goal_dis),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, format!("{v} is not a positive number"), "give a positive number");
+            }
+        }
+        for (key, [lo, hi]) in [("v_range", self.v_range), ("obs_r_range", self.obs_r_range)] {
+            if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi) {
+                return bad(
+                    key,
+                    format!("[{lo}, {hi}] is not an interval of non-negative numbers"),
+                    "give [low, high] with 0 <= low <= high",
+                );
+            }
+        }
+        if self.n == 0 {
+            return bad(
+                "n",
+                "0 steps per action".into(),
+                "give at least 1 (the authors' 10, or 5 in their evaluation)",
+            );
+        }
+        if self.sonar_beams < 2 {
+            return bad(
+                "sonar_beams",
+                format!("{} beams", self.sonar_beams),
+                "give at least 2 (the authors' 11)",
+            );
+        }
+        if !self.a.iter().any(|&a| a > 0.0) {
+            return bad(
+                "a",
+                format!(
+                    "{:?} has no positive acceleration, which sets the water resistance (max a / max_speed)",
+                    self.a
+                ),
+                "give e.g. [-0.4, 0.0, 0.4]",
+            );
+        }
+        if let Some(s) = &self.schedule {
+            let n = s.timesteps.len();
+            if n == 0 || s.num_cores.len() != n || s.num_obstacles.len() != n || s.min_start_goal_dis.len() != n {
+                return bad("schedule", "timesteps, num_cores, num_obstacles and min_start_goal_dis must be lists of one length, at least 1".into(), "e.g. timesteps = [0, 1000000, 2000000], num_cores = [4, 6, 8], num_obstacles = [6, 8, 10], min_start_goal_dis = [30.0, 35.0, 40.0]");
+            }
+            if s.timesteps[0] != 0 || s.timesteps.windows(2).any(|w| w[0] >= w[1]) {
+                return bad(
+                    "schedule.timesteps",
+                    format!("{:?} does not start at 0 and rise", s.timesteps),
+                    "start at 0, each switch after the last",
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The numbers [`MarineNavGym`]'s carry holds.
+const CARRY_LEN: usize = 2;
+
+/// The env behind Gymnasium's interface ([`Env`]): what `train --env marinenav` and
+/// `ipd3qn/MarineNav-v0` run. The observation is the authors' 26 numbers as f32, the reward
+/// theirs; "collision", "reach goal" and "out of boundary" end the episode as terminated,
+/// "too long episode" (1,000 actions) as truncated. Each reset seeds the authors'
+/// `RandomState` from the caller's rng, so that a run is reproducible from its seed while
+/// each episode draws its scenario as their reset does. The curriculum reads the steps taken
+/// over all episodes, which [`Env::carry`] keeps across a resume.
+///
+/// With `validation` settings `(obstacles, cores)`, every reset is instead the authors'
+/// evaluation setup ([`MarineNavParams::evaluation`]) at the next setting in turn: the
+/// episodes a run picks its best model on, drawn from seeds no bench uses.
+#[derive(Debug, Clone)]
+pub struct MarineNavGym {
+    env: MarineNav,
+    validation: Vec<(usize, usize)>,
+    /// Validation resets so far.
+    resets: u64,
+    observation: Vec<f32>,
+    score: f64,
+    /// `info["state"]` after the last step.
+    pub last_state: MarineNavState,
+}
+
+impl MarineNavGym {
+    pub fn new(params: MarineNavParams) -> Result<Self> {
+        params.check()?;
+        let observation = vec![0.0; params.observation_len()];
+        Ok(MarineNavGym {
+            env: MarineNav::new(params, 0),
+            validation: Vec::new(),
+            resets: 0,
+            observation,
+            score: 0.0,
+            last_state: MarineNavState::Normal,
+        })
+    }
+
+    /// The authors' evaluation setup at each of `settings` in turn.
+    pub fn validation(settings: &[(usize, usize)]) -> Result<Self> {
+        let Some(&(o, c)) = settings.first() else {
+            return Err(Error::invalid(
+                "env.validation_settings is empty",
+                "give at least one [obstacles, cores], e.g. [[10, 8]]",
+            ));
+        };
+        let mut gym = Self::new(MarineNavParams::evaluation(o, c))?;
+        gym.validation = settings.to_vec();
+        Ok(gym)
+    }
+
+    pub fn inner(&self) -> &MarineNav {
+        &self.env
+    }
+
+    fn set_observation(&mut self, obs: &[f64]) {
+        for (o, &v) in self.observation.iter_mut().zip(obs) {
+            *o = v as f32;
+        }
+    }
+}
+
+impl Env for MarineNavGym {
+    fn observation_dim(&self) -> usize {
+        self.observation.len()
+    }
+
+    fn num_actions(&self) -> usize {
+        self.env.num_actions()
+    }
+
+    fn reset(&mut self, rng: &mut dyn RngCore) -> &[f32] {
+        if !self.validation.is_empty() {
+            let (o, c) = self.validation[(self.resets % self.validation.len() as u64) as usize];
+            self.env.params = MarineNavParams::evaluation(o, c);
+            self.resets += 1;
+        }
+        self.env.rd = RandomState::new(rng.next_u32());
+        let obs = self.env.reset();
+        self.set_observation(&obs);
+        self.score = 0.0;
+        self.last_state = MarineNavState::Normal;
+        &self.observation
+    }
+
+    fn step(&mut self, action: usize) -> Step<'_> {
+        assert!(action < self.num_actions(), "action {action} of {}", self.num_actions());
+        let s = self.env.step(action);
+        self.set_observation(&s.observation);
+        self.score += s.reward;
+        self.last_state = s.state;
+        Step {
+            observation: &self.observation,
+            reward: s.reward,
+            terminated: matches!(
+                s.state,
+                MarineNavState::Collision | MarineNavState::ReachGoal | MarineNavState::OutOfBoundary
+            ),
+            truncated: s.state == MarineNavState::TooLongEpisode,
+        }
+    }
+
+    fn observation(&self) -> &[f32] {
+        &self.observation
+    }
+
+    /// The return so far (the authors' undiscounted reward sum).
+    fn score(&self) -> f64 {
+        self.score
+    }
+
+    /// `[x, y, theta, speed, vx, vy]`: the robot (the scenario is the reset's).
+    fn state(&self) -> Vec<f64> {
+        let r = &self.env.robot;
+        vec![r.x, r.y, r.theta, r.speed, r.velocity[0], r.velocity[1]]
+    }
+
+    fn set_state(&mut self, state: &[f64]) -> Result<()> {
+        super::check_arity("marinenav", state, 6)?;
+        let r = &mut self.env.robot;
+        (r.x, r.y, r.theta, r.speed, r.velocity) = (state[0], state[1], state[2], state[3], [state[4], state[5]]);
+        let obs = self.env.observation();
+        self.set_observation(&obs);
+        Ok(())
+    }
+
+    /// The steps taken over all episodes (the curriculum's clock) and the validation resets.
+    fn carry(&self) -> Vec<u64> {
+        vec![self.env.total_timesteps, self.resets]
+    }
+
+    fn restore_carry(&mut self, carry: &[u64]) -> Result<()> {
+        let &[total, resets] = carry else {
+            return Err(Error::invalid(
+                format!("the checkpoint carries {carry:?}; the marinenav env carries {CARRY_LEN} numbers"),
+                "resume from the checkpoint's own directory; do not edit its plan",
+            ));
+        };
+        (self.env.total_timesteps, self.resets) = (total, resets);
+        Ok(())
     }
 }
 

@@ -8,6 +8,8 @@
 //! - [`Maze`]: the paper's grid maze on a [`GridMap`] (text charts and Moving AI maps).
 //! - [`usv::Usv`]: a vessel with Nomoto steering, rudder limits, currents and range beams
 //!   on the same charts (the paper's named next step).
+//! - [`marinenav::MarineNavGym`]: Lin et al.'s marine navigation env (IROS 2023), ported
+//!   from the authors' code, for their benchmark.
 //!
 //! Each env also reports a **score**, the quantity the paper's convergence criterion
 //! (Definition 1) reads, which is separate from the shaped training reward.
@@ -30,9 +32,9 @@ pub use crate::planning::shortest_path::{ShortestPath, shortest_path};
 pub use cartpole::CartPole;
 pub use maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 pub use mountain_car::MountainCar;
-pub use spec::{ChartKeys, DEFAULT_MAP, make};
+pub use spec::{ChartKeys, DEFAULT_MAP, make, make_validation};
 pub use time_limit::TimeLimit;
-pub use typed::{ClassicEnv, EnvName, EnvSpec, MazeEnv, UsvEnv, list_keys};
+pub use typed::{ClassicEnv, EnvName, EnvSpec, MarineNavEnv, MazeEnv, UsvEnv, list_keys};
 
 use rand::RngCore;
 

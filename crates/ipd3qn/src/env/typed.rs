@@ -37,10 +37,12 @@ pub enum EnvName {
     Maze,
     /// A vessel with Nomoto steering on a chart (`env::usv`): 500 decisions.
     Usv,
+    /// Lin et al.'s marine navigation env (`env::marinenav`, IROS 2023): 1,000 actions.
+    MarineNav,
 }
 
 impl EnvName {
-    pub const ALL: [EnvName; 7] = [
+    pub const ALL: [EnvName; 8] = [
         EnvName::CartPoleV0,
         EnvName::CartPoleV1,
         EnvName::CartPole,
@@ -48,6 +50,7 @@ impl EnvName {
         EnvName::MountainCar,
         EnvName::Maze,
         EnvName::Usv,
+        EnvName::MarineNav,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -59,6 +62,7 @@ impl EnvName {
             EnvName::MountainCar => "mountaincar",
             EnvName::Maze => "maze",
             EnvName::Usv => "usv",
+            EnvName::MarineNav => "marinenav",
         }
     }
 
@@ -71,6 +75,7 @@ impl EnvName {
             EnvName::MountainCar => 2000,
             EnvName::Maze => 250,
             EnvName::Usv => 500,
+            EnvName::MarineNav => 1000,
         }
     }
 }
@@ -82,7 +87,7 @@ impl EnvName {
         let [l, h] = match self {
             EnvName::CartPoleV0 | EnvName::CartPoleV1 | EnvName::CartPole => CartPole::RESET_BOUNDS,
             EnvName::MountainCarV0 | EnvName::MountainCar => MountainCar::RESET_BOUNDS,
-            EnvName::Maze | EnvName::Usv => {
+            EnvName::Maze | EnvName::Usv | EnvName::MarineNav => {
                 return Err(Error::invalid(
                     format!(
                         "env.reset_bounds is for CartPole and MountainCar; the {self} always starts at its start cell (or, with random starts, anywhere)"
@@ -164,6 +169,8 @@ pub enum EnvSpec {
     Maze(MazeEnv),
     #[serde(rename = "usv")]
     Usv(UsvEnv),
+    #[serde(rename = "marinenav")]
+    MarineNav(MarineNavEnv),
 }
 
 /// CartPole and MountainCar, Gymnasium's and the paper's: a step limit and reset bounds.
@@ -325,6 +332,24 @@ pub struct UsvEnv {
     pub traffic: Option<crate::env::usv::traffic::TrafficConfig>,
 }
 
+/// Lin et al.'s marine navigation env: the authors' parameters, the step limit, and the
+/// settings a validation runs (issue #43).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct MarineNavEnv {
+    /// The step limit (the env's own 1,000 actions when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u32>,
+    /// Every parameter of the authors' env and robot (their values when absent).
+    #[serde(default)]
+    pub params: super::marinenav::MarineNavParams,
+    /// The `[obstacles, cores]` a validation (`train.validation_seed`) cycles through, each
+    /// in the authors' evaluation setup (start (5, 5), goal (45, 45), 5 steps an action,
+    /// the boundary set): default `[[10, 8]]`, their harder test setting, on other seeds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub validation_settings: Option<Vec<[usize; 2]>>,
+}
+
 impl<'de> Deserialize<'de> for EnvSpec {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
         deserializer.deserialize_map(SpecVisitor)
@@ -347,6 +372,7 @@ impl SpecVisitor {
             EnvName::MountainCar => EnvSpec::MountainCar(ClassicEnv::deserialize(rest)?),
             EnvName::Maze => EnvSpec::Maze(MazeEnv::deserialize(rest)?),
             EnvName::Usv => EnvSpec::Usv(UsvEnv::deserialize(rest)?),
+            EnvName::MarineNav => EnvSpec::MarineNav(MarineNavEnv::deserialize(rest)?),
         })
     }
 }

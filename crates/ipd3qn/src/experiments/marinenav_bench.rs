@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::marinenav::{MarineNav, MarineNavParams, MarineNavState};
 use crate::error::Result;
+use crate::nn::{self, QNetwork, Workspace};
 use crate::output::atomic_write;
 use crate::planners::marinenav::{Apf, Bug};
 
@@ -40,6 +41,175 @@ pub struct MarineNavBenchRequest {
     pub out: PathBuf,
     /// The command line MARINENAV-BENCH.md names.
     pub command: Vec<String>,
+    /// ipd3qn's trained models, a row each (`a+b+c`: an ensemble), trained on
+    /// `--env marinenav`.
+    pub models: Vec<PathBuf>,
+    /// The authors' own agents, in their code (none by default).
+    pub authors: Authors,
+}
+
+/// Where the authors' rows (their pretrained adaptive IQN, IQN at each CVaR, DQN, and their
+/// APF and BA in their code) come from.
+#[derive(Debug, Clone, Default)]
+pub enum Authors {
+    #[default]
+    None,
+    /// Run `bench/peers/marinenav/authors_rows.py` (embedded) on a checkout of their
+    /// repository at e77bbbf with this Python (`requirements-authors.txt`), a process a
+    /// setting, in this run.
+    Run { checkout: PathBuf, python: PathBuf },
+    /// Files that script wrote (`authors-OxC.json`), from an earlier run of it on the same
+    /// episodes: checked to be of this run's settings, episodes and seed.
+    Recorded(Vec<PathBuf>),
+}
+
+/// The script that runs the authors' evaluation for one setting (`--authors`).
+const AUTHORS_ROWS_PY: &str = include_str!("../../../../bench/peers/marinenav/authors_rows.py");
+
+/// The authors' agent names in their script's data, and as the table gives them.
+const AUTHORS_AGENTS: [(&str, &str); 8] = [
+    ("adaptive_IQN", "adaptive IQN (authors')"),
+    ("IQN_1.0", "IQN, CVaR 1.0 (authors')"),
+    ("IQN_0.75", "IQN, CVaR 0.75 (authors')"),
+    ("IQN_0.5", "IQN, CVaR 0.5 (authors')"),
+    ("IQN_0.25", "IQN, CVaR 0.25 (authors')"),
+    ("DQN", "DQN (authors')"),
+    ("APF", "APF (authors' code)"),
+    ("BA", "BA (authors' code)"),
+];
+
+/// One file of the authors' rows, as `authors_rows.py` writes it.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+struct AuthorsFile {
+    obstacles: usize,
+    cores: usize,
+    #[serde(default)]
+    seed: Option<u32>,
+    source: String,
+    rows: std::collections::BTreeMap<String, AuthorsRow>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+struct AuthorsRow {
+    episodes: usize,
+    success: f64,
+    out_of_area: f64,
+    collision: f64,
+    time_s: f64,
+    energy: f64,
+    compute_us: f64,
+}
+
+/// The authors' rows for `req`'s settings, each file copied into `req.out` as
+/// `authors-OxC.json`.
+fn authors_rows(req: &MarineNavBenchRequest) -> Result<Vec<Summary>> {
+    let files: Vec<PathBuf> = match &req.authors {
+        Authors::None => return Ok(Vec::new()),
+        Authors::Recorded(files) => files.clone(),
+        Authors::Run { checkout, python } => run_authors(req, checkout, python)?,
+    };
+    let mut out = Vec::new();
+    for path in &files {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, "cannot read the authors' rows", e))?;
+        let file: AuthorsFile = serde_json::from_str(&text).map_err(|e| {
+            crate::Error::invalid(
+                format!(
+                    "{}:{}:{}: not a file of authors_rows.py: {e}",
+                    path.display(),
+                    e.line(),
+                    e.column()
+                ),
+                "give the authors-OxC.json that bench/peers/marinenav/authors_rows.py wrote",
+            )
+        })?;
+        let seed = file.seed.unwrap_or(15);
+        let episodes = file.rows.values().map(|r| r.episodes).max().unwrap_or(0);
+        if !req.settings.contains(&(file.obstacles, file.cores)) || seed != req.seed || episodes != req.episodes {
+            crate::bail!(
+                "{}: the authors' rows are of ({} obstacles, {} cores), seed {seed}, {episodes} episodes, but this run has the settings {:?}, seed {} and {} episodes\n  help: give rows of the same episodes, or --authors CHECKOUT to run them",
+                path.display(),
+                file.obstacles,
+                file.cores,
+                req.settings,
+                req.seed,
+                req.episodes
+            );
+        }
+        for (key, name) in AUTHORS_AGENTS {
+            let Some(r) = file.rows.get(key) else { continue };
+            out.push(Summary {
+                planner: name.to_string(),
+                obstacles: file.obstacles,
+                cores: file.cores,
+                success: r.success,
+                collision: r.collision,
+                out_of_area: r.out_of_area,
+                time_s: r.time_s,
+                energy: r.energy,
+                compute_us: r.compute_us,
+            });
+        }
+        let copy = req.out.join(format!("authors-{}x{}.json", file.obstacles, file.cores));
+        if std::fs::canonicalize(path).ok() != std::fs::canonicalize(&copy).ok() {
+            atomic_write(&copy, text.as_bytes())?;
+        }
+    }
+    Ok(out)
+}
+
+/// Runs the authors' evaluation, a process a setting at once (each on one thread), into
+/// `req.out`; the files it wrote.
+fn run_authors(
+    req: &MarineNavBenchRequest,
+    checkout: &std::path::Path,
+    python: &std::path::Path,
+) -> Result<Vec<PathBuf>> {
+    let script = req.out.join(".authors_rows.py");
+    atomic_write(&script, AUTHORS_ROWS_PY.as_bytes())?;
+    let children = req
+        .settings
+        .iter()
+        .map(|&(o, c)| {
+            let json = req.out.join(format!("authors-{o}x{c}.json"));
+            let child = std::process::Command::new(python)
+                .arg(&script)
+                .arg(checkout)
+                .args([o.to_string(), c.to_string()])
+                .arg(&json)
+                .args([req.episodes.to_string(), req.seed.to_string()])
+                .env("OMP_NUM_THREADS", "1")
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .map_err(|e| {
+                    crate::Error::invalid(
+                        format!("--python {}: cannot run it: {e}", python.display()),
+                        "give a Python with bench/peers/marinenav/requirements-authors.txt installed",
+                    )
+                })?;
+            Ok((json, child))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut files = Vec::new();
+    for (json, child) in children {
+        let done = child
+            .wait_with_output()
+            .map_err(|e| crate::Error::io(&json, "the authors' run", e))?;
+        if !done.status.success() {
+            let err = String::from_utf8_lossy(&done.stderr);
+            let tail: Vec<&str> = err.lines().rev().take(6).collect();
+            crate::bail!(
+                "the authors' evaluation for {} failed ({}):\n{}\n  help: give --authors a checkout of RobustFieldAutonomyLab/Distributional_RL_Navigation at e77bbbf, and --python one with bench/peers/marinenav/requirements-authors.txt",
+                json.display(),
+                done.status,
+                tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+            );
+        }
+        files.push(json);
+    }
+    let _ = std::fs::remove_file(&script);
+    Ok(files)
 }
 
 /// One planner's episode (`rows.csv`).
@@ -78,22 +248,94 @@ pub struct Summary {
 enum Planner {
     Apf(Apf),
     Bug(Bug),
+    /// A trained model or an ensemble (the argmax of the members' summed Q-values, as
+    /// `rollout::plan_learned`), named by its entry.
+    Learned {
+        name: String,
+        members: Vec<(QNetwork, Vec<f32>)>,
+    },
+}
+
+/// What a learned planner reuses from one action to the next.
+struct Scratch {
+    input: Vec<f32>,
+    workspaces: Vec<Workspace>,
+    sum: Vec<f32>,
 }
 
 impl Planner {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         match self {
             Planner::Apf(_) => "APF",
             Planner::Bug(_) => "BA",
+            Planner::Learned { name, .. } => name,
         }
     }
 
-    fn act(&self, observation: &[f64]) -> usize {
+    fn scratch(&self) -> Scratch {
+        let members: &[(QNetwork, Vec<f32>)] = match self {
+            Planner::Learned { members, .. } => members,
+            _ => &[],
+        };
+        Scratch {
+            input: Vec::new(),
+            workspaces: members.iter().map(|(net, _)| net.workspace(1)).collect(),
+            sum: Vec::new(),
+        }
+    }
+
+    fn act(&self, observation: &[f64], scratch: &mut Scratch) -> usize {
         match self {
             Planner::Apf(p) => p.act(observation),
             Planner::Bug(p) => p.act(observation),
+            Planner::Learned { members, .. } => {
+                // The observation as the training env gives it (`MarineNavGym`: f32).
+                scratch.input.clear();
+                scratch.input.extend(observation.iter().map(|&v| v as f32));
+                if let [(net, params)] = members.as_slice() {
+                    return nn::argmax(net.q_values(params, &scratch.input, 1, &mut scratch.workspaces[0]));
+                }
+                scratch.sum.clear();
+                scratch.sum.resize(members[0].0.spec().outputs, 0.0);
+                for ((net, params), ws) in members.iter().zip(scratch.workspaces.iter_mut()) {
+                    for (s, q) in scratch.sum.iter_mut().zip(net.q_values(params, &scratch.input, 1, ws)) {
+                        *s += q;
+                    }
+                }
+                nn::argmax(&scratch.sum)
+            }
         }
     }
+}
+
+/// The models of `entries`, each checked against the env's observation and actions.
+fn load_learned(entries: &[PathBuf], params: &MarineNavParams) -> Result<Vec<Planner>> {
+    let (dim, actions) = (params.observation_len(), params.actions().len());
+    entries
+        .iter()
+        .map(|entry| -> Result<Planner> {
+            let members = crate::experiments::usv_bench::ensemble_files(entry)
+                .iter()
+                .map(|m| -> Result<(QNetwork, Vec<f32>)> {
+                    let bytes = std::fs::read(m).map_err(|e| crate::Error::io(m, "cannot read the model", e))?;
+                    let (net, params, _) = nn::load_safetensors(&bytes, m)?;
+                    if net.spec().input != dim || net.spec().outputs != actions {
+                        crate::bail!(
+                            "{}: the model takes {} inputs and gives {} actions, but the marinenav env has {dim} and {actions}\n  help: give a model trained with --env marinenav",
+                            m.display(),
+                            net.spec().input,
+                            net.spec().outputs
+                        );
+                    }
+                    Ok((net, params))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            Ok(Planner::Learned {
+                name: entry.display().to_string(),
+                members,
+            })
+        })
+        .collect()
 }
 
 /// The episodes of the first setting drawn in `episodes.{svg,png}`.
@@ -127,6 +369,7 @@ fn run_planner(planner: &Planner, req: &MarineNavBenchRequest) -> PlannerRun {
     let mut rows = Vec::new();
     let mut compute = Vec::new();
     let mut drawn = Vec::new();
+    let mut scratch = planner.scratch();
     for (setting, &(obstacles, cores)) in req.settings.iter().enumerate() {
         if !req.continue_stream {
             env = MarineNav::new(MarineNavParams::evaluation(obstacles, cores), req.seed);
@@ -141,7 +384,7 @@ fn run_planner(planner: &Planner, req: &MarineNavBenchRequest) -> PlannerRun {
             let (mut state, mut n, mut energy) = (MarineNavState::Normal, 0usize, 0.0);
             while n < 1000 {
                 let t = Instant::now();
-                let action = planner.act(&obs);
+                let action = planner.act(&obs, &mut scratch);
                 nanos += t.elapsed().as_nanos();
                 decided += 1;
                 let (a, w) = actions[action];
@@ -222,10 +465,11 @@ pub fn marinenav_bench(req: &MarineNavBenchRequest) -> Result<String> {
         crate::bail!("marinenav-bench needs a setting and an episode\n  help: give --settings 10x8,6x4 --episodes 500");
     }
     let params = MarineNavParams::default();
-    let planners = [
+    let mut planners = load_learned(&req.models, &params)?;
+    planners.extend([
         Planner::Apf(Apf::new(params.a, params.w)),
         Planner::Bug(Bug::new(params.a, params.w)),
-    ];
+    ]);
     let results: Vec<PlannerRun> = planners.par_iter().map(|p| run_planner(p, req)).collect();
     let mut rows = Vec::new();
     let mut compute = Vec::new();
@@ -255,13 +499,16 @@ pub fn marinenav_bench(req: &MarineNavBenchRequest) -> Result<String> {
         }
     }
     std::fs::create_dir_all(&req.out).map_err(|e| crate::Error::io(&req.out, "cannot create the directory", e))?;
+    let authors = authors_rows(req)?;
     let mut csv = csv::Writer::from_writer(Vec::new());
     for r in &rows {
         csv.serialize(r)?;
     }
     atomic_write(&req.out.join("rows.csv"), &csv.into_inner()?)?;
     crate::report::marinenav::write(&req.out.join("episodes"), &panels)?;
-    let md = markdown(req, &summarise(&rows, &compute));
+    let mut summaries = summarise(&rows, &compute);
+    summaries.extend(authors);
+    let md = markdown(req, &summaries);
     atomic_write(&req.out.join("MARINENAV-BENCH.md"), md.as_bytes())?;
     Ok(md)
 }
@@ -282,15 +529,53 @@ fn markdown(req: &MarineNavBenchRequest, summaries: &[Summary]) -> String {
         },
         req.episodes
     ));
-    md.push_str("| planner | obstacles | cores | success | collision | out of area | time, s | energy | compute per action, us |\n|---|---|---|---|---|---|---|---|---|\n");
-    for s in summaries {
-        md.push_str(&format!(
-            "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} |\n",
-            s.planner, s.obstacles, s.cores, s.success, s.collision, s.out_of_area, s.time_s, s.energy, s.compute_us
-        ));
+    for &(obstacles, cores) in &req.settings {
+        md.push_str(&format!("## {obstacles} obstacles, {cores} cores\n\n"));
+        md.push_str("| planner | obstacles | cores | success | collision | out of area | time, s | energy | compute per action, us |\n|---|---|---|---|---|---|---|---|---|\n");
+        let here: Vec<&Summary> = summaries
+            .iter()
+            .filter(|s| (s.obstacles, s.cores) == (obstacles, cores))
+            .collect();
+        for s in &here {
+            md.push_str(&format!(
+                "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} |\n",
+                s.planner,
+                s.obstacles,
+                s.cores,
+                s.success,
+                s.collision,
+                s.out_of_area,
+                s.time_s,
+                s.energy,
+                s.compute_us
+            ));
+        }
+        // Over the single models given (training seeds, say): the spread of their success.
+        let singles: Vec<f64> = req
+            .models
+            .iter()
+            .filter(|m| crate::experiments::usv_bench::ensemble_files(m).len() == 1)
+            .filter_map(|m| here.iter().find(|s| s.planner == m.display().to_string()))
+            .map(|s| s.success)
+            .collect();
+        if singles.len() >= 2 {
+            let e = crate::metrics::estimate(&singles);
+            let lo = singles.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = singles.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let ci = match (e.ci_low, e.ci_high) {
+                (Some(l), Some(h)) => format!("95% bootstrap interval {l:.3}-{h:.3}, "),
+                _ => String::new(),
+            };
+            md.push_str(&format!(
+                "\nOver the {} single models: success {:.3} mean ({ci}range {lo:.3}-{hi:.3}).\n",
+                singles.len(),
+                e.mean
+            ));
+        }
+        md.push('\n');
     }
     md.push_str(&format!(
-        "\nRows: `rows.csv`, one per planner and episode. The first {FIGURE_EPISODES} episodes of the first setting: `episodes.svg`.\n"
+        "Rows: `rows.csv`, one per planner and episode (ipd3qn's and the ports'; the authors' rows are their script's, in `authors-OxC.json`). The first {FIGURE_EPISODES} episodes of the first setting: `episodes.svg`.\n"
     ));
     md
 }
@@ -311,6 +596,8 @@ mod tests {
             continue_stream: true,
             out: std::env::temp_dir(),
             command: Vec::new(),
+            models: Vec::new(),
+            authors: Authors::None,
         };
         let params = MarineNavParams::default();
         let (rows, _, drawn) = run_planner(&Planner::Apf(Apf::new(params.a, params.w)), &req);

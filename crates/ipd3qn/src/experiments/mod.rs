@@ -110,10 +110,13 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
 /// Runs one spec to completion (or to `stop`), writing its directory, under the directory's
 /// lock: a second process on the same run waits for the first and then finds it done.
 /// The summary of a finished run: `summary.json` parses and is the summary of this plan (its
-/// env, seed and whole episode budget). Anything else is not a finished run, and is rerun.
+/// env, seed and whole episode budget, or its step budget reached). Anything else is not a
+/// finished run, and is rerun.
 pub fn finished_summary(dir: &Path, plan: &Plan) -> Option<RunSummary> {
     read_json::<RunSummary>(&dir.join("summary.json")).filter(|s| {
-        s.env == plan.env.name().to_string() && s.seed == plan.train.seed && s.episodes == plan.train.episodes
+        s.env == plan.env.name().to_string()
+            && s.seed == plan.train.seed
+            && (s.episodes == plan.train.episodes || plan.train.steps.is_some_and(|steps| s.env_steps >= steps))
     })
 }
 

@@ -193,7 +193,7 @@ impl Trainer {
     pub fn new(plan: &Plan, run: impl Into<String>) -> Result<Self> {
         let env = env::make(&plan.env)?;
         let eval_env = if plan.train.eval_every > 0 {
-            Some(env::make(&plan.env)?)
+            Some(env::make_validation(&plan.env, plan.train.validation_seed.is_some())?)
         } else {
             None
         };
@@ -357,6 +357,7 @@ impl Trainer {
 
     fn budget_spent(&self) -> bool {
         self.episodes.len() >= self.plan.train.episodes
+            || self.plan.train.steps.is_some_and(|steps| self.env_steps >= steps)
     }
 
     pub fn env_steps(&self) -> u64 {

@@ -7,6 +7,7 @@ mod learn_parts;
 mod learning;
 mod least_time;
 mod lockstep;
+mod marinenav;
 mod maze;
 mod parity;
 mod parsers;

@@ -10,7 +10,7 @@ use std::sync::Arc;
 pub use super::chart_keys::{ChartKeys, DEFAULT_MAP};
 use super::maze::{Encoding, Maze, MazeView};
 pub use super::typed::DEFAULT_CELL_M;
-use super::typed::{ClassicEnv, EnvName, EnvSpec, MazeEnv, UsvEnv};
+use super::typed::{ClassicEnv, EnvName, EnvSpec, MarineNavEnv, MazeEnv, UsvEnv};
 use super::usv::vessel::Vessel;
 use super::usv::{Guidance, SensorConfig};
 use super::{CartPole, Env, MountainCar, RewardScheme, TimeLimit};
@@ -79,6 +79,7 @@ impl EnvSpec {
             EnvName::MountainCar => EnvSpec::MountainCar(classic()),
             EnvName::Maze => EnvSpec::Maze(MazeEnv::default()),
             EnvName::Usv => EnvSpec::Usv(UsvEnv::default()),
+            EnvName::MarineNav => EnvSpec::MarineNav(MarineNavEnv::default()),
         }
     }
 
@@ -91,6 +92,7 @@ impl EnvSpec {
             EnvSpec::MountainCar(_) => EnvName::MountainCar,
             EnvSpec::Maze(_) => EnvName::Maze,
             EnvSpec::Usv(_) => EnvName::Usv,
+            EnvSpec::MarineNav(_) => EnvName::MarineNav,
         }
     }
 
@@ -194,6 +196,7 @@ impl EnvSpec {
             | EnvSpec::MountainCar(e) => &mut e.max_steps,
             EnvSpec::Maze(e) => &mut e.max_steps,
             EnvSpec::Usv(e) => &mut e.max_steps,
+            EnvSpec::MarineNav(e) => &mut e.max_steps,
         }
     }
 
@@ -202,6 +205,7 @@ impl EnvSpec {
         match self {
             EnvSpec::Maze(e) => e.max_steps,
             EnvSpec::Usv(e) => e.max_steps,
+            EnvSpec::MarineNav(e) => e.max_steps,
             other => other.classic().expect("the other envs are classic").max_steps,
         }
     }
@@ -262,6 +266,15 @@ impl EnvSpec {
                 let span = limit * 4.0 * r.progress.abs();
                 let low = r.collision.min(r.goal).min(0.0) + limit * r.step.min(0.0) - span;
                 let high = r.goal.max(r.collision).max(0.0) + limit * r.step.max(0.0) + span;
+                (low, high)
+            }
+            EnvSpec::MarineNav(e) => {
+                // The return: the goal reward or the collision penalty at the end, the time
+                // penalty each action, and progress, at most the area's diagonal either way.
+                let p = &e.params;
+                let span = p.width.hypot(p.height);
+                let low = p.collision_penalty.min(0.0) + limit * p.timestep_penalty.min(0.0) - span;
+                let high = p.goal_reward.max(0.0) + limit * p.timestep_penalty.max(0.0) + span;
                 (low, high)
             }
             _ => (1.0, limit),
@@ -400,7 +413,31 @@ pub fn make(spec: &EnvSpec) -> Result<Box<dyn Env>> {
         }
         EnvSpec::Maze(e) => Box::new(e.make()?),
         EnvSpec::Usv(e) => Box::new(e.make()?),
+        EnvSpec::MarineNav(e) => Box::new(TimeLimit::new(
+            super::marinenav::MarineNavGym::new(e.params.clone())?,
+            limit,
+        )),
     })
+}
+
+/// The env a run's greedy evaluations play: the env itself, but for the marinenav env under
+/// a validation (`train.validation_seed`), which plays the authors' evaluation setup at
+/// `env.validation_settings` ([`super::marinenav::MarineNavGym::validation`]).
+pub fn make_validation(spec: &EnvSpec, validation: bool) -> Result<Box<dyn Env>> {
+    match spec {
+        EnvSpec::MarineNav(e) if validation => {
+            let settings: Vec<(usize, usize)> = e
+                .validation_settings
+                .as_deref()
+                .unwrap_or(&[[10, 8]])
+                .iter()
+                .map(|&[o, c]| (o, c))
+                .collect();
+            let gym = super::marinenav::MarineNavGym::validation(&settings)?;
+            Ok(Box::new(TimeLimit::new(gym, spec.max_steps())))
+        }
+        _ => make(spec),
+    }
 }
 
 #[cfg(test)]
