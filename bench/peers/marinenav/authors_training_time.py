@@ -26,6 +26,25 @@ import numpy as np
 np.infty = np.inf
 warnings.simplefilter("ignore")
 
+# Their evaluation saves ragged lists (per-episode histories) with np.savez, which NumPy 1.24+
+# refuses; store those as object arrays, as older NumPy did on its own.
+_savez = np.savez
+
+
+def _savez_ragged(file, *args, **kwds):
+    def array(v):
+        try:
+            return np.asanyarray(v)
+        except ValueError:
+            out = np.empty(len(v), dtype=object)
+            out[:] = [np.asanyarray(x, dtype=object) for x in v]
+            return out
+
+    return _savez(file, *map(array, args), **{k: array(v) for k, v in kwds.items()})
+
+
+np.savez = _savez_ragged
+
 TOTAL = 3_000_000
 WARMUP = 10_000
 
