@@ -38,7 +38,7 @@ pub struct MarineNavBenchArgs {
     #[arg(long, default_value = "python3", requires = "authors")]
     pub python: PathBuf,
     /// The authors' rows from an earlier run of their code on the same episodes (the
-    /// authors-OxC.json files `--authors` writes), comma-separated.
+    /// authors-OBSTACLESxCORES.json files `--authors` writes), comma-separated.
     #[arg(long, value_delimiter = ',', value_name = "FILE")]
     pub authors_rows: Vec<PathBuf>,
     /// The output directory: MARINENAV-BENCH.md and rows.csv.

@@ -58,7 +58,7 @@ pub enum Authors {
     /// repository at e77bbbf with this Python (`requirements-authors.txt`), a process a
     /// setting, in this run.
     Run { checkout: PathBuf, python: PathBuf },
-    /// Files that script wrote (`authors-OxC.json`), from an earlier run of it on the same
+    /// Files that script wrote (`authors-OBSTACLESxCORES.json`), from an earlier run of it on the same
     /// episodes: checked to be of this run's settings, episodes and seed.
     Recorded(Vec<PathBuf>),
 }
@@ -101,7 +101,7 @@ struct AuthorsRow {
 }
 
 /// The authors' rows for `req`'s settings, each file copied into `req.out` as
-/// `authors-OxC.json`.
+/// `authors-OBSTACLESxCORES.json`.
 fn authors_rows(req: &MarineNavBenchRequest) -> Result<Vec<Summary>> {
     let files: Vec<PathBuf> = match &req.authors {
         Authors::None => return Ok(Vec::new()),
@@ -120,7 +120,7 @@ fn authors_rows(req: &MarineNavBenchRequest) -> Result<Vec<Summary>> {
                     e.line(),
                     e.column()
                 ),
-                "give the authors-OxC.json that bench/peers/marinenav/authors_rows.py wrote",
+                "give the authors-OBSTACLESxCORES.json that bench/peers/marinenav/authors_rows.py wrote",
             )
         })?;
         let seed = file.seed.unwrap_or(15);
@@ -575,7 +575,7 @@ fn markdown(req: &MarineNavBenchRequest, summaries: &[Summary]) -> String {
         md.push('\n');
     }
     md.push_str(&format!(
-        "Rows: `rows.csv`, one per planner and episode (ipd3qn's and the ports'; the authors' rows are their script's, in `authors-OxC.json`). The first {FIGURE_EPISODES} episodes of the first setting: `episodes.svg`.\n"
+        "Rows: `rows.csv`, one per planner and episode (ipd3qn's and the ports'; the authors' rows are their script's, in `authors-OBSTACLESxCORES.json`). The first {FIGURE_EPISODES} episodes of the first setting: `episodes.svg`.\n"
     ));
     md
 }
