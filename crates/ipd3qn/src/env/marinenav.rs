@@ -53,9 +53,13 @@ pub struct Obstacle {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Schedule {
+    /// The total steps at which each stage starts (the first at 0).
     pub timesteps: Vec<u64>,
+    /// Each stage's vortex cores.
     pub num_cores: Vec<usize>,
+    /// Each stage's obstacles.
     pub num_obstacles: Vec<usize>,
+    /// Each stage's least start-goal distance, m.
     pub min_start_goal_dis: Vec<f64>,
 }
 
@@ -64,8 +68,9 @@ pub struct Schedule {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MarineNavParams {
-    /// The area, m.
+    /// The area's width, m.
     pub width: f64,
+    /// The area's height, m.
     pub height: f64,
     /// A vortex core's radius, m.
     pub core_r: f64,
@@ -81,38 +86,54 @@ pub struct MarineNavParams {
     pub clear_r: f64,
     /// Draw the start and goal at every reset (else `start` and `goal`).
     pub reset_start_and_goal: bool,
+    /// The start, m, when not drawn.
     pub start: [f64; 2],
+    /// The goal, m, when not drawn.
     pub goal: [f64; 2],
     /// Draw the robot's heading and speed at every reset (else `init_theta`, `init_speed`).
     pub random_reset_state: bool,
+    /// The robot's heading at the start, rad, when not drawn.
     pub init_theta: f64,
+    /// The robot's speed at the start, m/s, when not drawn.
     pub init_speed: f64,
     /// The goal is reached within this, m.
     pub goal_dis: f64,
+    /// The reward of every action.
     pub timestep_penalty: f64,
+    /// The reward added on a collision.
     pub collision_penalty: f64,
+    /// The reward added at the goal.
     pub goal_reward: f64,
+    /// The env's discount (their agents' gamma).
     pub discount: f64,
+    /// Vortex cores drawn at a reset (without a schedule).
     pub num_cores: usize,
+    /// Obstacles drawn at a reset (without a schedule).
     pub num_obs: usize,
+    /// The least start-goal distance of a drawn pair, m (without a schedule).
     pub min_start_goal_dis: f64,
     /// End the episode when the robot leaves the area (the authors' evaluation sets it).
     pub set_boundary: bool,
     /// The curriculum (none: `num_cores`, `num_obs` and `min_start_goal_dis` throughout).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub schedule: Option<Schedule>,
-    /// The robot's time step, s, and the steps per action.
+    /// The robot's time step, s.
     pub dt: f64,
+    /// The robot's time steps per action.
     pub n: usize,
     /// The robot's collision distance, m.
     pub robot_r: f64,
+    /// The robot's top speed through the water, m/s.
     pub max_speed: f64,
-    /// The accelerations (m/s^2) and turn rates (rad/s) whose pairs are the actions.
+    /// The accelerations, m/s^2 (the actions are their pairs with `w`).
     pub a: [f64; 3],
+    /// The turn rates, rad/s.
     pub w: [f64; 3],
-    /// The sonar's range (m), sector (rad) and beams.
+    /// The sonar's range, m.
     pub sonar_range: f64,
+    /// The sonar's sector, rad.
     pub sonar_angle: f64,
+    /// The sonar's beams.
     pub sonar_beams: usize,
 }
 
