@@ -292,17 +292,7 @@ impl Planner {
                 // The observation as the training env gives it (`MarineNavGym`: f32).
                 scratch.input.clear();
                 scratch.input.extend(observation.iter().map(|&v| v as f32));
-                if let [(net, params)] = members.as_slice() {
-                    return nn::argmax(net.q_values(params, &scratch.input, 1, &mut scratch.workspaces[0]));
-                }
-                scratch.sum.clear();
-                scratch.sum.resize(members[0].0.spec().outputs, 0.0);
-                for ((net, params), ws) in members.iter().zip(scratch.workspaces.iter_mut()) {
-                    for (s, q) in scratch.sum.iter_mut().zip(net.q_values(params, &scratch.input, 1, ws)) {
-                        *s += q;
-                    }
-                }
-                nn::argmax(&scratch.sum)
+                nn::ensemble_argmax(members, &scratch.input, &mut scratch.workspaces, &mut scratch.sum)
             }
         }
     }
@@ -310,29 +300,18 @@ impl Planner {
 
 /// The models of `entries`, each checked against the env's observation and actions.
 fn load_learned(entries: &[PathBuf], params: &MarineNavParams) -> Result<Vec<Planner>> {
-    let (dim, actions) = (params.observation_len(), params.actions().len());
+    let shape = (params.observation_len(), params.actions().len());
     entries
         .iter()
         .map(|entry| -> Result<Planner> {
-            let members = crate::experiments::usv_bench::ensemble_files(entry)
-                .iter()
-                .map(|m| -> Result<(QNetwork, Vec<f32>)> {
-                    let bytes = std::fs::read(m).map_err(|e| crate::Error::io(m, "cannot read the model", e))?;
-                    let (net, params, _) = nn::load_safetensors(&bytes, m)?;
-                    if net.spec().input != dim || net.spec().outputs != actions {
-                        crate::bail!(
-                            "{}: the model takes {} inputs and gives {} actions, but the marinenav env has {dim} and {actions}\n  help: give a model trained with --env marinenav",
-                            m.display(),
-                            net.spec().input,
-                            net.spec().outputs
-                        );
-                    }
-                    Ok((net, params))
-                })
-                .collect::<Result<Vec<_>>>()?;
             Ok(Planner::Learned {
                 name: entry.display().to_string(),
-                members,
+                members: crate::experiments::usv_bench::load_members(
+                    entry,
+                    shape,
+                    "the marinenav env",
+                    "give a model trained with --env marinenav",
+                )?,
             })
         })
         .collect()

@@ -347,26 +347,41 @@ pub(crate) fn load_models(paths: &[PathBuf], probe: &TimeLimit<Usv>) -> Result<V
     paths
         .iter()
         .map(|entry| -> Result<Model> {
-            let members = ensemble_files(entry)
-                .iter()
-                .map(|m| -> Result<(QNetwork, Vec<f32>)> {
-                    let bytes = std::fs::read(m).with_context(|| format!("{}: cannot read the model", m.display()))?;
-                    let (net, params, _) = crate::nn::load_safetensors(&bytes, m)?;
-                    if net.spec().input != dim || net.spec().outputs != actions {
-                        crate::bail!(
-                            "{}: the model takes {} inputs and gives {} actions, but this vessel env needs {dim} and {actions}\n  help: give the env keys the model was trained with (beams, guidance, rudder commands, action)",
-                            m.display(),
-                            net.spec().input,
-                            net.spec().outputs
-                        );
-                    }
-                    Ok((net, params))
-                })
-                .collect::<Result<Vec<_>>>()?;
             Ok(Model {
-                members,
+                members: load_members(
+                    entry,
+                    (dim, actions),
+                    "this vessel env",
+                    "give the env keys the model was trained with (beams, guidance, rudder commands, action)",
+                )?,
                 train_seconds: 0.0,
             })
+        })
+        .collect()
+}
+
+/// The networks of one model entry ([`ensemble_files`]), each checked to take `shape.0`
+/// inputs and give `shape.1` actions, as `env` (named in the error, with `help`) needs.
+pub(crate) fn load_members(
+    entry: &Path,
+    (dim, actions): (usize, usize),
+    env: &str,
+    help: &str,
+) -> Result<Vec<(QNetwork, Vec<f32>)>> {
+    ensemble_files(entry)
+        .iter()
+        .map(|m| -> Result<(QNetwork, Vec<f32>)> {
+            let bytes = std::fs::read(m).with_context(|| format!("{}: cannot read the model", m.display()))?;
+            let (net, params, _) = crate::nn::load_safetensors(&bytes, m)?;
+            if net.spec().input != dim || net.spec().outputs != actions {
+                crate::bail!(
+                    "{}: the model takes {} inputs and gives {} actions, but {env} needs {dim} and {actions}\n  help: {help}",
+                    m.display(),
+                    net.spec().input,
+                    net.spec().outputs
+                );
+            }
+            Ok((net, params))
         })
         .collect()
 }

@@ -609,6 +609,30 @@ fn linear_backward_on(
     }
 }
 
+/// The greedy action of a Q-network, or of an ensemble of them: the argmax of the members'
+/// summed Q-values, in member order (the mean's argmax; a quantile head's Q-value is its
+/// quantiles' mean, so this is also the argmax of the mean quantiles). `workspaces` holds one
+/// workspace of batch 1 per member; `sum` is scratch.
+pub fn ensemble_argmax(
+    models: &[(QNetwork, Vec<f32>)],
+    x: &[f32],
+    workspaces: &mut [Workspace],
+    sum: &mut Vec<f32>,
+) -> usize {
+    assert!(!models.is_empty(), "an ensemble has a member");
+    if let [(net, params)] = models {
+        return argmax(net.q_values(params, x, 1, &mut workspaces[0]));
+    }
+    sum.clear();
+    sum.resize(models[0].0.spec().outputs, 0.0);
+    for ((net, params), ws) in models.iter().zip(workspaces.iter_mut()) {
+        for (s, q) in sum.iter_mut().zip(net.q_values(params, x, 1, ws)) {
+            *s += q;
+        }
+    }
+    argmax(sum)
+}
+
 /// Index of the largest value; the first one on ties.
 pub fn argmax(values: &[f32]) -> usize {
     let mut best = 0;

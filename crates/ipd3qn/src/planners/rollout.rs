@@ -292,20 +292,10 @@ fn best_sequence(env: &TimeLimit<Usv>, depth: usize) -> (f64, usize) {
 pub fn plan_learned(env: &mut TimeLimit<Usv>, reference: &Reference, models: &[(QNetwork, Vec<f32>)]) -> VesselPath {
     assert!(!models.is_empty(), "an ensemble has a member");
     let mut ws: Vec<_> = models.iter().map(|(net, _)| net.workspace(1)).collect();
-    let mut sum = vec![0.0f32; models[0].0.spec().outputs];
+    let mut sum = Vec::with_capacity(models[0].0.spec().outputs);
     let relative = env.inner().params().action == ActionSpace::Relative;
     rollout(env, "learned", reference, &mut |u, obs| {
-        let a = if let [(net, params)] = models {
-            nn::argmax(net.q_values(params, obs, 1, &mut ws[0]))
-        } else {
-            sum.fill(0.0);
-            for ((net, params), ws) in models.iter().zip(ws.iter_mut()) {
-                for (s, q) in sum.iter_mut().zip(net.q_values(params, obs, 1, ws)) {
-                    *s += q;
-                }
-            }
-            nn::argmax(&sum)
-        };
+        let a = nn::ensemble_argmax(models, obs, &mut ws, &mut sum);
         if relative { u.relative_rudder(a) } else { a }
     })
 }
