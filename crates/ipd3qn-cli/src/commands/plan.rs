@@ -9,6 +9,7 @@ use clap::Args;
 use ipd3qn::agent::Algo;
 use ipd3qn::config::{ConfigSource, Overrides, Plan, default_config};
 use ipd3qn::env::{Encoding, EnvName};
+use ipd3qn::experiments::marinenav_bench::{MarineNavPlanRequest, MarineNavPlanner, plan_marinenav};
 use ipd3qn::experiments::plan::{
     MazeNetwork, MazePlanRequest, VesselPlanRequest, VesselPlanner, check_model_env, maze_env_of_model, model_source,
     plan_maze, plan_vessel,
@@ -33,14 +34,20 @@ pub enum Planner {
     /// target ships of [env.traffic], tracking the any-angle route with LOS when none
     /// threatens.
     Vo,
+    /// The port of Lin et al.'s artificial potential field agent (`APF.py`), --env marinenav.
+    Apf,
+    /// The port of Lin et al.'s Bug-algorithm agent (`BA.py`), --env marinenav.
+    Bug,
 }
 
 #[derive(Debug, Args)]
 pub struct PlanArgs {
-    /// maze (the paper's grid) or usv (a vessel with Nomoto steering on the chart).
+    /// maze (the paper's grid), usv (a vessel with Nomoto steering on the chart) or
+    /// marinenav (Lin et al.'s env, one episode of their evaluation).
     #[arg(long, default_value = "maze", value_parser = crate::flags::parse_env_name)]
     pub env: EnvName,
-    /// With --env usv: learned (default), los, least-time, search or vo.
+    /// With --env usv: learned (default), los, least-time, search or vo. With --env
+    /// marinenav: learned (with --model), apf or bug.
     #[arg(long, value_enum, default_value = "learned")]
     pub planner: Planner,
     #[command(flatten)]
@@ -55,9 +62,21 @@ pub struct PlanArgs {
     /// Without --model: training episodes (default 1000).
     #[arg(long = "episodes", value_name = "EPISODES")]
     pub episodes_flag: Option<usize>,
-    /// Without --model: the training seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Without --model: the training seed (default 0). With --env marinenav: the env's seed
+    /// (default 15, the authors').
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// With --env marinenav: the number of obstacles (default 10, the authors' harder
+    /// setting).
+    #[arg(long)]
+    pub obstacles: Option<usize>,
+    /// With --env marinenav: the number of vortex cores (default 8).
+    #[arg(long)]
+    pub cores: Option<usize>,
+    /// With --env marinenav: which episode of the seed's stream, from 0 (default 0);
+    /// episode K here is episode K of the setting in `marinenav-bench`.
+    #[arg(long)]
+    pub episode: Option<usize>,
     /// Maze moves: 4 (the paper's) or 8 (diagonals, no corner cutting); with --model, the
     /// model's own when absent.
     #[arg(long, value_parser = parse_connectivity)]
@@ -85,6 +104,10 @@ impl PlanArgs {
         self.algo_flag.unwrap_or(Algo::Ipd3qn)
     }
 
+    fn seed(&self) -> u64 {
+        self.seed.unwrap_or(0)
+    }
+
     fn episodes(&self) -> usize {
         self.episodes_flag.unwrap_or(1000)
     }
@@ -98,6 +121,21 @@ impl PlanArgs {
         let given = |flags: &[(&'static str, bool)]| -> Vec<&'static str> {
             flags.iter().filter_map(|(f, set)| set.then_some(*f)).collect()
         };
+        let marinenav = [
+            ("--obstacles", self.obstacles.is_some()),
+            ("--cores", self.cores.is_some()),
+            ("--episode", self.episode.is_some()),
+        ];
+        if self.env != EnvName::MarineNav {
+            let unused = given(&marinenav);
+            if !unused.is_empty() {
+                anyhow::bail!(
+                    "{} given, but they set Lin et al.'s episode\n  help: remove {}, or plan with --env marinenav",
+                    unused.join(" and "),
+                    unused.join(" and ")
+                );
+            }
+        }
         if self.env == EnvName::Usv && self.planner != Planner::Learned {
             let unused = given(&[training[0], training[1], ("--model", self.model.is_some())]);
             if !unused.is_empty() {
@@ -132,7 +170,26 @@ impl PlanArgs {
 
 impl Planner {
     fn as_str(self) -> &'static str {
-        VesselPlanner::from(self).as_str()
+        match self {
+            Planner::Apf => "apf",
+            Planner::Bug => "bug",
+            _ => self.vessel().expect("a vessel planner").as_str(),
+        }
+    }
+
+    /// The planner of `--env usv`; APF and Bug are Lin et al.'s, for their env.
+    fn vessel(self) -> anyhow::Result<VesselPlanner> {
+        Ok(match self {
+            Planner::Learned => VesselPlanner::Learned,
+            Planner::Los => VesselPlanner::Los,
+            Planner::Search => VesselPlanner::Search,
+            Planner::LeastTime => VesselPlanner::LeastTime,
+            Planner::Vo => VesselPlanner::Vo,
+            Planner::Apf | Planner::Bug => anyhow::bail!(
+                "--planner {} is Lin et al.'s agent for their env\n  help: plan with --env marinenav, or on the chart with --planner los, least-time, search, vo or learned",
+                self.as_str()
+            ),
+        })
     }
 }
 
@@ -141,12 +198,13 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     match args.env {
         EnvName::Maze if args.planner != Planner::Learned => {
             anyhow::bail!(
-                "--planner is for --env usv\n  help: the maze's classical reference is `ipd3qn shortest-path`"
+                "--planner is for --env usv and --env marinenav\n  help: the maze's classical reference is `ipd3qn shortest-path`"
             )
         }
         EnvName::Maze => {}
         EnvName::Usv => return run_usv(args),
-        other => anyhow::bail!("plan takes --env maze or --env usv, not {other}\n  help: e.g. --env usv"),
+        EnvName::MarineNav => return run_marinenav(args),
+        other => anyhow::bail!("plan takes --env maze, usv or marinenav, not {other}\n  help: e.g. --env usv"),
     }
     let env_args = EnvArgs {
         env: Some(EnvName::Maze),
@@ -207,7 +265,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
 fn training_plan(args: &PlanArgs, source: &ConfigSource, env_args: &EnvArgs) -> anyhow::Result<Plan> {
     let mut flags = env_args.overrides();
     flags.push(("train.episodes".into(), toml::Value::Integer(args.episodes() as i64)));
-    flags.push(("train.seed".into(), toml::Value::Integer(args.seed as i64)));
+    flags.push(("train.seed".into(), toml::Value::Integer(args.seed() as i64)));
     if args.episodes() < 50 {
         flags.push((
             "convergence.window".into(),
@@ -274,9 +332,9 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
     crate::progress::warn_chart(&plan.env);
     let req = VesselPlanRequest {
         plan,
-        planner: args.planner.into(),
+        planner: args.planner.vessel()?,
         model: args.model.clone(),
-        seed: args.seed,
+        seed: args.seed(),
         out: args.out.clone(),
     };
     let path = with_control(|ctl| plan_vessel(&req, ctl))?;
@@ -295,14 +353,67 @@ fn run_usv(args: PlanArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-impl From<Planner> for VesselPlanner {
-    fn from(p: Planner) -> Self {
-        match p {
-            Planner::Learned => VesselPlanner::Learned,
-            Planner::Los => VesselPlanner::Los,
-            Planner::Search => VesselPlanner::Search,
-            Planner::LeastTime => VesselPlanner::LeastTime,
-            Planner::Vo => VesselPlanner::Vo,
-        }
+/// `plan --env marinenav`: one episode of Lin et al.'s evaluation (start (5, 5), goal
+/// (45, 45), the setting's obstacles and cores, the seed's K-th scenario) with a trained
+/// model, or their APF or Bug agent; writes path.json and path.png/svg.
+fn run_marinenav(args: PlanArgs) -> anyhow::Result<ExitCode> {
+    let unused: Vec<&str> = [
+        ("--algo", args.algo_flag.is_some()),
+        ("--episodes", args.episodes_flag.is_some()),
+        ("--config", args.config.is_some()),
+        ("--set", !args.sets.is_empty()),
+        ("--connectivity", args.connectivity.is_some()),
+        ("--encoding", args.encoding.is_some()),
+        ("--map", args.chart.map.is_some()),
+        ("--scen", args.chart.scen.is_some()),
+    ]
+    .iter()
+    .filter_map(|(f, set)| set.then_some(*f))
+    .collect();
+    if !unused.is_empty() {
+        anyhow::bail!(
+            "{} given, but plan --env marinenav plays the authors' evaluation episode as it is\n  help: remove {}; train a model with `ipd3qn train --env marinenav` and give it with --model",
+            unused.join(" and "),
+            unused.join(" and ")
+        );
     }
+    let planner = match (args.planner, &args.model) {
+        (Planner::Learned, Some(model)) => MarineNavPlanner::Learned(model.clone()),
+        (Planner::Learned, None) => anyhow::bail!(
+            "--env marinenav plans with a trained model, and none is given\n  help: give --model models/marinenav-ipd3qn-n3-seed0.safetensors (or an ensemble a+b), or --planner apf or bug"
+        ),
+        (Planner::Apf, None) => MarineNavPlanner::Apf,
+        (Planner::Bug, None) => MarineNavPlanner::Bug,
+        (Planner::Apf | Planner::Bug, Some(_)) => anyhow::bail!(
+            "--model given, but --planner {} uses no network\n  help: remove --model, or plan with --planner learned",
+            args.planner.as_str()
+        ),
+        (other, _) => anyhow::bail!(
+            "--planner {} is a planner for the chart (--env usv)\n  help: with --env marinenav give --planner learned, apf or bug",
+            other.as_str()
+        ),
+    };
+    let seed = args.seed.unwrap_or(15);
+    let seed = u32::try_from(seed).map_err(|_| {
+        anyhow::anyhow!("--seed {seed}: the authors' env takes a 32-bit seed\n  help: give a seed from 0 to 4294967295")
+    })?;
+    let req = MarineNavPlanRequest {
+        planner,
+        obstacles: args.obstacles.unwrap_or(10),
+        cores: args.cores.unwrap_or(8),
+        seed,
+        episode: args.episode.unwrap_or(0),
+        out: args.out.clone(),
+    };
+    let p = plan_marinenav(&req)?;
+    println!(
+        "reached_goal {}, state {}, actions {}, time {:.1} s, energy {:.1} -> {}",
+        p.reached_goal,
+        p.state,
+        p.actions.len(),
+        p.time_s,
+        p.energy,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,5 +1,6 @@
-//! `marinenav-bench` (issue #43): the authors' protocol on the ported env reproduces the
-//! classical rows measured in the authors' own code, and bad settings are refused.
+//! `marinenav-bench` and `plan --env marinenav` (issue #43): the authors' protocol on the
+//! ported env reproduces the classical rows measured in the authors' own code, the planners
+//! choose the authors' actions, and bad settings are refused.
 
 use super::common::*;
 
@@ -202,4 +203,175 @@ fn the_authors_rows_join_the_table_from_their_code() {
     assert!(stderr(&o).contains("--python /nonexistent/python3"), "{}", stderr(&o));
     assert!(!dir.join("bad/rows.csv").exists());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The authors' APF and BA runs (`bench/peers/marinenav/agents_reference.json`, their code at
+/// e77bbbf: seed 15, the first 8 episodes of each setting).
+fn agents_reference() -> serde_json::Value {
+    let path = root().join("bench/peers/marinenav/agents_reference.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn plan_json(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("path.json")).unwrap()).unwrap()
+}
+
+/// `plan --env marinenav --planner apf|bug --episode K` is the authors' agent on the K-th
+/// episode of their protocol: action for action, end and energy as their own run of
+/// `APF.py` and `BA.py` gives them, in every episode of the reference at both settings.
+#[test]
+fn plan_with_apf_or_bug_chooses_the_authors_actions() {
+    let reference = agents_reference();
+    let dir = temp_dir("plan-marinenav");
+    for run in reference["runs"].as_array().unwrap() {
+        let agent = run["agent"].as_str().unwrap();
+        let (obstacles, cores) = (run["obstacles"].to_string(), run["cores"].to_string());
+        for (k, episode) in run["episodes"].as_array().unwrap().iter().enumerate() {
+            let out = dir.join(format!("{agent}-{obstacles}x{cores}-{k}"));
+            let o = ipd3qn(&[
+                "plan",
+                "--env",
+                "marinenav",
+                "--planner",
+                agent,
+                "--obstacles",
+                &obstacles,
+                "--cores",
+                &cores,
+                "--episode",
+                &k.to_string(),
+                "--out",
+                &out.display().to_string(),
+            ]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let p = plan_json(&out);
+            let what = format!("{agent} at ({obstacles}, {cores}), episode {k}");
+            assert_eq!(p["actions"], episode["actions"], "{what}: the actions");
+            assert_eq!(p["state"], episode["state"], "{what}: the end");
+            let (ours, theirs) = (p["energy"].as_f64().unwrap(), episode["energy"].as_f64().unwrap());
+            assert!(
+                (ours - theirs).abs() <= 1e-9 * theirs.abs().max(1.0),
+                "{what}: energy {ours} against {theirs}"
+            );
+            assert_eq!(
+                p["track"].as_array().unwrap().len(),
+                episode["actions"].as_array().unwrap().len()
+            );
+            assert_eq!(p["reached_goal"], serde_json::json!(episode["state"] == "reach goal"));
+            let end = match episode["state"].as_str().unwrap() {
+                "reach goal" => "goal",
+                "collision" => "obstacle",
+                "out of boundary" => "left_chart",
+                _ => "step_limit",
+            };
+            assert_eq!(p["end_reason"], end, "{what}");
+            assert_eq!(
+                (p["env"].as_str(), p["planner"].as_str()),
+                (Some("marinenav"), Some(agent))
+            );
+            let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+            assert!(
+                stdout.contains(&format!("state {}", episode["state"].as_str().unwrap())),
+                "{stdout}"
+            );
+            assert!(is_png(&out.join("path.png")) && out.join("path.svg").exists());
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `plan --env marinenav --model M --episode K` plays the model on the episode
+/// `marinenav-bench` numbers K: the same end and the same number of actions as the bench's
+/// row for it.
+#[test]
+fn plan_with_a_model_is_the_benchs_episode() {
+    let model = root()
+        .join("models/marinenav-ipd3qn-n3-seed0.safetensors")
+        .display()
+        .to_string();
+    let dir = temp_dir("plan-marinenav-model");
+    let bench = dir.join("bench");
+    let o = ipd3qn(&[
+        "marinenav-bench",
+        "--settings",
+        "6x4",
+        "--episodes",
+        "5",
+        "--model",
+        &model,
+        "--out",
+        &bench.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = std::fs::read_to_string(bench.join("rows.csv")).unwrap();
+    let ours: Vec<Vec<String>> = rows
+        .lines()
+        .filter(|l| l.starts_with(&format!("{model},")))
+        .map(|l| l[model.len() + 1..].split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(ours.len(), 5);
+    for (k, row) in ours.iter().enumerate() {
+        let out = dir.join(format!("e{k}"));
+        let o = ipd3qn(&[
+            "plan",
+            "--env",
+            "marinenav",
+            "--model",
+            &model,
+            "--obstacles",
+            "6",
+            "--cores",
+            "4",
+            "--episode",
+            &k.to_string(),
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let p = plan_json(&out);
+        // planner,obstacles,cores,episode,state,actions,time_s,energy without the planner.
+        assert_eq!(p["state"].as_str().unwrap(), row[3], "episode {k}");
+        assert_eq!(
+            p["actions"].as_array().unwrap().len().to_string(),
+            row[4],
+            "episode {k}"
+        );
+        assert_eq!(p["planner"], "learned");
+        assert_eq!(p["model"].as_str().unwrap(), model);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Planners and flags of the other envs are refused with exit 2, what to give instead, and
+/// no result file.
+#[test]
+fn plan_on_marinenav_refuses_what_it_cannot_use() {
+    let dir = temp_dir("plan-marinenav-bad");
+    let out = dir.display().to_string();
+    for (args, says) in [
+        (vec!["--env", "marinenav"], "--model models/marinenav"),
+        (vec!["--env", "marinenav", "--planner", "los"], "learned, apf or bug"),
+        (vec!["--env", "usv", "--planner", "apf"], "--env marinenav"),
+        (
+            vec!["--env", "usv", "--planner", "los", "--obstacles", "3"],
+            "--obstacles",
+        ),
+        (
+            vec!["--env", "marinenav", "--planner", "bug", "--set", "agent.lr=0.1"],
+            "--set",
+        ),
+        (
+            vec!["--env", "marinenav", "--planner", "apf", "--seed", "99999999999"],
+            "32-bit",
+        ),
+    ] {
+        let mut argv = vec!["plan"];
+        argv.extend(args.iter().copied());
+        argv.extend(["--out", out.as_str()]);
+        let o = ipd3qn(&argv);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("help:"), "{args:?}: {}", stderr(&o));
+        assert!(!dir.join("path.json").exists(), "{args:?}");
+    }
 }

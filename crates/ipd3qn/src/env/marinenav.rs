@@ -31,7 +31,7 @@ use super::{Env, Step};
 use crate::error::{Error, Result};
 
 /// A vortex core (`Core`): Rankine, with circulation `gamma` (m^2/s).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Core {
     pub x: f64,
     pub y: f64,
@@ -40,7 +40,7 @@ pub struct Core {
 }
 
 /// A cylinder obstacle (`Obstacle`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Obstacle {
     pub x: f64,
     pub y: f64,

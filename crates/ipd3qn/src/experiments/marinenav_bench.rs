@@ -336,15 +336,61 @@ struct Drawn {
 /// first episodes as drawn.
 type PlannerRun = (Vec<EpisodeRow>, Vec<f64>, Vec<Drawn>);
 
-/// One planner through every setting.
-fn run_planner(planner: &Planner, req: &MarineNavBenchRequest) -> PlannerRun {
-    let first = req.settings.first().copied().unwrap_or((10, 8));
-    let mut env = MarineNav::new(MarineNavParams::evaluation(first.0, first.1), req.seed);
-    let actions = env.params.actions();
+/// One episode of a planner, from the observation `reset` gave to its end or 1,000 actions.
+struct Episode {
+    state: MarineNavState,
+    actions: Vec<usize>,
+    /// The robot's positions after each action (when asked for).
+    track: Vec<(f64, f64)>,
+    energy: f64,
+    /// The planner's compute time over the episode.
+    nanos: u128,
+}
+
+/// Runs `planner` on `env` from the observation `obs` (`evaluation_classical`'s loop).
+fn run_episode(
+    planner: &Planner,
+    env: &mut MarineNav,
+    mut obs: Vec<f64>,
+    scratch: &mut Scratch,
+    track: bool,
+) -> Episode {
+    let table = env.params.actions();
     let (a_max, w_max) = (
         env.params.a.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         env.params.w.iter().copied().fold(f64::NEG_INFINITY, f64::max),
     );
+    let mut e = Episode {
+        state: MarineNavState::Normal,
+        actions: Vec::new(),
+        track: Vec::new(),
+        energy: 0.0,
+        nanos: 0,
+    };
+    while e.actions.len() < 1000 {
+        let t = Instant::now();
+        let action = planner.act(&obs, scratch);
+        e.nanos += t.elapsed().as_nanos();
+        let (a, w) = table[action];
+        e.energy += (a / a_max).abs() + (w / w_max).abs();
+        let s = env.step(action);
+        if track {
+            e.track.push((env.robot.x, env.robot.y));
+        }
+        e.actions.push(action);
+        obs = s.observation;
+        e.state = s.state;
+        if s.done {
+            break;
+        }
+    }
+    e
+}
+
+/// One planner through every setting.
+fn run_planner(planner: &Planner, req: &MarineNavBenchRequest) -> PlannerRun {
+    let first = req.settings.first().copied().unwrap_or((10, 8));
+    let mut env = MarineNav::new(MarineNavParams::evaluation(first.0, first.1), req.seed);
     let mut rows = Vec::new();
     let mut compute = Vec::new();
     let mut drawn = Vec::new();
@@ -357,52 +403,179 @@ fn run_planner(planner: &Planner, req: &MarineNavBenchRequest) -> PlannerRun {
         for episode in 0..req.episodes {
             // exp_setup_5 before every reset; the RandomState carries on.
             env.params = MarineNavParams::evaluation(obstacles, cores);
-            let mut obs = env.reset();
+            let obs = env.reset();
             let draw = setting == 0 && episode < FIGURE_EPISODES;
-            let mut track = Vec::new();
-            let (mut state, mut n, mut energy) = (MarineNavState::Normal, 0usize, 0.0);
-            while n < 1000 {
-                let t = Instant::now();
-                let action = planner.act(&obs, &mut scratch);
-                nanos += t.elapsed().as_nanos();
-                decided += 1;
-                let (a, w) = actions[action];
-                energy += (a / a_max).abs() + (w / w_max).abs();
-                let s = env.step(action);
-                if draw {
-                    track.push((env.robot.x, env.robot.y));
-                }
-                obs = s.observation;
-                state = s.state;
-                n += 1;
-                if s.done {
-                    break;
-                }
-            }
+            let e = run_episode(planner, &mut env, obs, &mut scratch, draw);
+            nanos += e.nanos;
+            decided += e.actions.len() as u64;
             if draw {
                 drawn.push(Drawn {
                     cores: env.cores.clone(),
                     obstacles: env.obstacles.clone(),
                     start: env.start,
                     goal: env.goal,
-                    track,
-                    failed: matches!(state, MarineNavState::Collision | MarineNavState::OutOfBoundary),
+                    track: e.track,
+                    failed: matches!(e.state, MarineNavState::Collision | MarineNavState::OutOfBoundary),
                 });
             }
+            let n = e.actions.len();
             rows.push(EpisodeRow {
                 planner: planner.name().into(),
                 obstacles,
                 cores,
                 episode,
-                state: state.name().into(),
+                state: e.state.name().into(),
                 actions: n,
                 time_s: env.params.dt * env.params.n as f64 * n as f64,
-                energy,
+                energy: e.energy,
             });
         }
         compute.push(nanos as f64 / 1000.0 / decided.max(1) as f64);
     }
     (rows, compute, drawn)
+}
+
+/// Who plans in `plan --env marinenav`.
+#[derive(Debug, Clone)]
+pub enum MarineNavPlanner {
+    /// The port of the authors' `APF.py`.
+    Apf,
+    /// The port of the authors' `BA.py`.
+    Bug,
+    /// A model trained with `--env marinenav`, or an ensemble (`a+b+c` or `a,b,c`).
+    Learned(PathBuf),
+}
+
+/// `plan --env marinenav`: one episode of the authors' protocol.
+#[derive(Debug, Clone)]
+pub struct MarineNavPlanRequest {
+    pub planner: MarineNavPlanner,
+    pub obstacles: usize,
+    pub cores: usize,
+    /// The env's seed (the authors': 15).
+    pub seed: u32,
+    /// Which episode of the stream the seed gives (0: the first), as `marinenav-bench`
+    /// numbers them: episode K of a setting here is episode K of that setting there.
+    pub episode: usize,
+    pub out: PathBuf,
+}
+
+/// One planned episode (`path.json`: `plan`'s schema, `planner`, `env`, `reached_goal`,
+/// `end_reason`, then this env's own fields).
+#[derive(Debug, Clone, Serialize)]
+pub struct MarineNavPlanned {
+    /// `apf`, `bug` or `learned`.
+    pub planner: String,
+    /// `marinenav`.
+    pub env: String,
+    pub reached_goal: bool,
+    /// `plan`'s end: `goal`, `obstacle`, `left_chart` (out of the area) or `step_limit`
+    /// (1,000 actions).
+    pub end_reason: String,
+    /// The model (`a+b`: an ensemble) of `learned`.
+    pub model: Option<PathBuf>,
+    pub obstacles: usize,
+    pub cores: usize,
+    pub seed: u32,
+    pub episode: usize,
+    /// `info["state"]` at the end: "reach goal", "collision", "out of boundary" or, after
+    /// 1,000 actions, "normal".
+    pub state: String,
+    pub time_s: f64,
+    pub energy: f64,
+    pub start: [f64; 2],
+    pub goal: [f64; 2],
+    /// The action indices (`a` major, `w` minor, as the authors' `actions`).
+    pub actions: Vec<usize>,
+    /// The robot's position after each action, metres.
+    pub track: Vec<[f64; 2]>,
+    pub vortex_cores: Vec<crate::env::marinenav::Core>,
+    pub static_obstacles: Vec<crate::env::marinenav::Obstacle>,
+}
+
+/// Plans one episode and writes `path.json`, `path.svg` and `path.png` into `req.out`.
+pub fn plan_marinenav(req: &MarineNavPlanRequest) -> Result<MarineNavPlanned> {
+    let params = MarineNavParams::evaluation(req.obstacles, req.cores);
+    params.check()?;
+    let planner = match &req.planner {
+        MarineNavPlanner::Apf => Planner::Apf(Apf::new(params.a, params.w)),
+        MarineNavPlanner::Bug => Planner::Bug(Bug::new(params.a, params.w)),
+        MarineNavPlanner::Learned(model) => load_learned(std::slice::from_ref(model), &params)?.remove(0),
+    };
+    let mut env = MarineNav::new(params.clone(), req.seed);
+    let mut obs = Vec::new();
+    for _ in 0..=req.episode {
+        // exp_setup_5 before every reset, as the bench; a reset's draws do not depend on the
+        // episode before it, so the K-th reset gives episode K.
+        env.params = params.clone();
+        obs = env.reset();
+    }
+    let mut scratch = planner.scratch();
+    let e = run_episode(&planner, &mut env, obs, &mut scratch, true);
+    let (kind, model) = match &req.planner {
+        MarineNavPlanner::Apf => ("apf", None),
+        MarineNavPlanner::Bug => ("bug", None),
+        MarineNavPlanner::Learned(m) => ("learned", Some(m.clone())),
+    };
+    let planned = MarineNavPlanned {
+        planner: kind.into(),
+        env: "marinenav".into(),
+        reached_goal: e.state == MarineNavState::ReachGoal,
+        end_reason: match e.state {
+            MarineNavState::ReachGoal => "goal",
+            MarineNavState::Collision => "obstacle",
+            MarineNavState::OutOfBoundary => "left_chart",
+            _ => "step_limit",
+        }
+        .into(),
+        model,
+        obstacles: req.obstacles,
+        cores: req.cores,
+        seed: req.seed,
+        episode: req.episode,
+        state: e.state.name().into(),
+        time_s: env.params.dt * env.params.n as f64 * e.actions.len() as f64,
+        energy: e.energy,
+        start: env.start,
+        goal: env.goal,
+        actions: e.actions,
+        track: e.track.iter().map(|&(x, y)| [x, y]).collect(),
+        vortex_cores: env.cores.clone(),
+        static_obstacles: env.obstacles.clone(),
+    };
+    std::fs::create_dir_all(&req.out).map_err(|e| crate::Error::io(&req.out, "cannot create the directory", e))?;
+    // The legend's name: the model's file stem, or how many models an ensemble has.
+    let legend = match &req.planner {
+        MarineNavPlanner::Learned(model) => {
+            let files = crate::experiments::usv_bench::ensemble_files(model);
+            match files.as_slice() {
+                [one] => one
+                    .file_stem()
+                    .map_or(planner.name().to_string(), |s| s.to_string_lossy().into_owned()),
+                many => format!("ensemble of {} models", many.len()),
+            }
+        }
+        _ => planner.name().to_string(),
+    };
+    let panel = crate::report::marinenav::EpisodePanel {
+        title: format!(
+            "({} obstacles, {} cores), seed {}, episode {}: {}",
+            req.obstacles, req.cores, req.seed, req.episode, planned.state
+        ),
+        area: (params.width, params.height),
+        start: planned.start,
+        goal: planned.goal,
+        cores: planned.vortex_cores.clone(),
+        obstacles: planned.static_obstacles.clone(),
+        tracks: vec![(
+            legend,
+            e.track,
+            matches!(e.state, MarineNavState::Collision | MarineNavState::OutOfBoundary),
+        )],
+    };
+    crate::report::marinenav::write(&req.out.join("path"), &[panel])?;
+    atomic_write(&req.out.join("path.json"), &serde_json::to_vec_pretty(&planned)?)?;
+    Ok(planned)
 }
 
 /// The summaries of `rows` (compute times per planner and setting from `compute`).
