@@ -769,6 +769,107 @@ fn train_refuses_a_shield_it_would_not_use() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `train.shield = true` trains behind the honest shield (issue #42): the episodes the
+/// shield keeps off land end far less often in a collision than the same seed's without it,
+/// each veto is charged `usv_rewards.shield_veto` in the return the agent learns from (the
+/// shaped return) but not in the env's score, and the run is the same for 1 and 2 threads.
+#[test]
+fn train_shield_executes_the_shields_commands_and_charges_each_veto() {
+    let dir = temp_dir("train-shield");
+    let run = |name: &str, extra: &[&str]| -> Vec<Vec<String>> {
+        let out = dir.join(name);
+        let mut args = vec![
+            "train",
+            "--env",
+            "usv",
+            "--episodes",
+            "30",
+            "--set",
+            "convergence.window=10",
+            "--set",
+            "env.usv_rewards.shield_veto=-1.0",
+        ];
+        args.extend(extra);
+        let out_s = out.display().to_string();
+        args.extend(["--out", out_s.as_str()]);
+        let o = ipd3qn(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        csv_without(&out.join("episodes.csv"), &["wall_seconds"])
+    };
+    let shield = ["--set", "train.shield=true", "--set", "env.shield={horizon_s = 120.0}"];
+    let bare = run("bare", &[]);
+    let shielded = run("shielded", &shield);
+    let col = |rows: &[Vec<String>], name: &str| -> Vec<f64> {
+        let i = rows[0].iter().position(|c| c == name).unwrap();
+        rows[1..].iter().map(|r| r[i].parse().unwrap()).collect()
+    };
+    // A collision's -100 dominates an episode's score.
+    let collisions = |rows: &[Vec<String>]| col(rows, "score").iter().filter(|&&s| s < -90.0).count();
+    assert!(
+        collisions(&shielded) * 4 < collisions(&bare),
+        "collisions with the shield {} against {} without",
+        collisions(&shielded),
+        collisions(&bare)
+    );
+    // Without the shield the agent's return is the score; with it, the score less a whole
+    // number of vetoes at -1 each, and some episode has one.
+    assert_eq!(col(&bare, "score"), col(&bare, "shaped_return"));
+    let vetoes: Vec<f64> = col(&shielded, "score")
+        .iter()
+        .zip(col(&shielded, "shaped_return"))
+        .map(|(s, r)| s - r)
+        .collect();
+    assert!(
+        vetoes.iter().all(|v| v >= &-1e-9 && (v - v.round()).abs() < 1e-6),
+        "{vetoes:?}"
+    );
+    assert!(vetoes.iter().any(|&v| v >= 1.0), "{vetoes:?}");
+    let plan = std::fs::read_to_string(dir.join("shielded/plan.toml")).unwrap();
+    assert!(plan.contains("shield = true"), "{plan}");
+    // Two threads (the learn step split in two parts): the same run.
+    let two = run(
+        "two",
+        &[
+            &shield[..],
+            &["--set", "train.threads=2", "--set", "agent.batch_parts=2"],
+        ]
+        .concat(),
+    );
+    let one = run("one", &[&shield[..], &["--set", "agent.batch_parts=2"]].concat());
+    assert_eq!(one, two);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `train.shield` needs an honest `env.shield` on the vessel: without one, on another env or
+/// with the oracle, it is an error naming the key, and nothing is written.
+#[test]
+fn train_shield_needs_the_honest_vessel_shield() {
+    let dir = temp_dir("train-shield-bad");
+    let out = dir.join("run").display().to_string();
+    for (args, says) in [
+        (vec!["--env", "usv", "--set", "train.shield=true"], "no env.shield"),
+        (vec!["--env", "maze", "--set", "train.shield=true"], "the vessel's"),
+        (
+            vec![
+                "--env",
+                "usv",
+                "--set",
+                "train.shield=true",
+                "--set",
+                "env.shield={horizon_s = 120.0, oracle = true}",
+            ],
+            "reads the episode's future",
+        ),
+    ] {
+        let mut argv = vec!["train", "--episodes", "5"];
+        argv.extend(args.iter().copied());
+        argv.extend(["--out", out.as_str()]);
+        let o = ipd3qn(&argv);
+        assert_bad_input(&o, &["train.shield", says]);
+        assert!(!dir.join("run").exists(), "{args:?}");
+    }
+}
+
 /// A patch key under another encoding names the encoding as configs write it (it said
 /// `Coords`, Rust's debug text).
 #[test]

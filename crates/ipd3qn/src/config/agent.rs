@@ -273,6 +273,32 @@ impl Plan {
                 "give e.g. train.threads = 2 (with agent.batch_parts = 2, or train.envs of 2 or more)",
             );
         }
+        if t.shield {
+            let Some(usv) = self.env.usv() else {
+                return fail(
+                    "train.shield",
+                    format!("the shield is the vessel's, and this plan's env is {}", self.env.name()),
+                    "train with --env usv, or without train.shield",
+                );
+            };
+            match usv.shield {
+                None => {
+                    return fail(
+                        "train.shield",
+                        "train.shield = true, but the plan has no env.shield to train with".into(),
+                        "give the shield too, e.g. --set 'env.shield={horizon_s = 120.0}'",
+                    );
+                }
+                Some(s) if s.oracle => {
+                    return fail(
+                        "train.shield",
+                        "env.shield.oracle = true reads the episode's future, which no vessel knows".into(),
+                        "train with the honest shield (env.shield.oracle = false)",
+                    );
+                }
+                Some(_) => {}
+            }
+        }
         Ok(())
     }
 

@@ -53,6 +53,14 @@ pub struct TrainConfig {
     /// value. Useful up to the larger of `envs` and `batch_parts`.
     #[serde(skip_serializing_if = "is_one")]
     pub threads: usize,
+    /// The vessel only: train with the shield of `env.shield` (issue #42). Every command the
+    /// agent chooses passes the shield; the shield's command is executed, and where it
+    /// overrode the agent's the replay stores the agent's own choice with
+    /// `env.usv_rewards.shield_veto` added to its reward. The greedy evaluations (and the
+    /// validation pick) stay unshielded. False by default: `env.shield` then only shields
+    /// planning.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub shield: bool,
 }
 
 fn is_one(n: &usize) -> bool {
@@ -70,6 +78,7 @@ impl Default for TrainConfig {
             validation_seed: None,
             envs: 1,
             threads: 1,
+            shield: false,
         }
     }
 }

@@ -33,7 +33,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::env::usv::{ShieldConfig, Status, Usv};
+use crate::env::usv::{ActionSpace, ShieldConfig, Status, Usv};
 use crate::env::{Env, TimeLimit};
 
 /// The longest horizon a closing target can ask for, s (half an hour).
@@ -209,5 +209,109 @@ impl Shield<'_> {
             }
         }
         Outcome::Collides(latest.0, latest.1)
+    }
+}
+
+/// The env `train.shield = true` trains in (issue #42): the vessel env whose every command
+/// passes the shield first. The agent's choice is filtered as a planner's is at planning
+/// time ([`Shield::filter`], on the same prediction), the shield's command is the one
+/// executed, and where it differs from the agent's the step's reward carries
+/// `usv_rewards.shield_veto` on top. The trainer stores the agent's own choice with that
+/// reward, so it learns where the shield had to step in, as Alshiekh et al. (2018, Sec. 5,
+/// "post-posed shielding" with a punishment for the unsafe action) train.
+///
+/// Everything else (the observation, the episode's end, its score) is the env's own; the
+/// score does not carry the veto penalties, so that the convergence criterion reads the
+/// same return as without the shield.
+#[derive(Debug, Clone)]
+pub struct ShieldedEnv {
+    env: TimeLimit<Usv>,
+    config: ShieldConfig,
+    veto: f64,
+    interventions: u64,
+}
+
+impl ShieldedEnv {
+    /// `env` shielded by its own `env.shield`; `None` when it has none.
+    pub fn new(env: TimeLimit<Usv>) -> Option<Self> {
+        let config = env.inner().params().shield?;
+        let veto = env.inner().params().rewards.shield_veto;
+        Some(ShieldedEnv {
+            env,
+            config,
+            veto,
+            interventions: 0,
+        })
+    }
+
+    /// The decisions at which the shield overrode the agent, over every episode so far.
+    pub fn interventions(&self) -> u64 {
+        self.interventions
+    }
+}
+
+impl Env for ShieldedEnv {
+    fn observation_dim(&self) -> usize {
+        self.env.observation_dim()
+    }
+
+    fn num_actions(&self) -> usize {
+        self.env.num_actions()
+    }
+
+    fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        self.env.observation_bounds()
+    }
+
+    fn reset(&mut self, rng: &mut dyn rand::RngCore) -> &[f32] {
+        self.env.reset(rng)
+    }
+
+    fn step(&mut self, action: usize) -> crate::env::Step<'_> {
+        // The agent's choice as a rudder command (a relative action through the autopilot),
+        // then the shield's verdict on it, stepped as a rudder command, as `rollout` does.
+        let space = self.env.inner().params().action;
+        let proposed = self.env.inner().rudder_index(action);
+        self.env.inner_mut().set_action_space(ActionSpace::Rudder);
+        let verdict = Shield(&self.config).filter(&self.env, proposed);
+        self.interventions += u64::from(verdict.intervened);
+        let penalty = if verdict.intervened { self.veto } else { 0.0 };
+        let step = self.env.step(verdict.action);
+        let (reward, terminated, truncated) = (step.reward + penalty, step.terminated, step.truncated);
+        self.env.inner_mut().set_action_space(space);
+        crate::env::Step {
+            observation: self.env.observation(),
+            reward,
+            terminated,
+            truncated,
+        }
+    }
+
+    fn observation(&self) -> &[f32] {
+        self.env.observation()
+    }
+
+    fn score(&self) -> f64 {
+        self.env.score()
+    }
+
+    fn state(&self) -> Vec<f64> {
+        self.env.state()
+    }
+
+    fn set_state(&mut self, state: &[f64]) -> crate::error::Result<()> {
+        self.env.set_state(state)
+    }
+
+    fn scene(&self) -> Option<crate::env::render::Scene<'_>> {
+        self.env.scene()
+    }
+
+    fn carry(&self) -> Vec<u64> {
+        self.env.carry()
+    }
+
+    fn restore_carry(&mut self, carry: &[u64]) -> crate::error::Result<()> {
+        self.env.restore_carry(carry)
     }
 }

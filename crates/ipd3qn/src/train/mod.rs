@@ -12,6 +12,7 @@ use crate::config::Plan;
 use crate::env::{self, Env};
 use crate::error::{Error, Result};
 use crate::metrics::{ConvergenceReport, convergence};
+use crate::planners::shield::ShieldedEnv;
 use crate::schedule::Clock;
 
 mod lockstep;
@@ -164,17 +165,33 @@ fn thread_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
         })
 }
 
-/// `train` on a plan with `env.shield`: an error, since the shield vetoes the planners'
-/// commands when planning (`plan`, `usv-bench`) and a training run would not use it. (The
-/// benches that train and then plan keep it for their planning.)
+/// `train` on a plan with `env.shield` but not `train.shield`: an error, since the shield
+/// then only vetoes the planners' commands when planning (`plan`, `usv-bench`) and the run
+/// would not use it. (The benches that train and then plan keep it for their planning.)
 pub fn refuse_shield(plan: &Plan) -> Result<()> {
-    if plan.env.usv().is_some_and(|u| u.shield.is_some()) {
+    if plan.env.usv().is_some_and(|u| u.shield.is_some()) && !plan.train.shield {
         return Err(Error::invalid(
-            "env.shield: the shield vetoes the planners' commands when planning (plan, usv-bench); training does not use it",
-            "train without env.shield, then give it to `plan --model` or `usv-bench --model` (e.g. --set 'env.shield={horizon_s = 120.0}')",
+            "env.shield: the shield vetoes the planners' commands when planning (plan, usv-bench); training does not use it unless train.shield = true",
+            "train with it (--set train.shield=true), or without env.shield and give the shield to `plan --model` or `usv-bench --model` (e.g. --set 'env.shield={horizon_s = 120.0}')",
         ));
     }
     Ok(())
+}
+
+/// The env a run trains in: the plan's, behind the shield with `train.shield`
+/// ([`ShieldedEnv`]).
+fn training_env(plan: &Plan) -> Result<Box<dyn Env>> {
+    if plan.train.shield {
+        let usv = plan.env.make_usv()?;
+        let shielded = ShieldedEnv::new(usv).ok_or_else(|| {
+            Error::invalid(
+                "train.shield = true, but the plan has no env.shield",
+                "give e.g. --set 'env.shield={horizon_s = 120.0}'",
+            )
+        })?;
+        return Ok(Box::new(shielded));
+    }
+    env::make(&plan.env)
 }
 
 /// The validation episodes' stream of `train.validation_seed`.
@@ -191,7 +208,7 @@ fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
 impl Trainer {
     /// `run` names the run in error messages (e.g. `maze/ipd3qn/seed-3`).
     pub fn new(plan: &Plan, run: impl Into<String>) -> Result<Self> {
-        let env = env::make(&plan.env)?;
+        let env = training_env(plan)?;
         let eval_env = if plan.train.eval_every > 0 {
             Some(env::make_validation(&plan.env, plan.train.validation_seed.is_some())?)
         } else {
@@ -201,7 +218,7 @@ impl Trainer {
         if n <= 1 {
             return Self::with_env(plan, run, env, eval_env);
         }
-        let envs = (0..n).map(|_| env::make(&plan.env)).collect::<Result<Vec<_>>>()?;
+        let envs = (0..n).map(|_| training_env(plan)).collect::<Result<Vec<_>>>()?;
         let mut single = plan.clone();
         single.train.envs = 1;
         let mut trainer = Self::with_env(&single, run, env, eval_env)?;

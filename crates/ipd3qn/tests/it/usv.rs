@@ -637,6 +637,73 @@ fn the_shield_vetoes_commands_that_no_recovery_keeps_off_land() {
     assert!(err.contains("env.shield.horizon_s = -1"), "{err}");
 }
 
+/// `train.shield`'s env (`ShieldedEnv`): at every decision it executes the shield's verdict
+/// on the agent's command and adds `usv_rewards.shield_veto` where the verdict overrode it,
+/// and is otherwise the env itself: the same observation, reward and end as the bare env
+/// stepped with the verdict's command. Holding amidships toward the chart's edge, the veto
+/// happens, and the vessel stays on the chart. With relative actions the agent's choice
+/// reaches the shield as the autopilot's rudder command.
+#[test]
+fn the_shielded_training_env_executes_the_shields_command_and_charges_the_veto() {
+    use ipd3qn::env::usv::{ActionSpace, ShieldConfig, UsvRewards};
+    use ipd3qn::planners::shield::{Shield, ShieldedEnv};
+    let veto = -7.0;
+    for relative in [false, true] {
+        let make = || {
+            let mut env = ipd3qn::env::TimeLimit::new(
+                env_on(open_chart(40), |c| {
+                    c.decision_s = Some(16.0);
+                    c.shield = Some(ShieldConfig::new(120.0));
+                    c.usv_rewards = Some(UsvRewards {
+                        shield_veto: veto,
+                        ..Default::default()
+                    });
+                    if relative {
+                        c.action = Some(ActionSpace::Relative);
+                        c.heading_offsets_deg = Some(vec![-60.0, 0.0, 60.0]);
+                    }
+                }),
+                120,
+            );
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+            let _ = env.reset(&mut rng);
+            let north = 40.0 * env.inner().params().cell_m - 3000.0;
+            env.inner_mut().set_state(&[north, 10000.0, 0.0, 0.0, 0.0]).unwrap();
+            env
+        };
+        let mut bare = make();
+        let mut shielded = ShieldedEnv::new(make()).expect("the env has a shield");
+        let config = bare.inner().params().shield.unwrap();
+        // Amidships, or 60 degrees to port of the guidance toward the goal in the north-east
+        // corner: about north, at the chart's edge 3 km ahead.
+        let agent = if relative { 0 } else { ZERO };
+        let (mut vetoes, mut steps) = (0, 0);
+        loop {
+            let proposed = bare.inner().rudder_index(agent);
+            let space = bare.inner().params().action;
+            bare.inner_mut().set_action_space(ActionSpace::Rudder);
+            let verdict = Shield(&config).filter(&bare, proposed);
+            let b = bare.step(verdict.action);
+            let (b_obs, b_reward, b_end) = (b.observation.to_vec(), b.reward, (b.terminated, b.truncated));
+            bare.inner_mut().set_action_space(space);
+            let s = shielded.step(agent);
+            let expected = b_reward + if verdict.action != proposed { veto } else { 0.0 };
+            assert_eq!(s.observation, &b_obs[..], "step {steps}");
+            assert_eq!(s.reward, expected, "step {steps}");
+            assert_eq!((s.terminated, s.truncated), b_end, "step {steps}");
+            vetoes += usize::from(verdict.action != proposed);
+            steps += 1;
+            if b_end.0 || b_end.1 {
+                break;
+            }
+        }
+        assert!(vetoes > 0, "relative {relative}: the shield never stepped in");
+        assert_eq!(shielded.interventions(), vetoes as u64);
+        assert_ne!(bare.inner().status(), Status::LeftChart, "relative {relative}");
+        assert_eq!(shielded.score(), bare.score(), "the score is the env's own return");
+    }
+}
+
 /// `env.action = "relative"`: action k steers the guidance direction plus the k-th heading
 /// offset through the autopilot (PD, the LOS planner's default gains) to the nearest rudder
 /// command, and holding the 0 offset follows the route where a held rudder does not.

@@ -162,6 +162,11 @@ pub struct UsvRewards {
     /// default, leaves the reward as it was).
     #[serde(skip_serializing_if = "is_zero")]
     pub near_target: f64,
+    /// With `train.shield`: added to a decision's reward when the shield overrode the
+    /// agent's command (a penalty, negative; 0, the default, leaves the reward as it was).
+    /// The agent's own choice is what the replay stores, so the penalty marks it.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub shield_veto: f64,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -177,6 +182,7 @@ impl Default for UsvRewards {
             step: -0.1,
             colregs: 0.0,
             near_target: 0.0,
+            shield_veto: 0.0,
         }
     }
 }
