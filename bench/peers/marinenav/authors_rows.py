@@ -9,8 +9,11 @@ EPISODES (500) and SEED (15) replace the script's `num = 500` and `seed = 15` wh
 (`ipd3qn marinenav-bench --authors` passes its own).
 
 Needs the requirements of requirements-authors.txt (CPU torch). Run from any directory: it
-changes into CHECKOUT, where the script expects `pretrained_models/` and writes
-`experiment_data/`. Writes OUT.json: for each agent its success rate, collision rate, out of
+changes into a private directory that links every entry of CHECKOUT (the script expects
+`pretrained_models/` and its modules there) but has its own `experiment_data/`, where the
+script writes. (The script names its file by the second it started, and dumps it every 10
+episodes: two settings started in the same second, as `marinenav-bench --authors` starts
+them, would write one file, and one would read the other's rows.) Writes OUT.json: for each agent its success rate, collision rate, out of
 area rate, mean time and energy over the successful episodes, and its mean compute time per
 action, over the script's 500 episodes.
 """
@@ -19,7 +22,9 @@ import glob
 import json
 import os
 import pathlib
+import shutil
 import sys
+import tempfile
 import warnings
 
 import numpy as np
@@ -32,8 +37,12 @@ def main():
     checkout, n_obs, n_cores, out = pathlib.Path(sys.argv[1]).resolve(), int(sys.argv[2]), int(sys.argv[3]), pathlib.Path(sys.argv[4]).resolve()
     episodes = int(sys.argv[5]) if len(sys.argv) > 5 else 500
     seed = int(sys.argv[6]) if len(sys.argv) > 6 else 15
-    os.chdir(checkout)
-    sys.path.insert(0, str(checkout))
+    work = pathlib.Path(tempfile.mkdtemp(prefix="authors-rows-"))
+    for entry in checkout.iterdir():
+        if entry.name != "experiment_data":
+            (work / entry.name).symlink_to(entry)
+    os.chdir(work)
+    sys.path.insert(0, str(work))
     os.makedirs("experiment_data", exist_ok=True)
     before = set(glob.glob("experiment_data/exp_data_*.json"))
     text = pathlib.Path("run_experiments.py").read_text()
@@ -61,6 +70,8 @@ def main():
             "energy": float(np.mean(np.array(d["energy"])[ok])),
             "compute_us": float(1e6 * np.mean(d["computation_times"])),
         }
+    os.chdir(checkout)
+    shutil.rmtree(work)
     out.write_text(json.dumps({"obstacles": n_obs, "cores": n_cores, "seed": seed, "source": "RobustFieldAutonomyLab/Distributional_RL_Navigation e77bbbf run_experiments.py", "rows": rows}, indent=1) + "\n")
     print(json.dumps(rows, indent=1))
 
