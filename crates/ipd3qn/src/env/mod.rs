@@ -32,7 +32,7 @@ pub use crate::planning::shortest_path::{ShortestPath, shortest_path};
 pub use cartpole::CartPole;
 pub use maze::{Connectivity, Encoding, Maze, MazeRewards, MazeView};
 pub use mountain_car::MountainCar;
-pub use spec::{ChartKeys, DEFAULT_MAP, make, make_validation};
+pub use spec::{ChartKeys, DEFAULT_MAP, check, make, make_validation};
 pub use time_limit::TimeLimit;
 pub use typed::{ClassicEnv, EnvName, EnvSpec, MarineNavEnv, MazeEnv, UsvEnv, list_keys};
 

@@ -182,6 +182,7 @@ pub fn refuse_shield(plan: &Plan) -> Result<()> {
 /// ([`ShieldedEnv`]).
 fn training_env(plan: &Plan) -> Result<Box<dyn Env>> {
     if plan.train.shield {
+        env::check(&plan.env)?;
         let usv = plan.env.make_usv()?;
         let shielded = ShieldedEnv::new(usv).ok_or_else(|| {
             Error::invalid(

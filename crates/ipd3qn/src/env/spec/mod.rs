@@ -376,13 +376,21 @@ impl MazeEnv {
     }
 }
 
+/// What [`make`] refuses before it builds anything: keys the env does not read, a step
+/// limit of 0. A caller that builds the env its own way (`train.shield`'s wrapped vessel)
+/// checks it the same.
+pub fn check(spec: &EnvSpec) -> Result<()> {
+    spec.check_keys()?;
+    if spec.max_steps() == 0 {
+        return Err(Error::invalid("env.max_steps is 0", "give a step limit of at least 1"));
+    }
+    Ok(())
+}
+
 /// Builds the env a config names, wrapped in its [`TimeLimit`].
 pub fn make(spec: &EnvSpec) -> Result<Box<dyn Env>> {
     let limit = spec.max_steps();
-    spec.check_keys()?;
-    if limit == 0 {
-        return Err(Error::invalid("env.max_steps is 0", "give a step limit of at least 1"));
-    }
+    check(spec)?;
     let reset_bounds = spec.classic().and_then(|c| c.reset_bounds);
     if let Some([low, high]) = reset_bounds
         && !(low.is_finite() && high.is_finite() && low <= high)
